@@ -1,0 +1,88 @@
+cmake_minimum_required(VERSION 3.25)
+project(safeteleop VERSION 0.1.0 DESCRIPTION "Collision-avoidance assistance for UAV teleoperation"
+        LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(SAFETELEOP_BUILD_TESTS "Build the unit tests" ON)
+option(SAFETELEOP_BUILD_BENCHMARKS "Build the Google Benchmark executables" ON)
+option(SAFETELEOP_BUILD_EXAMPLES "Build the numbered examples" ON)
+option(SAFETELEOP_BUILD_APPS "Build the command-line and server applications" ON)
+option(SAFETELEOP_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(SAFETELEOP_WERROR "Treat warnings as errors" OFF)
+
+find_program(SAFETELEOP_CCACHE ccache)
+if(SAFETELEOP_CCACHE)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${SAFETELEOP_CCACHE})
+endif()
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+include(cmake/SafeteleopModule.cmake)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+
+# Warnings and sanitizers apply to everything built here (not exported to consumers).
+add_library(safeteleop_build_flags INTERFACE)
+target_compile_options(safeteleop_build_flags INTERFACE -Wall -Wextra -Wpedantic
+                                                        $<$<BOOL:${SAFETELEOP_WERROR}>:-Werror>)
+if(SAFETELEOP_SANITIZE)
+  target_compile_options(safeteleop_build_flags INTERFACE -fsanitize=address,undefined
+                                                          -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  target_link_options(safeteleop_build_flags INTERFACE -fsanitize=address,undefined)
+endif()
+
+# ---- Modules (one library each; one-way dependencies, see docs/architecture.md) ----
+#   core <- geometry <- {reach, region};  {geometry, region, qp} <- mpc <- assist;
+#   {core, geometry} <- {sim, operator};  then io, then apps.
+safeteleop_add_module(core DEPS Eigen3::Eigen)
+safeteleop_add_module(geometry DEPS safeteleop::core)
+safeteleop_add_module(reach DEPS safeteleop::geometry)
+safeteleop_add_module(region DEPS safeteleop::geometry safeteleop::reach safeteleop::qp)
+safeteleop_add_module(qp DEPS safeteleop::core)
+safeteleop_add_module(mpc DEPS safeteleop::geometry safeteleop::region safeteleop::qp safeteleop::reach)
+safeteleop_add_module(assist DEPS safeteleop::mpc)
+safeteleop_add_module(sim DEPS safeteleop::geometry)
+safeteleop_add_module(operator DEPS safeteleop::geometry)
+
+# Umbrella target.
+add_library(safeteleop_safeteleop INTERFACE)
+set_target_properties(safeteleop_safeteleop PROPERTIES EXPORT_NAME safeteleop)
+target_link_libraries(safeteleop_safeteleop INTERFACE ${SAFETELEOP_MODULES})
+add_library(safeteleop::safeteleop ALIAS safeteleop_safeteleop)
+install(TARGETS safeteleop_safeteleop EXPORT safeteleopTargets)
+
+# ---- Install + exported package ----
+install(DIRECTORY include/safeteleop DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT safeteleopTargets NAMESPACE safeteleop::
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/safeteleop)
+configure_package_config_file(cmake/safeteleopConfig.cmake.in
+                              ${CMAKE_CURRENT_BINARY_DIR}/safeteleopConfig.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/safeteleop)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/safeteleopConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/safeteleopConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/safeteleopConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/safeteleop)
+
+if(SAFETELEOP_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(SAFETELEOP_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()
+if(SAFETELEOP_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+if(SAFETELEOP_BUILD_APPS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/apps/CMakeLists.txt)
+  add_subdirectory(apps)
+endif()
+
+target_compile_definitions(safeteleop_core PRIVATE SAFETELEOP_VERSION_STRING="${PROJECT_VERSION}")

@@ -1,0 +1,11 @@
+# examples/NN_name.cpp -> example_NN_name, each also a CTest test (label "example").
+file(GLOB example_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/[0-9][0-9]_*.cpp)
+foreach(src ${example_sources})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(example_${name} ${src})
+  target_link_libraries(example_${name} PRIVATE safeteleop::safeteleop safeteleop_build_flags)
+  if(SAFETELEOP_BUILD_TESTS)
+    add_test(NAME example.${name} COMMAND example_${name})
+    set_tests_properties(example.${name} PROPERTIES LABELS example)
+  endif()
+endforeach()
