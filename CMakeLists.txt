@@ -27,6 +27,8 @@ include(CMakePackageConfigHelpers)
 include(cmake/SafeteleopModule.cmake)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(yaml-cpp 0.7 REQUIRED)
 
 # Warnings and sanitizers apply to everything built here (not exported to consumers).
 add_library(safeteleop_build_flags INTERFACE)
@@ -50,6 +52,8 @@ safeteleop_add_module(mpc DEPS safeteleop::geometry safeteleop::region safeteleo
 safeteleop_add_module(assist DEPS safeteleop::mpc)
 safeteleop_add_module(sim DEPS safeteleop::geometry)
 safeteleop_add_module(operator DEPS safeteleop::geometry)
+safeteleop_add_module(io DEPS safeteleop::assist safeteleop::sim safeteleop::operator nlohmann_json::nlohmann_json
+                                yaml-cpp)
 
 # Umbrella target.
 add_library(safeteleop_safeteleop INTERFACE)

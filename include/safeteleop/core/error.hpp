@@ -57,10 +57,15 @@ void require_finite(std::string_view field, const Eigen::DenseBase<Derived>& m) 
   for (Eigen::Index j = 0; j < m.cols(); ++j) {
     for (Eigen::Index i = 0; i < m.rows(); ++i) {
       if (!std::isfinite(m(i, j))) {
-        std::string where = m.cols() == 1 ? "[" + std::to_string(i) + "]"
-                                          : "(" + std::to_string(i) + ", " + std::to_string(j) + ")";
-        throw InvalidArgument(std::string(field) + where + ": must be finite (got " +
-                              detail::to_text(m(i, j)) + ")");
+        std::ostringstream os;
+        os << field;
+        if (m.cols() == 1) {
+          os << '[' << i << ']';
+        } else {
+          os << '(' << i << ", " << j << ')';
+        }
+        os << ": must be finite (got " << m(i, j) << ')';
+        throw InvalidArgument(os.str());
       }
     }
   }
