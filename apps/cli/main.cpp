@@ -1,0 +1,39 @@
+// `safeteleop`: command-line front end. Exit codes: 0 success, 1 failure, 2 bad input (one-line
+// message on stderr).
+
+#include <exception>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "commands.hpp"
+#include "safeteleop/core/error.hpp"
+#include "safeteleop/core/version.hpp"
+
+int main(int argc, char** argv) {
+  namespace cli = safeteleop::cli;
+  CLI::App app{"safeteleop: collision-avoidance assistance for UAV teleoperation"};
+  app.set_version_flag("--version", std::string(safeteleop::version()));
+  app.require_subcommand(1);
+  int exit_code = cli::kExitOk;
+  cli::add_qp_command(app, exit_code);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "error: " << e.what() << '\n';
+    return cli::kExitBadInput;
+  } catch (const safeteleop::InvalidArgument& e) {
+    std::cerr << "error: " << e.what() << '\n';
+    return cli::kExitBadInput;
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << '\n';
+    return cli::kExitFailure;
+  }
+  return exit_code;
+}

@@ -1,0 +1,163 @@
+#pragma once
+// The assistant: one call per control cycle that takes the vehicle state, the operator's
+// acceleration command and the obstacles, and returns the assisted command (Ch. 3, Fig. 3.1):
+//
+//   a_assisted = a_operator + a_corrective,
+//   a_assisted = u*[0],  u* = argmin Σ_k ‖u[k] − u_h[k]‖²_R[k]   (4.25), (5.16), (6.47), (7.3), (7.31)
+//                        s.t. double-integrator dynamics (3.28), input and velocity boxes,
+//                             position half-spaces of the safe region of each horizon step.
+//
+// One cycle (Assistant::step) runs, in order (see src/assist/assistant.cpp):
+//   1. validate inputs (NaN / out-of-range → status invalid_input, safe braking command);
+//   2. predict the operator command over the horizon (Options::predictor);
+//   3. reach:  forward reach sets of the vehicle (Ch. 5), deviation / RPI sets (Ch. 6, 7),
+//              reach sets of moving obstacles (6.30)-(6.34);
+//   4. region: which obstacles matter (BROD Ch. 4 or forward reach CID, Algorithm 3) and one set of
+//              separating half-spaces per horizon step (SVM (4.24) or Algorithm 4 (5.8)-(5.9)),
+//              tightened by the deviation / RPI set (6.44), (7.27);
+//   5. mpc:    condensed QP, solved by the dual active-set solver of qp/ (warm-started);
+//   6. fallback ladder when the QP is infeasible or over its deadline: previous plan shifted
+//              (recursive feasibility, Ch. 7 Prop. 1), previous cycle's constraints (end of 7.2.3),
+//              then maximum braking inside the limits. Never NaN, never throws.
+//
+// Real-time contract: construction allocates and validates (throws InvalidArgument naming the
+// field); step() is noexcept, performs no heap allocation, is deterministic and bounded in time.
+// Units: SI; frame: world W, z up.
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string_view>
+
+#include "safeteleop/core/types.hpp"
+#include "safeteleop/geometry/ellipsoid.hpp"
+#include "safeteleop/geometry/polytope.hpp"
+
+namespace safeteleop::assist {
+
+/// The formulations of the thesis, each a named method, plus the product's default.
+enum class Method : std::uint8_t {
+  none,      ///< pass-through (a_assisted = a_operator, clipped to the limits)
+  svm,       ///< SVM planes (4.24) for every obstacle + MPC (4.25)
+  brod,      ///< BROD selection (Ch. 4) + SVM planes + MPC
+  reach,     ///< forward-reachability regions per step (Ch. 5, Algorithms 1-4) + MPC (5.16)
+  robust,    ///< ellipsoidal robust MPC (6.47): disturbance, state uncertainty, uncertain moving obstacles
+  terminal,  ///< v[N] = 0, SVM region, previous constraints as fallback, weights 1000 → 1 (Ch. 7.2)
+  tube,      ///< ellipsoidal tube MPC (7.31): mRPI ellipsoid, tightened sets, u = ū − K (x − x̄)
+  guarded,   ///< the default: reach regions + terminal constraint + tube robustness (docs/methods.md)
+};
+[[nodiscard]] const char* to_string(Method method) noexcept;
+/// Parses "none", "svm", ..., "guarded" (and "default" = guarded); throws InvalidArgument naming `field`.
+[[nodiscard]] Method parse_method(std::string_view text, std::string_view field = "assist.method");
+
+/// How the operator command is predicted over the horizon.
+enum class Predictor : std::uint8_t {
+  hold,   ///< u_h[k] = a_operator for all k (the thesis)
+  decay,  ///< u_h[k] = a_operator · exp(−k Ts / predictor_time_constant): the stick returns to centre
+};
+
+/// Axis-aligned box lower ≤ x ≤ upper (the thesis's A_u = A_v = [−I; I] polytopes (4.26)-(4.28)).
+struct Box3 {
+  Vec3 lower = Vec3::Constant(-1.0);
+  Vec3 upper = Vec3::Constant(1.0);
+};
+
+/// Plain options, validated once by the constructor (validate() throws InvalidArgument naming the
+/// field, e.g. "assist.rate"). The scenario file's `assist:` and `limits:` keys fill these fields.
+struct Options {
+  Method method = Method::guarded;
+  double rate = 30.0;             ///< assistant rate [Hz]; Ts = 1 / rate
+  double horizon = 1.5;           ///< prediction horizon [s]; N = round(horizon · rate)
+  Box3 acceleration{Vec3(-2.0, -0.5, -2.0), Vec3(2.0, 0.5, 2.0)};  ///< input box [m/s²] (4.26)-(4.27)
+  Box3 velocity{Vec3(-1.5, -0.5, -1.5), Vec3(1.5, 0.5, 1.5)};      ///< velocity box [m/s] (4.28)
+  double vehicle_radius = 0.3;    ///< R of (4.5) [m]
+  double safety_distance = 0.1;   ///< d_s of 5.3.5 [m], added to the inflation
+  /// Additive acceleration disturbance set W = E(q_w, Q_w) [m/s²] (6.1); zero shape = none.
+  geometry::Ellipsoid3 disturbance{};
+  /// Uncertainty of the measured state, E(0, Q_x0) in R⁶ [m, m/s] (6.3); zero shape = exact.
+  geometry::Ellipsoid6 state_uncertainty{};
+  Predictor predictor = Predictor::hold;
+  double predictor_time_constant = 0.5;  ///< [s], for Predictor::decay
+  /// Deadline of one step() [µs]; when the QP overruns it the fallback ladder is used. 0 = half the period.
+  double deadline_us = 0.0;
+  // ---- capacities (allocation happens once, at construction) ----
+  int max_obstacles = 64;
+  int max_vertices_per_obstacle = 32;
+  int max_halfspaces_per_obstacle = 32;
+  void validate() const;
+};
+
+/// One obstacle as seen in this cycle. The geometry is a view (not owned): `shape` must outlive
+/// the step() call. Static obstacles leave velocity and uncertainty zero.
+struct Obstacle {
+  const geometry::Polytope* shape = nullptr;  ///< true geometry, at offset 0
+  Vec3 offset_W = Vec3::Zero();               ///< translation of `shape` at time t [m]
+  Vec3 velocity_W = Vec3::Zero();             ///< velocity estimate [m/s] (6.30)
+  Mat6 Q_state = Mat6::Zero();                ///< shape of the [offset; velocity] uncertainty (6.50)
+  Mat3 Q_accel = Mat3::Zero();                ///< shape of its unknown acceleration set [m/s²] (6.51)
+  int id = -1;                                ///< stable identity across cycles (diagnostics, caching)
+};
+
+/// What the assistant did this cycle (the HUD shows it).
+enum class Status : std::uint8_t {
+  inactive,                  ///< no obstacle can be reached within the horizon: a_assisted = a_operator (clipped)
+  correcting,                ///< the QP was solved; a_corrective may be zero if the operator is safe
+  fallback_previous_plan,    ///< QP infeasible/overran: previous plan shifted by one step (Ch. 7 Prop. 1)
+  fallback_previous_region,  ///< QP re-solved with the previous cycle's constraints (end of 7.2.3)
+  braking,                   ///< every fallback failed: maximum braking inside the limits
+  invalid_input,             ///< NaN/Inf or out-of-range state/command/obstacle: braking command, never NaN
+};
+[[nodiscard]] const char* to_string(Status status) noexcept;
+
+/// Time spent per stage of the last step() [µs].
+struct StageTimes {
+  double predict_us = 0.0;
+  double reach_us = 0.0;
+  double region_us = 0.0;
+  double build_us = 0.0;
+  double qp_us = 0.0;
+  double total_us = 0.0;
+};
+
+struct Result {
+  Vec3 a_assisted = Vec3::Zero();    ///< command to the inner loop [m/s²]
+  Vec3 a_corrective = Vec3::Zero();  ///< a_assisted − a_operator [m/s²]
+  Status status = Status::inactive;
+  int active_obstacles = 0;          ///< obstacles that shaped the region this cycle
+  int qp_iterations = 0;
+  StageTimes times;
+};
+
+/// Everything a viewer or log can show about the last step (active obstacles, half-spaces per
+/// horizon step, planned trajectory, reach and RPI ellipsoids, QP information): assist/diagnostics.hpp.
+struct Diagnostics;
+
+class Assistant {
+ public:
+  /// Validates `options` (throws InvalidArgument naming the field) and allocates every buffer.
+  explicit Assistant(const Options& options);
+  ~Assistant();
+  Assistant(Assistant&&) noexcept;
+  Assistant& operator=(Assistant&&) noexcept;
+  Assistant(const Assistant&) = delete;
+  Assistant& operator=(const Assistant&) = delete;
+
+  /// One control cycle at time t [s]: `state` is the measured vehicle state, `a_operator` the
+  /// operator's acceleration command [m/s²], `obstacles` those known now (at most
+  /// Options::max_obstacles; extra ones are ignored and reported in the status).
+  /// noexcept, allocation-free, never returns NaN.
+  [[nodiscard]] Result step(double t, const State& state, const Vec3& a_operator,
+                            std::span<const Obstacle> obstacles) noexcept;
+
+  /// Diagnostics of the last step() (valid until the next call).
+  [[nodiscard]] const Diagnostics& diagnostics() const noexcept;
+  [[nodiscard]] const Options& options() const noexcept;
+  /// Forgets the previous plan, constraints and warm start.
+  void reset() noexcept;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace safeteleop::assist

@@ -1,0 +1,92 @@
+#pragma once
+// Inflation of polytopes by a ball or an ellipsoid and the inner approximation of the Pontryagin
+// difference with an ellipsoid.
+//
+// With h_E(a) = a^T q + |L^T a| the support function of E(q, Q), Q = L L^T:
+//   (4.5)        sphere:  b_i + R |a_i|                  outer approximation of P (+) B(0, R),
+//                                                        exact on the faces (supporting planes);
+//   (6.38)       Prop. 1: b_i + a_i^T q + |L^T a_i|      outer approximation of P (+) E (the thesis
+//                                                        writes "- A q"; with y in E added, (+q));
+//   (6.37)/(6.44) Prop. 2: b_i - a_i^T q - |L^T a_i|     inner approximation of P (-) E; for an
+//                                                        H-form P it is EXACT: {z : z + E in P};
+//   (7.27)       Prop. 3: b - A K q - |A K L|_row        the same for a polytope of ANY dimension
+//                                                        tightened by the mapped ellipsoid K E
+//                                                        (K = I: state constraints; K = feedback
+//                                                        gain: input constraints of tube MPC).
+// |.|_row is the vector of row-wise Euclidean norms (6.39), (7.28).
+//
+// Setup functions return a Polytope (both forms): the vertex set of an inflated polytope is the
+// vertex enumeration of the inflated H-form (what the separating-plane QP (4.24), (5.8) needs), not
+// the vertices of the exact (rounded) Minkowski sum. Real-time functions only shift the offsets,
+// write into caller storage, are noexcept and allocation-free; follow them with enumerate_vertices()
+// (polytope.hpp) into a preallocated buffer if the vertices are needed online.
+
+#include <optional>
+
+#include "safeteleop/geometry/ellipsoid.hpp"
+#include "safeteleop/geometry/polytope.hpp"
+
+namespace safeteleop::geometry {
+
+enum class InflationStatus {
+  kOk,
+  kSizeMismatch,  ///< inconsistent dimensions; b_out untouched
+  kInvalidInput,  ///< negative/non-finite radius or a non-finite result; b_out untouched
+};
+
+// ---- setup (allocating, throwing) ----
+
+/// (4.5) P inflated by a ball of radius R >= 0 ("radius" named in the error).
+[[nodiscard]] Polytope inflate(const Polytope& P, double radius);
+/// (6.38) Outer polytope of P (+) E: same normals, b_i + a_i^T q + |L^T a_i|.
+[[nodiscard]] Polytope inflate(const Polytope& P, const Ellipsoid3& E);
+/// (6.44) Inner approximation (exact in H-form) of P (-) E; std::nullopt when it is empty or
+/// degenerates to a segment or a point.
+[[nodiscard]] std::optional<Polytope> pontryagin_difference(const Polytope& P, const Ellipsoid3& E);
+
+// ---- real time (noexcept, allocation-free) ----
+
+/// (4.5) b_out_i = b_i + R |a_i| for any rows (A: m x 3, b, b_out: m).
+InflationStatus inflate_offsets(const Eigen::Ref<const HalfspaceMatrix>& A, const Eigen::Ref<const VecX>& b,
+                                double radius, Eigen::Ref<VecX> b_out) noexcept;
+/// (6.38) b_out_i = b_i + a_i^T q + |L^T a_i|, L any factor with L L^T = Q.
+InflationStatus inflate_offsets(const Eigen::Ref<const HalfspaceMatrix>& A, const Eigen::Ref<const VecX>& b,
+                                const Vec3& q, const Mat3& L, Eigen::Ref<VecX> b_out) noexcept;
+/// Same with E's Cholesky factor.
+InflationStatus inflate_offsets(const Eigen::Ref<const HalfspaceMatrix>& A, const Eigen::Ref<const VecX>& b,
+                                const Ellipsoid3& E, Eigen::Ref<VecX> b_out) noexcept;
+/// (6.44) b_out_i = b_i - a_i^T q - |L^T a_i|.
+InflationStatus pontryagin_offsets(const Eigen::Ref<const HalfspaceMatrix>& A,
+                                   const Eigen::Ref<const VecX>& b, const Vec3& q, const Mat3& L,
+                                   Eigen::Ref<VecX> b_out) noexcept;
+InflationStatus pontryagin_offsets(const Eigen::Ref<const HalfspaceMatrix>& A,
+                                   const Eigen::Ref<const VecX>& b, const Ellipsoid3& E,
+                                   Eigen::Ref<VecX> b_out) noexcept;
+
+/// (7.27) Any dimension: b_out = b - A K q - |A K L|_row, so that every z with A z <= b_out
+/// satisfies A (z + K y) <= b for all y in E(q, L L^T), i.e. P(A, b_out) = P(A, b) (-) K E
+/// (exact in H-form). A: m x p, K: p x n, q: n, L: n x n, b, b_out: m.
+InflationStatus tighten_offsets(const Eigen::Ref<const MatX>& A, const Eigen::Ref<const VecX>& b,
+                                const Eigen::Ref<const MatX>& K, const Eigen::Ref<const VecX>& q,
+                                const Eigen::Ref<const MatX>& L, Eigen::Ref<VecX> b_out) noexcept;
+/// (7.27) with K = I (A: m x n).
+InflationStatus tighten_offsets(const Eigen::Ref<const MatX>& A, const Eigen::Ref<const VecX>& b,
+                                const Eigen::Ref<const VecX>& q, const Eigen::Ref<const MatX>& L,
+                                Eigen::Ref<VecX> b_out) noexcept;
+
+/// Convenience for fixed-size ellipsoids (L = E.cholesky_factor()); noexcept, allocation-free.
+template <int N>
+InflationStatus tighten_offsets(const Eigen::Ref<const MatX>& A, const Eigen::Ref<const VecX>& b,
+                                const Eigen::Ref<const MatX>& K, const Ellipsoid<N>& E,
+                                Eigen::Ref<VecX> b_out) noexcept {
+  const Mat<N, N> L = E.cholesky_factor();
+  return tighten_offsets(A, b, K, E.center(), L, b_out);
+}
+template <int N>
+InflationStatus tighten_offsets(const Eigen::Ref<const MatX>& A, const Eigen::Ref<const VecX>& b,
+                                const Ellipsoid<N>& E, Eigen::Ref<VecX> b_out) noexcept {
+  const Mat<N, N> L = E.cholesky_factor();
+  return tighten_offsets(A, b, E.center(), L, b_out);
+}
+
+}  // namespace safeteleop::geometry

@@ -1,0 +1,139 @@
+#pragma once
+// Obstacles prepared for the safe-region algorithms: their UNDESIRABLE SETS (what the vehicle's
+// reference point must stay out of), built at setup, only translated online.
+//
+// Static obstacle (Ch. 4-5): shape P_B = {x : A x <= b} given in its own frame (a geometry::Polytope);
+// undesirable set  U = P_B (+) B(0, r) + d_W,  r = vehicle_radius + safety_distance, i.e. the rows
+// A x <= b + r + A d ((4.5) with R = R_u, and 5.3.5 with R_u + d_s; rows are unit norm) and the vertex
+// enumeration of that H-form. d_W is the online translation (set_translation): it shifts the offsets
+// and the vertices only, so the per-cycle cost is zero (the algorithms work in the obstacle frame).
+// Also prepared at setup: the Loewner-John ellipsoid of U (4.14)-(4.17) for BROD (reach/brod.hpp).
+//
+// Moving obstacle with uncertain motion (Ch. 6, (6.30)-(6.42)); other vehicles are moving obstacles:
+//   x_c = [p_c; v_c],  x_c[k+1] = A_d x_c[k] + B_d u_c[k]  (3.28, the same Ts as the vehicle),
+//   x_c[0] in E(x_c0, Q_c0),  u_c[k] in E(q_uc, Q_uc)  ((6.50)-(6.52)),
+// reach ellipsoids E(q_c[k], Q_c[k]) (reach::forward_reach_shapes, discrete ZOH form, precomputed:
+// they are time invariant), projected onto position by the shadow E(q_p[k], Q_pp[k]) (the top-left
+// block; (6.32)-(6.34) is the same projection written with Q^-1), and the undesirable set of step k is
+// Proposition 1 (6.35)-(6.42) followed by the sphere inflation:
+//   U[k] = { x : A x <= b + A q_p[k] + |A L_k|_row + r },   L_k L_k^T = Q_pp[k],
+// which contains p_c[k] + P_B (+) B(0, r) for every admissible obstacle trajectory. The shape part
+// (b + |A L_k|_row + r and its vertices) is precomputed for k = 0..N; online set_state() only
+// propagates the centres q_c[k+1] = A_d q_c[k] + B_d q_uc.
+//
+// Indexing: obstacle index i = 0..size()-1 (order of add_*), with a user id; step k = 0..N (static
+// obstacles ignore k). Setup (add_*) allocates and throws InvalidArgument naming the field; the
+// accessors and online setters are noexcept and allocation-free.
+
+#include <span>
+#include <vector>
+
+#include "safeteleop/core/types.hpp"
+#include "safeteleop/geometry/ellipsoid.hpp"
+#include "safeteleop/geometry/polytope.hpp"
+
+namespace safeteleop::region {
+
+struct ObstacleFieldOptions {
+  double vehicle_radius = 0.3;   ///< R_u [m], >= 0 (4.5)
+  double safety_distance = 0.1;  ///< d_s [m], >= 0 (5.3.5; 10 cm in the experiments)
+  double Ts = 1.5 / 45.0;        ///< sample time of the horizon [s] (moving obstacles), > 0
+  int horizon = 45;              ///< N (moving obstacles get sets for k = 0..N), >= 1
+  int capacity = 1024;           ///< maximum number of obstacles, >= 1
+  bool lowner_john = true;       ///< compute the Loewner-John ellipsoids (needed for BROD only)
+
+  /// Throws InvalidArgument naming the bad field and value.
+  void validate() const;
+  /// r = vehicle_radius + safety_distance [m].
+  [[nodiscard]] double inflation_radius() const noexcept { return vehicle_radius + safety_distance; }
+};
+
+/// Uncertain motion model of a moving obstacle ((6.50)-(6.52) defaults; e = 1e-6 for the flat axes).
+struct MovingObstacleModel {
+  Mat6 Q_c0 = (Vec6() << 0.05 * 0.05, 1e-6, 1e-6, 0.1 * 0.1, 1e-6, 1e-6).finished().asDiagonal();
+  Mat3 Q_uc = Vec3(0.1 * 0.1, 1e-6, 1e-6).asDiagonal();
+  /// Throws InvalidArgument naming "Q_c0" / "Q_uc" (non-finite, non-symmetric, not PSD).
+  void validate() const;
+};
+
+class ObstacleField {
+ public:
+  explicit ObstacleField(const ObstacleFieldOptions& options = {});
+
+  // ---- setup (allocating, throwing) ----
+  /// Adds a static obstacle with shape `shape_B` (its own frame; translation 0 until set_translation).
+  /// Returns its index. Throws naming "capacity" (full) or "id" (duplicate). Flat polytopes are fine.
+  int add_static(int id, const geometry::Polytope& shape_B);
+  /// Adds a moving obstacle; its state starts at x_c0 = 0 (call set_state). Returns its index.
+  int add_moving(int id, const geometry::Polytope& shape_B, const MovingObstacleModel& model = {});
+
+  // ---- online (noexcept, allocation-free) ----
+  /// Static obstacle i: translation d_W [m]. Moving obstacle: set_state([d; 0], 0). False (nothing
+  /// changed) if i is out of range or d is not finite.
+  bool set_translation(int i, const Vec3& d_W) noexcept;
+  /// Moving obstacle i: current state estimate x_c0 = [p; v] (centre of E(x_c0, Q_c0)) and input centre
+  /// q_uc [m/s^2]; propagates the centres. Static obstacle: sets the translation to p (v, q_uc ignored).
+  /// False (nothing changed) if i is out of range or an input is not finite.
+  bool set_state(int i, const Vec6& x_c0, const Vec3& q_uc = Vec3::Zero()) noexcept;
+
+  // ---- queries (noexcept, allocation-free; preconditions 0 <= i < size(), 0 <= k <= horizon()) ----
+  [[nodiscard]] const ObstacleFieldOptions& options() const noexcept { return options_; }
+  [[nodiscard]] int size() const noexcept { return static_cast<int>(entries_.size()); }
+  [[nodiscard]] int horizon() const noexcept { return options_.horizon; }
+  [[nodiscard]] int id(int i) const noexcept { return entry(i).id; }
+  /// Index of the obstacle with this id, or -1.
+  [[nodiscard]] int index_of(int id) const noexcept;
+  [[nodiscard]] bool is_moving(int i) const noexcept { return entry(i).moving; }
+  /// Largest row / vertex count of any undesirable set (workspace sizes).
+  [[nodiscard]] int max_rows() const noexcept { return max_rows_; }
+  [[nodiscard]] int max_vertices() const noexcept { return max_vertices_; }
+
+  /// Undesirable set of obstacle i at step k in its own frame: U_rel = {y : A y <= b_rel}, vertices
+  /// V_rel; the world set is U = U_rel + translation(i, k).
+  [[nodiscard]] const geometry::HalfspaceMatrix& normals(int i, int k) const noexcept;
+  [[nodiscard]] const VecX& offsets_relative(int i, int k) const noexcept;
+  [[nodiscard]] const geometry::VertexMatrix& vertices_relative(int i, int k) const noexcept;
+  /// Static: d_W; moving: the position centre q_p[k] of the obstacle's reach set [m].
+  [[nodiscard]] const Vec3& translation(int i, int k) const noexcept;
+
+  /// max_j (a_j^T p - b_j) of the world undesirable set (signed distance to the nearest facet plane).
+  [[nodiscard]] double max_violation(int i, int k, const Vec3& p_W) const noexcept;
+  [[nodiscard]] bool contains(int i, int k, const Vec3& p_W, double tol = 1e-9) const noexcept {
+    return max_violation(i, k, p_W) <= tol;
+  }
+  /// Loewner-John ellipsoid of the static undesirable set (moving: of U_rel at k = 0), world frame.
+  /// The point {translation} if options().lowner_john is false.
+  [[nodiscard]] geometry::Ellipsoid3 lowner_john(int i) const noexcept;
+  /// Moving obstacle: position reach ellipsoid E(q_p[k], Q_pp[k]) of the obstacle's reference point
+  /// (static: the point {d_W}).
+  [[nodiscard]] geometry::Ellipsoid3 position_reach(int i, int k) const noexcept;
+
+  /// World undesirable set as a Polytope (allocating; tests and viewers).
+  [[nodiscard]] geometry::Polytope undesirable_polytope(int i, int k = 0) const;
+
+ private:
+  struct Entry {
+    int id = -1;
+    bool moving = false;
+    std::vector<geometry::HalfspaceMatrix> A;  // per step (1 for static)
+    std::vector<VecX> b_rel;
+    std::vector<geometry::VertexMatrix> V_rel;
+    std::vector<Mat3> Q_pp;      // moving: position shadow shapes per step
+    std::vector<Vec3> centers;   // translation per step (1 for static)
+    geometry::Ellipsoid3 lj_rel;  // Loewner-John ellipsoid of U_rel (step 0)
+  };
+  [[nodiscard]] const Entry& entry(int i) const noexcept { return entries_[static_cast<std::size_t>(i)]; }
+  [[nodiscard]] static std::size_t step_index(const Entry& e, int k) noexcept {
+    return e.moving ? static_cast<std::size_t>(k) : 0u;
+  }
+  int add_entry(Entry&& e);
+
+  ObstacleFieldOptions options_;
+  Mat6 A_d_;
+  Mat63 B_d_;
+  std::vector<Entry> entries_;
+  int max_rows_ = 0;
+  int max_vertices_ = 0;
+};
+
+}  // namespace safeteleop::region

@@ -1,0 +1,1001 @@
+#include "safeteleop/io/scenario.hpp"
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <system_error>
+
+#include <yaml-cpp/yaml.h>
+#include <Eigen/Eigenvalues>
+
+#include "safeteleop/geometry/distance.hpp"
+#include "safeteleop/geometry/ellipsoid.hpp"
+
+namespace safeteleop::io {
+
+// ---------------------------------------------------------------------------------------------
+// Names
+// ---------------------------------------------------------------------------------------------
+namespace {
+
+template <typename E>
+struct NameEntry {
+  std::string_view name;
+  E value;
+};
+
+constexpr std::array<NameEntry<assist::Method>, 9> kMethods{{
+    {"none", assist::Method::none},
+    {"svm", assist::Method::svm},
+    {"brod", assist::Method::brod},
+    {"reach", assist::Method::reach},
+    {"robust", assist::Method::robust},
+    {"terminal", assist::Method::terminal},
+    {"tube", assist::Method::tube},
+    {"guarded", assist::Method::guarded},
+    {"default", assist::Method::guarded},  // alias, written back as "guarded"
+}};
+constexpr std::array<NameEntry<assist::Predictor>, 2> kPredictors{{
+    {"hold", assist::Predictor::hold},
+    {"decay", assist::Predictor::decay},
+}};
+constexpr std::array<NameEntry<sim::VehicleModel>, 3> kVehicles{{
+    {"double_integrator", sim::VehicleModel::kDoubleIntegrator},
+    {"omnicopter", sim::VehicleModel::kOmnicopter},
+    {"quadrotor", sim::VehicleModel::kQuadrotor},
+}};
+constexpr std::array<NameEntry<OperatorModel>, 3> kOperators{{
+    {"constant", OperatorModel::constant},
+    {"script", OperatorModel::script},
+    {"pursuit", OperatorModel::pursuit},
+}};
+constexpr std::array<NameEntry<DisturbanceModel>, 4> kDisturbances{{
+    {"none", DisturbanceModel::none},
+    {"random", DisturbanceModel::random},
+    {"worst_case", DisturbanceModel::worst_case},
+    {"wind", DisturbanceModel::wind},
+}};
+
+template <typename E, std::size_t K>
+const char* name_of(const std::array<NameEntry<E>, K>& table, E value) noexcept {
+  for (const auto& entry : table) {
+    if (entry.value == value) return entry.name.data();  // string literals: NUL-terminated
+  }
+  return "?";
+}
+
+}  // namespace
+
+const char* to_string(GeometryKind kind) noexcept {
+  switch (kind) {
+    case GeometryKind::box:
+      return "box";
+    case GeometryKind::vertices:
+      return "vertices";
+    case GeometryKind::halfspaces:
+      return "halfspaces";
+    case GeometryKind::points:
+      return "points";
+  }
+  return "?";
+}
+const char* to_string(OperatorModel model) noexcept { return name_of(kOperators, model); }
+const char* to_string(DisturbanceModel model) noexcept { return name_of(kDisturbances, model); }
+const char* vehicle_model_name(sim::VehicleModel model) noexcept { return name_of(kVehicles, model); }
+const char* method_name(assist::Method method) noexcept { return name_of(kMethods, method); }
+const char* predictor_name(assist::Predictor predictor) noexcept { return name_of(kPredictors, predictor); }
+
+std::string closest_key(std::string_view key, const std::vector<std::string_view>& allowed) {
+  // Levenshtein distance, case-insensitive; ties go to the first allowed key.
+  const auto lower = [](char c) { return (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c; };
+  std::string best;
+  std::size_t best_distance = 4;  // suggest only within 3 edits
+  std::vector<std::size_t> previous, current;
+  for (const std::string_view candidate : allowed) {
+    previous.resize(candidate.size() + 1);
+    current.resize(candidate.size() + 1);
+    for (std::size_t j = 0; j <= candidate.size(); ++j) previous[j] = j;
+    for (std::size_t i = 1; i <= key.size(); ++i) {
+      current[0] = i;
+      for (std::size_t j = 1; j <= candidate.size(); ++j) {
+        const std::size_t substitution =
+            previous[j - 1] + (lower(key[i - 1]) == lower(candidate[j - 1]) ? 0 : 1);
+        current[j] = std::min({previous[j] + 1, current[j - 1] + 1, substitution});
+      }
+      std::swap(previous, current);
+    }
+    const std::size_t d = previous[candidate.size()];
+    // Short keys: at most a third of the key may change, so "a" never suggests "b".
+    if (d < best_distance && d < candidate.size() && d <= std::max<std::size_t>(1, candidate.size() / 3)) {
+      best_distance = d;
+      best = std::string(candidate);
+    }
+  }
+  return best;
+}
+
+geometry::Polytope make_polytope(const ObstacleSpec& obstacle) {
+  switch (obstacle.kind) {
+    case GeometryKind::box:
+      return geometry::Polytope::box(obstacle.box_min, obstacle.box_max);
+    case GeometryKind::vertices:
+    case GeometryKind::points:
+      return geometry::Polytope::from_vertices(std::span<const Vec3>(obstacle.points));
+    case GeometryKind::halfspaces:
+      return geometry::Polytope::from_halfspaces(obstacle.A, obstacle.b);
+  }
+  throw InvalidArgument("obstacle '" + obstacle.name + "': unknown geometry kind");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Parser
+// ---------------------------------------------------------------------------------------------
+namespace {
+
+using Keys = std::vector<std::string_view>;
+
+struct Context {
+  std::string source;
+};
+
+std::string location(const Context& ctx, const YAML::Mark& mark) {
+  if (mark.is_null() || mark.line < 0) return ctx.source + ": ";
+  return ctx.source + ":" + std::to_string(mark.line + 1) + ":" + std::to_string(mark.column + 1) + ": ";
+}
+
+[[noreturn]] void fail_text(const Context& ctx, const YAML::Mark& mark, const std::string& text) {
+  throw InvalidArgument(location(ctx, mark) + text);
+}
+
+[[noreturn]] void fail(const Context& ctx, const YAML::Mark& mark, const std::string& path,
+                       const std::string& message, const std::string& got = {}) {
+  fail_text(ctx, mark, path + ": " + message + (got.empty() ? std::string() : " (got " + got + ")"));
+}
+
+/// Short one-line rendering of a node for "(got ...)".
+std::string show(const YAML::Node& node) {
+  std::string text;
+  if (!node.IsDefined() || node.IsNull()) {
+    text = "null";
+  } else if (node.IsScalar()) {
+    text = node.Scalar();
+    if (text.empty()) text = "\"\"";
+  } else {
+    YAML::Emitter out;
+    out << YAML::Flow << node;
+    text = out.good() ? std::string(out.c_str()) : std::string("<unprintable>");
+  }
+  std::replace(text.begin(), text.end(), '\n', ' ');
+  if (text.size() > 80) text = text.substr(0, 77) + "...";
+  return text;
+}
+
+std::string kind_name(const YAML::Node& node) {
+  switch (node.Type()) {
+    case YAML::NodeType::Map:
+      return "a map";
+    case YAML::NodeType::Sequence:
+      return "a list";
+    case YAML::NodeType::Scalar:
+      return "a scalar";
+    case YAML::NodeType::Null:
+      return "null";
+    case YAML::NodeType::Undefined:
+      return "nothing";
+  }
+  return "?";
+}
+
+std::string fmt_double(double v) {
+  if (std::isnan(v)) return ".nan";
+  if (std::isinf(v)) return v > 0 ? ".inf" : "-.inf";
+  std::array<char, 64> buf{};
+  const auto result = std::to_chars(buf.data(), buf.data() + buf.size(), v);  // shortest round trip
+  return std::string(buf.data(), result.ptr);
+}
+
+/// A value node together with its key path.
+/// Copyable, not assignable: assigning a YAML::Node overwrites the node it refers to.
+struct Field {
+  const Context* ctx;
+  YAML::Node node;
+  std::string path;
+
+  Field(const Context* context, YAML::Node value, std::string key_path)
+      : ctx(context), node(std::move(value)), path(std::move(key_path)) {}
+  Field(const Field&) = default;
+  Field& operator=(const Field&) = delete;
+
+  [[noreturn]] void fail(const std::string& message) const {
+    io::fail(*ctx, node.Mark(), path, message, show(node));
+  }
+  [[noreturn]] void fail_no_value(const std::string& message) const {
+    io::fail(*ctx, node.Mark(), path, message);
+  }
+
+  [[nodiscard]] Field at(std::size_t i) const { return {ctx, node[i], path + "[" + std::to_string(i) + "]"}; }
+  void expect_sequence(std::size_t min_size,
+                       std::size_t max_size = std::numeric_limits<std::size_t>::max()) const {
+    if (!node.IsSequence()) fail("must be a list, not " + kind_name(node));
+    if (node.size() < min_size || node.size() > max_size) {
+      if (min_size == max_size) fail("must have exactly " + std::to_string(min_size) + " entries");
+      fail("must have at least " + std::to_string(min_size) + " entries");
+    }
+  }
+
+  [[nodiscard]] std::string as_string() const {
+    if (!node.IsScalar()) fail("must be a string, not " + kind_name(node));
+    return node.Scalar();
+  }
+
+  [[nodiscard]] double as_double() const {
+    if (!node.IsScalar()) fail("must be a number, not " + kind_name(node));
+    const std::string& text = node.Scalar();
+    double value = 0.0;
+    const char* first = text.data();
+    const char* last = text.data() + text.size();
+    if (first != last && *first == '+') ++first;
+    const auto result = std::from_chars(first, last, value);
+    if (result.ec == std::errc::result_out_of_range) fail("is out of range of a double");
+    if (result.ec != std::errc() || result.ptr != last || first == last) {
+      std::string lowered = text;
+      std::transform(lowered.begin(), lowered.end(), lowered.begin(),
+                     [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+      // YAML spellings of the non-finite values: .nan, .inf, -.inf, .NaN, ...
+      if (lowered.find("nan") != std::string::npos || lowered.find("inf") != std::string::npos) {
+        fail("must be finite");
+      }
+      fail("must be a number");
+    }
+    if (!std::isfinite(value)) fail("must be finite");
+    return value;
+  }
+  [[nodiscard]] double as_positive() const {
+    const double v = as_double();
+    if (!(v > 0.0)) fail("must be > 0");
+    return v;
+  }
+  [[nodiscard]] double as_nonnegative() const {
+    const double v = as_double();
+    if (!(v >= 0.0)) fail("must be >= 0");
+    return v;
+  }
+  [[nodiscard]] std::uint64_t as_uint64() const {
+    if (!node.IsScalar()) fail("must be a non-negative integer, not " + kind_name(node));
+    const std::string& text = node.Scalar();
+    std::uint64_t value = 0;
+    const auto result = std::from_chars(text.data(), text.data() + text.size(), value);
+    if (result.ec != std::errc() || result.ptr != text.data() + text.size() || text.empty()) {
+      fail("must be a non-negative integer below 2^64");
+    }
+    return value;
+  }
+  [[nodiscard]] int as_int(int min_value, int max_value) const {
+    if (!node.IsScalar()) fail("must be an integer, not " + kind_name(node));
+    const std::string& text = node.Scalar();
+    long long value = 0;
+    const auto result = std::from_chars(text.data(), text.data() + text.size(), value);
+    if (result.ec != std::errc() || result.ptr != text.data() + text.size() || text.empty()) {
+      fail("must be an integer");
+    }
+    if (value < min_value || value > max_value) {
+      fail("must be in [" + std::to_string(min_value) + ", " + std::to_string(max_value) + "]");
+    }
+    return static_cast<int>(value);
+  }
+  template <int N>
+  [[nodiscard]] Vec<N> as_vec() const {
+    expect_sequence(N, N);
+    Vec<N> v;
+    for (int i = 0; i < N; ++i) v(i) = at(static_cast<std::size_t>(i)).as_double();
+    return v;
+  }
+  [[nodiscard]] Vec3 as_vec3() const { return as_vec<3>(); }
+  [[nodiscard]] Vec3 as_nonnegative_vec3() const {
+    const Vec3 v = as_vec3();
+    for (int i = 0; i < 3; ++i) {
+      if (!(v(i) >= 0.0)) at(static_cast<std::size_t>(i)).fail("must be >= 0");
+    }
+    return v;
+  }
+  /// A list of 3-vectors (points, waypoints).
+  [[nodiscard]] std::vector<Vec3> as_points(std::size_t min_size) const {
+    expect_sequence(min_size);
+    std::vector<Vec3> points;
+    points.reserve(node.size());
+    for (std::size_t i = 0; i < node.size(); ++i) points.push_back(at(i).as_vec3());
+    return points;
+  }
+  /// Symmetric PSD N x N shape: N diagonal numbers or an N x N list of rows.
+  template <int N>
+  [[nodiscard]] Mat<N, N> as_shape() const {
+    if (!node.IsSequence() || node.size() != static_cast<std::size_t>(N)) {
+      fail("must be " + std::to_string(N) + " diagonal numbers or a " + std::to_string(N) + "x" +
+           std::to_string(N) + " matrix");
+    }
+    Mat<N, N> Q = Mat<N, N>::Zero();
+    if (node[0].IsSequence()) {
+      for (int i = 0; i < N; ++i) Q.row(i) = at(static_cast<std::size_t>(i)).template as_vec<N>().transpose();
+    } else {
+      for (int i = 0; i < N; ++i) {
+        const Field entry = at(static_cast<std::size_t>(i));
+        Q(i, i) = entry.as_double();
+        if (Q(i, i) < 0.0) entry.fail("diagonal of a shape matrix must be >= 0");
+      }
+    }
+    const double scale = std::max(1.0, Q.cwiseAbs().maxCoeff());
+    if ((Q - Q.transpose()).cwiseAbs().maxCoeff() > 1e-9 * scale) fail("must be symmetric");
+    const Eigen::SelfAdjointEigenSolver<Mat<N, N>> eig(Q, Eigen::EigenvaluesOnly);
+    if (eig.eigenvalues().minCoeff() < -1e-12 * scale) {
+      fail("must be positive semi-definite (smallest eigenvalue " + fmt_double(eig.eigenvalues().minCoeff()) +
+           ")");
+    }
+    return Q;
+  }
+  template <typename E, std::size_t K>
+  [[nodiscard]] E as_enum(const std::array<NameEntry<E>, K>& table) const {
+    const std::string text = as_string();
+    for (const auto& entry : table) {
+      if (entry.name == text) return entry.value;
+    }
+    Keys names;
+    std::string list;
+    for (const auto& entry : table) {
+      names.push_back(entry.name);
+      list += (list.empty() ? "" : " | ") + std::string(entry.name);
+    }
+    const std::string suggestion = closest_key(text, names);
+    fail("must be one of " + list + (suggestion.empty() ? "" : " (did you mean '" + suggestion + "'?)"));
+  }
+};
+
+/// A map whose keys are checked against an allowed list.
+class MapField {
+ public:
+  MapField(const Field& field, Keys allowed) : field_(field), allowed_(std::move(allowed)) {
+    if (!field_.node.IsMap()) field_.fail("must be a map, not " + kind_name(field_.node));
+    std::vector<std::string> seen;
+    for (auto it = field_.node.begin(); it != field_.node.end(); ++it) {
+      const YAML::Node key = it->first;
+      if (!key.IsScalar()) {
+        io::fail(*field_.ctx, key.Mark(), field_.path.empty() ? "<root>" : field_.path,
+                 "keys must be strings", show(key));
+      }
+      const std::string& name = key.Scalar();
+      if (std::find(allowed_.begin(), allowed_.end(), name) == allowed_.end()) {
+        const std::string suggestion = closest_key(name, allowed_);
+        std::string list;
+        for (const auto k : allowed_) list += (list.empty() ? "" : ", ") + std::string(k);
+        io::fail(*field_.ctx, key.Mark(), sub(name),
+                 "unknown key" +
+                     (suggestion.empty() ? std::string() : " (did you mean '" + suggestion + "'?)") +
+                     "; allowed here: " + list);
+      }
+      if (std::find(seen.begin(), seen.end(), name) != seen.end()) {
+        io::fail(*field_.ctx, key.Mark(), sub(name), "duplicate key");
+      }
+      seen.push_back(name);
+    }
+  }
+
+  [[nodiscard]] std::string sub(std::string_view key) const {
+    return field_.path.empty() ? std::string(key) : field_.path + "." + std::string(key);
+  }
+  [[nodiscard]] bool has(std::string_view key) const {
+    const YAML::Node& n = field_.node;
+    return static_cast<bool>(n[std::string(key)]);
+  }
+  [[nodiscard]] std::optional<Field> optional(std::string_view key) const {
+    const YAML::Node& n = field_.node;
+    YAML::Node value = n[std::string(key)];
+    if (!value) return std::nullopt;
+    return Field{field_.ctx, value, sub(key)};
+  }
+  [[nodiscard]] Field required(std::string_view key) const {
+    std::optional<Field> f = optional(key);
+    if (!f) io::fail(*field_.ctx, field_.node.Mark(), sub(key), "missing required key");
+    return *f;
+  }
+  [[nodiscard]] const Field& self() const noexcept { return field_; }
+
+ private:
+  Field field_;
+  Keys allowed_;
+};
+
+void check_box(const Field& lower_field, const Vec3& lower, const Vec3& upper) {
+  static constexpr std::array<const char*, 3> kAxis = {"x", "y", "z"};
+  for (int i = 0; i < 3; ++i) {
+    if (lower(i) > upper(i)) {
+      lower_field.at(static_cast<std::size_t>(i))
+          .fail(std::string("lower must be <= upper on axis ") + kAxis[static_cast<std::size_t>(i)] +
+                " (upper " + fmt_double(upper(i)) + ")");
+    }
+  }
+}
+
+assist::Box3 parse_box(const Field& field) {
+  const MapField m(field, {"lower", "upper"});
+  const Field lower_field = m.required("lower");
+  assist::Box3 box;
+  box.lower = lower_field.as_vec3();
+  box.upper = m.required("upper").as_vec3();
+  check_box(lower_field, box.lower, box.upper);
+  return box;
+}
+
+template <int N>
+geometry::Ellipsoid<N> parse_ellipsoid(const Field& field) {
+  const MapField m(field, {"center", "shape"});
+  Vec<N> center = Vec<N>::Zero();
+  if (auto f = m.optional("center")) center = f->template as_vec<N>();
+  const Mat<N, N> shape = m.required("shape").template as_shape<N>();
+  try {
+    return geometry::Ellipsoid<N>(center, shape, field.path);
+  } catch (const InvalidArgument& e) {
+    fail_text(*field.ctx, field.node.Mark(), e.what());
+  }
+}
+
+void parse_vehicle(const Field& field, Scenario& s) {
+  const MapField m(field, {"model", "radius", "initial"});
+  if (auto f = m.optional("model")) s.vehicle.model = f->as_enum(kVehicles);
+  if (auto f = m.optional("radius")) s.vehicle.radius = f->as_positive();
+  const MapField initial(m.required("initial"), {"position", "velocity"});
+  s.vehicle.initial.p_W = initial.required("position").as_vec3();
+  s.vehicle.initial.v_W = Vec3::Zero();
+  if (auto f = initial.optional("velocity")) s.vehicle.initial.v_W = f->as_vec3();
+}
+
+void parse_assist(const Field& field, assist::Options& o) {
+  const MapField m(field, {"method", "rate", "horizon", "safety_distance", "disturbance", "state_uncertainty",
+                           "predictor", "predictor_time_constant", "deadline_us", "max_obstacles",
+                           "max_vertices_per_obstacle", "max_halfspaces_per_obstacle"});
+  if (auto f = m.optional("method")) o.method = f->as_enum(kMethods);
+  if (auto f = m.optional("rate")) o.rate = f->as_positive();
+  if (auto f = m.optional("horizon")) o.horizon = f->as_positive();
+  if (auto f = m.optional("safety_distance")) o.safety_distance = f->as_nonnegative();
+  if (auto f = m.optional("disturbance")) o.disturbance = parse_ellipsoid<3>(*f);
+  if (auto f = m.optional("state_uncertainty")) o.state_uncertainty = parse_ellipsoid<6>(*f);
+  if (auto f = m.optional("predictor")) o.predictor = f->as_enum(kPredictors);
+  if (auto f = m.optional("predictor_time_constant")) o.predictor_time_constant = f->as_positive();
+  if (auto f = m.optional("deadline_us")) o.deadline_us = f->as_nonnegative();
+  if (auto f = m.optional("max_obstacles")) o.max_obstacles = f->as_int(1, 100000);
+  if (auto f = m.optional("max_vertices_per_obstacle")) o.max_vertices_per_obstacle = f->as_int(4, 100000);
+  if (auto f = m.optional("max_halfspaces_per_obstacle"))
+    o.max_halfspaces_per_obstacle = f->as_int(4, 100000);
+  if (std::lround(o.horizon * o.rate) < 1) {
+    const Field where = m.optional("horizon").value_or(m.self());
+    where.fail("horizon * rate must give at least one step (rate " + fmt_double(o.rate) + " Hz)");
+  }
+}
+
+MotionSpec parse_motion(const Field& field) {
+  const MapField m(field, {"velocity", "acceleration_bound", "Q_state", "Q_accel"});
+  MotionSpec motion;
+  if (auto f = m.optional("velocity")) motion.velocity = f->as_vec3();
+  if (auto f = m.optional("acceleration_bound")) motion.acceleration_bound = f->as_nonnegative_vec3();
+  if (auto f = m.optional("Q_state")) motion.Q_state = f->as_shape<6>();
+  if (auto f = m.optional("Q_accel")) motion.Q_accel = f->as_shape<3>();
+  return motion;
+}
+
+ObstacleSpec parse_obstacle(const Field& field) {
+  const MapField m(field, {"name", "box", "vertices", "halfspaces", "points", "motion"});
+  ObstacleSpec o;
+  const Field name_field = m.required("name");
+  o.name = name_field.as_string();
+  if (o.name.empty()) name_field.fail("must not be empty");
+  int kinds = 0;
+  for (const char* k : {"box", "vertices", "halfspaces", "points"}) kinds += m.has(k) ? 1 : 0;
+  if (kinds == 0)
+    m.self().fail_no_value("missing geometry: give exactly one of box, vertices, halfspaces, points");
+  if (kinds > 1)
+    m.self().fail_no_value("more than one geometry: give exactly one of box, vertices, halfspaces, points");
+
+  // Never assign a YAML::Node (that overwrites the node it refers to): emplace.
+  std::optional<Field> geometry_field;
+  if (auto f = m.optional("box")) {
+    geometry_field.emplace(*f);
+    o.kind = GeometryKind::box;
+    const MapField box(*f, {"min", "max"});
+    const Field min_field = box.required("min");
+    o.box_min = min_field.as_vec3();
+    o.box_max = box.required("max").as_vec3();
+    for (int i = 0; i < 3; ++i) {
+      if (o.box_min(i) > o.box_max(i)) {
+        min_field.at(static_cast<std::size_t>(i))
+            .fail("min must be <= max (max " + fmt_double(o.box_max(i)) + ")");
+      }
+    }
+  } else if (auto fv = m.optional("vertices")) {
+    geometry_field.emplace(*fv);
+    o.kind = GeometryKind::vertices;
+    o.points = fv->as_points(3);
+  } else if (auto fp = m.optional("points")) {
+    geometry_field.emplace(*fp);
+    o.kind = GeometryKind::points;
+    o.points = fp->as_points(3);
+  } else {
+    const Field hf = m.required("halfspaces");
+    geometry_field.emplace(hf);
+    o.kind = GeometryKind::halfspaces;
+    const MapField h(hf, {"A", "b"});
+    const Field A_field = h.required("A");
+    const Field b_field = h.required("b");
+    A_field.expect_sequence(4, 10000);
+    b_field.expect_sequence(1, 10000);
+    if (A_field.node.size() != b_field.node.size()) {
+      b_field.fail("must have as many entries as A has rows (" + std::to_string(A_field.node.size()) + ")");
+    }
+    const auto rows = static_cast<Eigen::Index>(A_field.node.size());
+    o.A.resize(rows, 3);
+    o.b.resize(rows);
+    for (Eigen::Index i = 0; i < rows; ++i) {
+      o.A.row(i) = A_field.at(static_cast<std::size_t>(i)).as_vec3().transpose();
+      o.b(i) = b_field.at(static_cast<std::size_t>(i)).as_double();
+    }
+  }
+  try {
+    (void)make_polytope(o);
+  } catch (const InvalidArgument& e) {
+    // Polytope errors name their own field ("b", "A(2, 0)", "points[3]", "hi"): prefix the key path.
+    const std::string sep = o.kind == GeometryKind::halfspaces ? "." : ": ";
+    fail_text(*field.ctx, geometry_field->node.Mark(), geometry_field->path + sep + e.what());
+  }
+  if (auto f = m.optional("motion")) o.motion = parse_motion(*f);
+  return o;
+}
+
+void parse_disturbance(const Field& field, DisturbanceSpec& d) {
+  const MapField m(field, {"model", "center", "shape", "acceleration", "period", "seed"});
+  d.model = m.required("model").as_enum(kDisturbances);
+  const auto only_for = [&](std::string_view key, bool allowed, const char* models) {
+    if (auto f = m.optional(key); f && !allowed) {
+      f->fail_no_value("is only used with model: " + std::string(models));
+    }
+  };
+  const bool ellipsoidal = d.model == DisturbanceModel::random || d.model == DisturbanceModel::worst_case;
+  only_for("center", ellipsoidal, "random | worst_case");
+  only_for("shape", ellipsoidal, "random | worst_case");
+  only_for("period", d.model == DisturbanceModel::random, "random");
+  only_for("acceleration", d.model == DisturbanceModel::wind, "wind");
+  if (ellipsoidal) {
+    if (auto f = m.optional("center")) d.center = f->as_vec3();
+    d.shape = m.required("shape").as_shape<3>();
+  }
+  if (d.model == DisturbanceModel::random) {
+    if (auto f = m.optional("period")) d.period = f->as_nonnegative();
+  }
+  if (d.model == DisturbanceModel::wind) d.acceleration = m.required("acceleration").as_vec3();
+  if (auto f = m.optional("seed")) d.seed = f->as_uint64();
+}
+
+void parse_gains(const Field& field, PursuitGains& g) {
+  const MapField m(field, {"hmi_gain", "near_gain", "near_preview", "far_gain", "far_lag", "far_preview",
+                           "error_gain", "lead_time", "lag_time", "nms_frequency", "nms_damping", "noise_std",
+                           "noise_bandwidth", "max_lead"});
+  const auto positive = [&](std::string_view key, std::optional<double>& out) {
+    if (auto f = m.optional(key)) out = f->as_positive();
+  };
+  const auto nonnegative = [&](std::string_view key, std::optional<double>& out) {
+    if (auto f = m.optional(key)) out = f->as_nonnegative();
+  };
+  positive("hmi_gain", g.hmi_gain);
+  nonnegative("near_gain", g.near_gain);
+  nonnegative("near_preview", g.near_preview);
+  nonnegative("far_gain", g.far_gain);
+  nonnegative("far_lag", g.far_lag);
+  nonnegative("far_preview", g.far_preview);
+  positive("error_gain", g.error_gain);
+  nonnegative("lead_time", g.lead_time);
+  nonnegative("lag_time", g.lag_time);
+  positive("nms_frequency", g.nms_frequency);
+  positive("nms_damping", g.nms_damping);
+  nonnegative("noise_std", g.noise_std);
+  positive("noise_bandwidth", g.noise_bandwidth);
+  positive("max_lead", g.max_lead);
+}
+
+void parse_operator(const Field& field, OperatorSpec& op) {
+  const MapField m(field, {"model", "constant", "script", "path", "speed", "gains", "seed"});
+  op.model = m.required("model").as_enum(kOperators);
+  const auto only_for = [&](std::string_view key, OperatorModel model) {
+    if (auto f = m.optional(key); f && op.model != model) {
+      f->fail_no_value(std::string("is only used with model: ") + to_string(model));
+    }
+  };
+  only_for("constant", OperatorModel::constant);
+  only_for("script", OperatorModel::script);
+  only_for("path", OperatorModel::pursuit);
+  only_for("speed", OperatorModel::pursuit);
+  only_for("gains", OperatorModel::pursuit);
+  switch (op.model) {
+    case OperatorModel::constant:
+      op.constant = m.required("constant").as_vec3();
+      break;
+    case OperatorModel::script: {
+      const Field script = m.required("script");
+      script.expect_sequence(1);
+      for (std::size_t i = 0; i < script.node.size(); ++i) {
+        const MapField entry(script.at(i), {"t", "acceleration"});
+        const Field t_field = entry.required("t");
+        ScriptEntry e;
+        e.t = t_field.as_nonnegative();
+        if (!op.script.empty() && !(e.t > op.script.back().t)) {
+          t_field.fail("must be greater than the previous entry's t (" + fmt_double(op.script.back().t) +
+                       ")");
+        }
+        e.acceleration = entry.required("acceleration").as_vec3();
+        op.script.push_back(e);
+      }
+      break;
+    }
+    case OperatorModel::pursuit: {
+      op.path = m.required("path").as_points(2);
+      if (auto f = m.optional("speed")) op.speed = f->as_positive();
+      if (auto f = m.optional("gains")) parse_gains(*f, op.gains);
+      break;
+    }
+  }
+  if (auto f = m.optional("seed")) op.seed = f->as_uint64();
+}
+
+/// Distance between two polytopes: distance of the origin to the hull of the Minkowski difference.
+double polytope_distance(const geometry::Polytope& a, const geometry::Polytope& b) {
+  geometry::VertexMatrix D(3, a.num_vertices() * b.num_vertices());
+  Eigen::Index k = 0;
+  for (int i = 0; i < a.num_vertices(); ++i) {
+    for (int j = 0; j < b.num_vertices(); ++j) D.col(k++) = a.vertices().col(i) - b.vertices().col(j);
+  }
+  return geometry::nearest_point_in_hull(D, Vec3::Zero()).distance;
+}
+
+Scenario parse_root(const Context& ctx, const YAML::Node& root) {
+  const Field root_field{&ctx, root, ""};
+  if (!root.IsMap()) {
+    fail(ctx, root.Mark(), "<root>", "a scenario file must be a map of keys, not " + kind_name(root),
+         show(root));
+  }
+  const MapField m(root_field, {"name", "description", "duration", "seed", "vehicle", "limits", "assist",
+                                "obstacles", "disturbance", "operator", "sensor_noise", "physics", "goal"});
+  Scenario s;
+  const Field name_field = m.required("name");
+  s.name = name_field.as_string();
+  if (s.name.empty()) name_field.fail("must not be empty");
+  if (auto f = m.optional("description")) s.description = f->as_string();
+  s.duration = m.required("duration").as_positive();
+  if (auto f = m.optional("seed")) s.seed = f->as_uint64();
+
+  const Field vehicle_field = m.required("vehicle");
+  parse_vehicle(vehicle_field, s);
+  s.assist.vehicle_radius = s.vehicle.radius;
+
+  if (auto f = m.optional("limits")) {
+    const MapField limits(*f, {"acceleration", "velocity"});
+    if (auto a = limits.optional("acceleration")) s.assist.acceleration = parse_box(*a);
+    if (auto v = limits.optional("velocity")) s.assist.velocity = parse_box(*v);
+  }
+  if (auto f = m.optional("assist")) parse_assist(*f, s.assist);
+
+  std::vector<YAML::Mark> obstacle_marks;
+  if (auto f = m.optional("obstacles")) {
+    if (!f->node.IsNull()) {
+      f->expect_sequence(0);
+      for (std::size_t i = 0; i < f->node.size(); ++i) {
+        const Field of = f->at(i);
+        ObstacleSpec o = parse_obstacle(of);
+        for (const ObstacleSpec& other : s.obstacles) {
+          if (other.name == o.name) {
+            fail(ctx, of.node.Mark(), of.path + ".name", "duplicate obstacle name", o.name);
+          }
+        }
+        s.obstacles.push_back(std::move(o));
+        obstacle_marks.push_back(of.node.Mark());
+      }
+      if (s.obstacles.size() > static_cast<std::size_t>(s.assist.max_obstacles)) {
+        f->fail_no_value(std::to_string(s.obstacles.size()) + " obstacles exceed assist.max_obstacles (" +
+                         std::to_string(s.assist.max_obstacles) + ")");
+      }
+    }
+  }
+  if (auto f = m.optional("disturbance")) parse_disturbance(*f, s.disturbance);
+  parse_operator(m.required("operator"), s.pilot);
+  if (auto f = m.optional("sensor_noise")) {
+    const MapField n(*f, {"center", "shape", "seed"});
+    if (auto c = n.optional("center")) s.sensor_noise.center = c->as_vec<6>();
+    if (auto q = n.optional("shape")) s.sensor_noise.shape = q->as_shape<6>();
+    if (auto seed = n.optional("seed")) s.sensor_noise.seed = seed->as_uint64();
+  }
+  if (auto f = m.optional("physics")) {
+    const MapField p(*f, {"rate"});
+    if (auto r = p.optional("rate")) {
+      s.physics.rate = r->as_positive();
+      if (s.physics.rate < 500.0) r->fail("must be >= 500 Hz (the vehicle models need a step <= 2 ms)");
+    }
+  }
+  if (auto f = m.optional("goal")) {
+    const MapField g(*f, {"position", "tolerance"});
+    GoalSpec goal;
+    goal.position = g.required("position").as_vec3();
+    if (auto t = g.optional("tolerance")) goal.tolerance = t->as_positive();
+    s.goal = goal;
+  }
+
+  // ---- cross-field checks ----
+  const MapField vehicle_map(vehicle_field, {"model", "radius", "initial"});
+  const MapField initial_map(vehicle_map.required("initial"), {"position", "velocity"});
+  const Field position_field = initial_map.required("position");
+  std::vector<geometry::Polytope> shapes;
+  shapes.reserve(s.obstacles.size());
+  for (std::size_t i = 0; i < s.obstacles.size(); ++i) {
+    const ObstacleSpec& o = s.obstacles[i];
+    shapes.push_back(make_polytope(o));
+    const geometry::Polytope& P = shapes.back();
+    const std::string path = "obstacles[" + std::to_string(i) + "]";
+    if (P.num_vertices() > s.assist.max_vertices_per_obstacle) {
+      fail(ctx, obstacle_marks[i], path,
+           "has more vertices than assist.max_vertices_per_obstacle (" +
+               std::to_string(s.assist.max_vertices_per_obstacle) + ")",
+           std::to_string(P.num_vertices()));
+    }
+    if (P.num_halfspaces() > s.assist.max_halfspaces_per_obstacle) {
+      fail(ctx, obstacle_marks[i], path,
+           "has more faces than assist.max_halfspaces_per_obstacle (" +
+               std::to_string(s.assist.max_halfspaces_per_obstacle) + ")",
+           std::to_string(P.num_halfspaces()));
+    }
+    const geometry::PointDistance d = geometry::distance(P, s.vehicle.initial.p_W);
+    if (d.distance < s.vehicle.radius) {
+      fail_text(ctx, position_field.node.Mark(),
+                "vehicle.initial.position is inside obstacle '" + o.name +
+                    "' inflated by the vehicle radius " + fmt_double(s.vehicle.radius) +
+                    " m (distance to it " + fmt_double(d.distance) + " m, got " + show(position_field.node) +
+                    ")");
+    }
+    if (d.distance < s.vehicle.radius + s.assist.safety_distance) {
+      s.warnings.push_back("vehicle.initial.position is within the safety distance of obstacle '" + o.name +
+                           "'");
+    }
+    if (s.goal && geometry::distance(P, s.goal->position).distance < s.vehicle.radius) {
+      s.warnings.push_back("goal.position is inside obstacle '" + o.name +
+                           "' inflated by the vehicle radius");
+    }
+  }
+  for (std::size_t i = 0; i < shapes.size(); ++i) {
+    for (std::size_t j = i + 1; j < shapes.size(); ++j) {
+      if (polytope_distance(shapes[i], shapes[j]) <= 1e-9) {
+        s.warnings.push_back("obstacles '" + s.obstacles[i].name + "' and '" + s.obstacles[j].name +
+                             "' touch or overlap (allowed)");
+      }
+    }
+  }
+  const Vec3& v0 = s.vehicle.initial.v_W;
+  if ((v0.array() < s.assist.velocity.lower.array()).any() ||
+      (v0.array() > s.assist.velocity.upper.array()).any()) {
+    s.warnings.push_back("vehicle.initial.velocity is outside limits.velocity");
+  }
+  return s;
+}
+
+}  // namespace
+
+Scenario parse_scenario(std::string_view yaml_text, std::string_view source_name) {
+  const Context ctx{std::string(source_name)};
+  YAML::Node root;
+  try {
+    root = YAML::Load(std::string(yaml_text));
+  } catch (const YAML::Exception& e) {
+    fail_text(ctx, e.mark, "malformed YAML: " + e.msg);
+  }
+  try {
+    return parse_root(ctx, root);
+  } catch (const YAML::Exception& e) {  // defensive: yaml-cpp conversions we did not foresee
+    fail_text(ctx, e.mark, "invalid scenario: " + e.msg);
+  }
+}
+
+Scenario load_scenario(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InvalidArgument(path + ": cannot open the scenario file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw InvalidArgument(path + ": cannot read the scenario file");
+  return parse_scenario(text.str(), path);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Writer
+// ---------------------------------------------------------------------------------------------
+namespace {
+
+std::string quoted(const std::string& text) {
+  std::string out = "\"";
+  for (const char c : text) {
+    const auto u = static_cast<unsigned char>(c);
+    switch (c) {
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
+      case '\r':
+        out += "\\r";
+        break;
+      default:
+        if (u < 0x20 || u == 0x7f) {
+          static constexpr char kHex[] = "0123456789abcdef";
+          out += "\\x";
+          out += kHex[u >> 4];
+          out += kHex[u & 0xf];
+        } else {
+          out += c;
+        }
+    }
+  }
+  return out + "\"";
+}
+
+template <typename Derived>
+std::string fmt_vec(const Eigen::MatrixBase<Derived>& v) {
+  std::string out = "[";
+  for (Eigen::Index i = 0; i < v.size(); ++i) out += (i ? ", " : "") + fmt_double(v(i));
+  return out + "]";
+}
+
+template <int N>
+std::string fmt_shape(const Mat<N, N>& Q) {
+  const Mat<N, N> off = Q - Mat<N, N>(Q.diagonal().asDiagonal());
+  if ((off.array() == 0.0).all()) return fmt_vec(Q.diagonal());
+  std::string out = "[";
+  for (int i = 0; i < N; ++i) out += (i ? ", " : "") + fmt_vec(Q.row(i).transpose());
+  return out + "]";
+}
+
+std::string fmt_points(const std::vector<Vec3>& points) {
+  std::string out = "[";
+  for (std::size_t i = 0; i < points.size(); ++i) out += (i ? ", " : "") + fmt_vec(points[i]);
+  return out + "]";
+}
+
+}  // namespace
+
+std::string write_scenario(const Scenario& s) {
+  std::ostringstream out;
+  const assist::Options& a = s.assist;
+  out << "# written by safeteleop::io::write_scenario (docs/scenario-format.md)\n";
+  out << "name: " << quoted(s.name) << "\n";
+  out << "description: " << quoted(s.description) << "\n";
+  out << "duration: " << fmt_double(s.duration) << "\n";
+  out << "seed: " << s.seed << "\n";
+  out << "vehicle:\n";
+  out << "  model: " << vehicle_model_name(s.vehicle.model) << "\n";
+  out << "  radius: " << fmt_double(s.vehicle.radius) << "\n";
+  out << "  initial: { position: " << fmt_vec(s.vehicle.initial.p_W)
+      << ", velocity: " << fmt_vec(s.vehicle.initial.v_W) << " }\n";
+  out << "limits:\n";
+  out << "  acceleration: { lower: " << fmt_vec(a.acceleration.lower)
+      << ", upper: " << fmt_vec(a.acceleration.upper) << " }\n";
+  out << "  velocity: { lower: " << fmt_vec(a.velocity.lower) << ", upper: " << fmt_vec(a.velocity.upper)
+      << " }\n";
+  out << "assist:\n";
+  out << "  method: " << method_name(a.method) << "\n";
+  out << "  rate: " << fmt_double(a.rate) << "\n";
+  out << "  horizon: " << fmt_double(a.horizon) << "\n";
+  out << "  safety_distance: " << fmt_double(a.safety_distance) << "\n";
+  out << "  disturbance: { center: " << fmt_vec(a.disturbance.center())
+      << ", shape: " << fmt_shape<3>(a.disturbance.shape()) << " }\n";
+  out << "  state_uncertainty: { center: " << fmt_vec(a.state_uncertainty.center())
+      << ", shape: " << fmt_shape<6>(a.state_uncertainty.shape()) << " }\n";
+  out << "  predictor: " << predictor_name(a.predictor) << "\n";
+  out << "  predictor_time_constant: " << fmt_double(a.predictor_time_constant) << "\n";
+  out << "  deadline_us: " << fmt_double(a.deadline_us) << "\n";
+  out << "  max_obstacles: " << a.max_obstacles << "\n";
+  out << "  max_vertices_per_obstacle: " << a.max_vertices_per_obstacle << "\n";
+  out << "  max_halfspaces_per_obstacle: " << a.max_halfspaces_per_obstacle << "\n";
+  if (s.obstacles.empty()) {
+    out << "obstacles: []\n";
+  } else {
+    out << "obstacles:\n";
+    for (const ObstacleSpec& o : s.obstacles) {
+      out << "  - name: " << quoted(o.name) << "\n";
+      switch (o.kind) {
+        case GeometryKind::box:
+          out << "    box: { min: " << fmt_vec(o.box_min) << ", max: " << fmt_vec(o.box_max) << " }\n";
+          break;
+        case GeometryKind::vertices:
+          out << "    vertices: " << fmt_points(o.points) << "\n";
+          break;
+        case GeometryKind::points:
+          out << "    points: " << fmt_points(o.points) << "\n";
+          break;
+        case GeometryKind::halfspaces: {
+          out << "    halfspaces:\n      A: [";
+          for (Eigen::Index i = 0; i < o.A.rows(); ++i)
+            out << (i ? ", " : "") << fmt_vec(o.A.row(i).transpose());
+          out << "]\n      b: " << fmt_vec(o.b) << "\n";
+          break;
+        }
+      }
+      if (o.motion) {
+        out << "    motion:\n";
+        out << "      velocity: " << fmt_vec(o.motion->velocity) << "\n";
+        out << "      acceleration_bound: " << fmt_vec(o.motion->acceleration_bound) << "\n";
+        out << "      Q_state: " << fmt_shape<6>(o.motion->Q_state) << "\n";
+        out << "      Q_accel: " << fmt_shape<3>(o.motion->Q_accel) << "\n";
+      }
+    }
+  }
+  const DisturbanceSpec& d = s.disturbance;
+  out << "disturbance:\n  model: " << to_string(d.model) << "\n";
+  if (d.model == DisturbanceModel::random || d.model == DisturbanceModel::worst_case) {
+    out << "  center: " << fmt_vec(d.center) << "\n  shape: " << fmt_shape<3>(d.shape) << "\n";
+  }
+  if (d.model == DisturbanceModel::random) out << "  period: " << fmt_double(d.period) << "\n";
+  if (d.model == DisturbanceModel::wind) out << "  acceleration: " << fmt_vec(d.acceleration) << "\n";
+  out << "  seed: " << d.seed << "\n";
+
+  const OperatorSpec& op = s.pilot;
+  out << "operator:\n  model: " << to_string(op.model) << "\n";
+  switch (op.model) {
+    case OperatorModel::constant:
+      out << "  constant: " << fmt_vec(op.constant) << "\n";
+      break;
+    case OperatorModel::script:
+      out << "  script:\n";
+      for (const ScriptEntry& e : op.script) {
+        out << "    - { t: " << fmt_double(e.t) << ", acceleration: " << fmt_vec(e.acceleration) << " }\n";
+      }
+      break;
+    case OperatorModel::pursuit: {
+      out << "  path: " << fmt_points(op.path) << "\n";
+      out << "  speed: " << fmt_double(op.speed) << "\n";
+      const PursuitGains& g = op.gains;
+      const std::array<std::pair<const char*, const std::optional<double>*>, 14> gains{{
+          {"hmi_gain", &g.hmi_gain},
+          {"near_gain", &g.near_gain},
+          {"near_preview", &g.near_preview},
+          {"far_gain", &g.far_gain},
+          {"far_lag", &g.far_lag},
+          {"far_preview", &g.far_preview},
+          {"error_gain", &g.error_gain},
+          {"lead_time", &g.lead_time},
+          {"lag_time", &g.lag_time},
+          {"nms_frequency", &g.nms_frequency},
+          {"nms_damping", &g.nms_damping},
+          {"noise_std", &g.noise_std},
+          {"noise_bandwidth", &g.noise_bandwidth},
+          {"max_lead", &g.max_lead},
+      }};
+      std::string list;
+      for (const auto& [key, value] : gains) {
+        if (value->has_value())
+          list += (list.empty() ? "" : ", ") + std::string(key) + ": " + fmt_double(**value);
+      }
+      if (!list.empty()) out << "  gains: { " << list << " }\n";
+      break;
+    }
+  }
+  out << "  seed: " << op.seed << "\n";
+  out << "sensor_noise: { center: " << fmt_vec(s.sensor_noise.center)
+      << ", shape: " << fmt_shape<6>(s.sensor_noise.shape) << ", seed: " << s.sensor_noise.seed << " }\n";
+  out << "physics: { rate: " << fmt_double(s.physics.rate) << " }\n";
+  if (s.goal) {
+    out << "goal: { position: " << fmt_vec(s.goal->position)
+        << ", tolerance: " << fmt_double(s.goal->tolerance) << " }\n";
+  }
+  return out.str();
+}
+
+}  // namespace safeteleop::io

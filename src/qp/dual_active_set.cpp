@@ -1,0 +1,335 @@
+#include "dual_active_set.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#ifdef SAFETELEOP_QP_DEBUG
+#include <cstdio>
+#endif
+
+#include "safeteleop/core/clock.hpp"
+#include "safeteleop/qp/problem.hpp"
+
+namespace safeteleop::qp::detail {
+
+DualActiveSet::DualActiveSet(int n_capacity, int rows_capacity)
+    : n_cap_(n_capacity),
+      r_cap_(rows_capacity),
+      lo_(VecX::Zero(rows_capacity)),
+      up_(VecX::Zero(rows_capacity)),
+      xu_(VecX::Zero(n_capacity)),
+      x_(VecX::Zero(n_capacity)),
+      val_u_(VecX::Zero(rows_capacity)),
+      val_(VecX::Zero(rows_capacity)),
+      y_(VecX::Zero(rows_capacity)),
+      ray_(VecX::Zero(rows_capacity)),
+      coef_(VecX::Zero(n_capacity + 1)),
+      W_(Eigen::VectorXi::Zero(n_capacity + 1)),
+      side_(Eigen::Matrix<std::int8_t, Eigen::Dynamic, 1>::Zero(n_capacity + 1)),
+      pos_(Eigen::VectorXi::Constant(rows_capacity, -1)),
+      lambda_(VecX::Zero(n_capacity + 1)),
+      lambda_star_(VecX::Zero(n_capacity + 1)),
+      p_(VecX::Zero(n_capacity + 1)),
+      mcol_(VecX::Zero(n_capacity + 1)),
+      rhs_(VecX::Zero(n_capacity + 1)),
+      z_(VecX::Zero(n_capacity + 1)),
+      tmp_rows_(Eigen::VectorXi::Zero(n_capacity + 1)),
+      tmp_side_(Eigen::Matrix<std::int8_t, Eigen::Dynamic, 1>::Zero(n_capacity + 1)),
+      L_(Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>::Zero(n_capacity + 1,
+                                                                                      n_capacity + 1)),
+      D_(VecX::Zero(n_capacity + 1)) {}
+
+void DualActiveSet::set_sizes(int n, int rows) noexcept {
+  n_ = n;
+  rows_ = rows;
+}
+
+double DualActiveSet::slack_at_xu(int i) const noexcept {
+  const int r = W_[i];
+  return side_[i] > 0 ? up_[r] - val_u_[r] : val_u_[r] - lo_[r];
+}
+
+void DualActiveSet::solve_kkt() noexcept {
+  // L D Lᵀ λ* = −d_W with d_i = b_i − s_i a_iᵀ x_u (slack of the oriented row at x_u).
+  for (int i = 0; i < w_; ++i) {
+    double s = -slack_at_xu(i);
+    const double* Li = L_.row(i).data();
+    for (int j = 0; j < i; ++j) s -= Li[j] * z_[j];
+    z_[i] = s;
+  }
+  for (int i = 0; i < w_; ++i) z_[i] /= D_[i];
+  for (int i = w_ - 1; i >= 0; --i) {
+    double s = z_[i];
+    for (int j = i + 1; j < w_; ++j) s -= L_(j, i) * lambda_star_[j];
+    lambda_star_[i] = s;
+  }
+}
+
+bool DualActiveSet::try_append(int r, int8_t side, double lambda, double sing_tol) noexcept {
+  // mcol_ holds s_i s_r a_iᵀH⁻¹a_r for the current W and rhs_[0] = M_rr on entry.
+  const double m_rr = rhs_[0];
+  double* Lw = L_.row(w_).data();
+  for (int i = 0; i < w_; ++i) {
+    double s = mcol_[i];
+    const double* Li = L_.row(i).data();
+    for (int j = 0; j < i; ++j) s -= Li[j] * z_[j];
+    z_[i] = s;  // z = L⁻¹ m
+  }
+  double d_new = m_rr;
+  for (int i = 0; i < w_; ++i) {
+    Lw[i] = z_[i] / D_[i];
+    d_new -= z_[i] * Lw[i];
+  }
+  // With n rows already in W any further row is dependent, whatever round-off says.
+  if (w_ >= n_ || !(d_new > sing_tol * m_rr) || !(m_rr > 0.0)) {
+    // Dependent: null direction p_W = −L⁻ᵀ l, p_r = 1 (M_{W∪r} p = 0).
+    for (int i = w_ - 1; i >= 0; --i) {
+      double s = -Lw[i];
+      for (int j = i + 1; j < w_; ++j) s -= L_(j, i) * p_[j];
+      p_[i] = s;
+    }
+    return false;
+  }
+  D_[w_] = d_new;
+  W_[w_] = r;
+  side_[w_] = side;
+  lambda_[w_] = lambda;
+  pos_[r] = w_;
+  ++w_;
+  return true;
+}
+
+void DualActiveSet::remove(int k) noexcept {
+  // Delete row/column k of L D Lᵀ: the trailing factor gets the rank-one term D_k v vᵀ,
+  // v = L(k+1:, k) (Gill–Golub–Murray–Saunders update, stable for positive D).
+  double alpha = D_[k];
+  for (int j = k + 1; j < w_; ++j) z_[j] = L_(j, k);
+  for (int j = k + 1; j < w_; ++j) {
+    const double pj = z_[j];
+    const double d_old = D_[j];
+    const double d_new = d_old + alpha * pj * pj;
+    const double beta = pj * alpha / d_new;
+    alpha = alpha * d_old / d_new;
+    D_[j] = d_new;
+    for (int i = j + 1; i < w_; ++i) {
+      z_[i] -= pj * L_(i, j);
+      L_(i, j) += beta * z_[i];
+    }
+  }
+  // Shift rows/columns after k.
+  for (int i = k + 1; i < w_; ++i) {
+    double* dst = L_.row(i - 1).data();
+    const double* src = L_.row(i).data();
+    for (int j = 0; j < k; ++j) dst[j] = src[j];
+    for (int j = k + 1; j < i; ++j) dst[j - 1] = src[j];
+    D_[i - 1] = D_[i];
+    W_[i - 1] = W_[i];
+    side_[i - 1] = side_[i];
+    lambda_[i - 1] = lambda_[i];
+    lambda_star_[i - 1] = lambda_star_[i];
+    mcol_[i - 1] = mcol_[i];
+    p_[i - 1] = p_[i];
+    pos_[W_[i - 1]] = i - 1;
+  }
+  --w_;
+}
+
+void DualActiveSet::compute_primal(RowOracle& oracle) noexcept {
+  for (int i = 0; i < w_; ++i) coef_[i] = side_[i] * lambda_[i];
+  oracle.primal(xu_.data(), W_.data(), coef_.data(), w_, x_.data());
+  oracle.values(x_.data(), val_.data());
+}
+
+void DualActiveSet::fill_multipliers() noexcept {
+  for (int r = 0; r < rows_; ++r) y_[r] = 0.0;
+  for (int i = 0; i < w_; ++i) y_[W_[i]] = side_[i] * lambda_[i];
+}
+
+void DualActiveSet::rebuild(RowOracle& oracle, const Settings& settings, bool keep_lambda) noexcept {
+  // Re-add the previous working set one row at a time; dependent rows are dropped.
+  const int old_w = w_;
+  for (int i = 0; i < old_w; ++i) {
+    tmp_rows_[i] = W_[i];
+    tmp_side_[i] = side_[i];
+    coef_[i] = lambda_[i];
+  }
+  for (int r = 0; r < rows_; ++r) pos_[r] = -1;
+  w_ = 0;
+  for (int i = 0; i < old_w; ++i) {
+    const int r = tmp_rows_[i];
+    const int8_t s = tmp_side_[i];
+    if (r >= rows_) continue;
+    oracle.m_column(r, W_.data(), w_, mcol_.data(), rhs_.data());
+    for (int j = 0; j < w_; ++j) mcol_[j] *= side_[j] * s;
+    (void)try_append(r, s, keep_lambda ? coef_[i] : 0.0, settings.singular_tolerance);
+  }
+}
+
+Status DualActiveSet::run(RowOracle& oracle, const Settings& settings, WarmStart warm) noexcept {
+  const std::int64_t t0 = settings.time_limit_us > 0.0 ? monotonic_ns() : 0;
+  const std::int64_t budget_ns = static_cast<std::int64_t>(settings.time_limit_us * 1e3);
+  iterations_ = 0;
+  for (int r = 0; r < rows_; ++r) ray_[r] = 0.0;
+
+  const bool same_shape = (n_ == prev_n_ && rows_ == prev_rows_);
+  prev_n_ = n_;
+  prev_rows_ = rows_;
+  oracle.unconstrained(xu_.data());
+  oracle.values(xu_.data(), val_u_.data());
+  {
+    // Multipliers beyond 1e10 · (scale of the cost gradient at the constrained points) mean a
+    // diverging dual, i.e. an infeasible primal.
+    double g = 1.0;
+    for (int r = 0; r < rows_; ++r) {
+      const double b = std::max(std::abs(lo_[r]) < kInfinity ? std::abs(lo_[r] - val_u_[r]) : 0.0,
+                                std::abs(up_[r]) < kInfinity ? std::abs(up_[r] - val_u_[r]) : 0.0);
+      const double nr = oracle.row_norm(r);
+      if (nr > 0.0) g = std::max(g, b / nr);
+    }
+    divergence_ = 1e14 * g * oracle.gradient_scale();
+  }
+
+  if (!same_shape || warm == WarmStart::cold) {
+    w_ = 0;
+    for (int r = 0; r < rows_; ++r) pos_[r] = -1;
+  } else if (warm == WarmStart::keep_working_set) {
+    rebuild(oracle, settings, false);
+  }
+  // Drop working rows whose active side became infinite; non-free rows get λ ≥ 0.
+  for (int i = w_ - 1; i >= 0; --i) {
+    const int r = W_[i];
+    const double b = side_[i] > 0 ? up_[r] : lo_[r];
+    if (std::abs(b) >= kInfinity) {
+      remove(i);
+      pos_[r] = -1;
+      continue;
+    }
+    if (!is_free(r) && !(lambda_[i] >= 0.0)) lambda_[i] = 0.0;
+  }
+
+  const double tol_p = settings.primal_tolerance;
+  for (;;) {
+    if (iterations_ >= settings.max_iterations) {
+      compute_primal(oracle);
+      fill_multipliers();
+      return Status::max_iterations;
+    }
+    if (budget_ns > 0 && monotonic_ns() - t0 > budget_ns) {
+      compute_primal(oracle);
+      fill_multipliers();
+      return Status::time_limit;
+    }
+    solve_kkt();
+    double scale = 1.0;
+    for (int i = 0; i < w_; ++i) scale = std::max(scale, std::abs(lambda_star_[i]));
+    const double neg_tol = settings.dual_tolerance * scale;
+    int block = -1;
+    double alpha = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < w_; ++i) {
+      if (is_free(W_[i]) || lambda_star_[i] >= -neg_tol) continue;
+      const double denom = lambda_[i] - lambda_star_[i];
+      const double a = denom > 0.0 ? lambda_[i] / denom : 0.0;
+      if (a < alpha) {
+        alpha = a;
+        block = i;
+      }
+    }
+    if (block >= 0) {
+      // Step towards λ* until the first multiplier hits zero, drop that row.
+      alpha = std::clamp(alpha, 0.0, 1.0);
+      for (int i = 0; i < w_; ++i) {
+        lambda_[i] += alpha * (lambda_star_[i] - lambda_[i]);
+        if (!is_free(W_[i]) && lambda_[i] < 0.0) lambda_[i] = 0.0;
+      }
+      const int r = W_[block];
+      remove(block);
+      pos_[r] = -1;
+      ++iterations_;
+      continue;
+    }
+    double lam_max = 0.0;
+    for (int i = 0; i < w_; ++i) {
+      lambda_[i] = lambda_star_[i];
+      if (!is_free(W_[i]) && lambda_[i] < 0.0) lambda_[i] = 0.0;
+      lam_max = std::max(lam_max, std::abs(lambda_[i]) * oracle.row_norm(W_[i]));
+    }
+    compute_primal(oracle);
+    if (lam_max > divergence_) {
+      // The dual iterate diverges (nearly dependent rows the pivot test accepted): the problem is
+      // infeasible and the normalised multipliers are an approximate Farkas ray, Aᵀy = −(Hx+f)/‖λ‖.
+      for (int i = 0; i < w_; ++i) ray_[W_[i]] = side_[i] * lambda_[i] / lam_max;
+      fill_multipliers();
+      return Status::infeasible;
+    }
+
+    // Most violated row (normalised) outside the working set.
+    int add = -1;
+    int8_t add_side = 1;
+    double worst = tol_p;
+    for (int r = 0; r < rows_; ++r) {
+      if (pos_[r] >= 0) continue;
+      const double v = val_[r];
+      const double over = v - up_[r];
+      const double under = lo_[r] - v;
+      const double raw = std::max(over, under);
+      if (!(raw > 0.0)) continue;
+      const double norm = oracle.row_norm(r);
+      const double viol = raw / (norm > 0.0 ? norm : 1.0);
+      if (viol > worst) {
+        worst = viol;
+        add = r;
+        add_side = over >= under ? int8_t{1} : int8_t{-1};
+      }
+    }
+    if (add < 0) {
+      fill_multipliers();
+      return Status::solved;
+    }
+    ++iterations_;
+    oracle.m_column(add, W_.data(), w_, mcol_.data(), rhs_.data());
+    for (int j = 0; j < w_; ++j) mcol_[j] *= side_[j] * add_side;
+    double lambda_new = 0.0;
+    while (!try_append(add, add_side, lambda_new, settings.singular_tolerance)) {
+      // Linearly dependent row: move λ along the null direction p (x is unchanged, the dual
+      // objective improves at rate equal to the violation) until a multiplier hits zero.
+      int blk = -1;
+      double a_min = std::numeric_limits<double>::infinity();
+      for (int i = 0; i < w_; ++i) {
+        if (is_free(W_[i]) || p_[i] >= 0.0) continue;
+        const double a = lambda_[i] / -p_[i];
+        if (a < a_min) {
+          a_min = a;
+          blk = i;
+        }
+      }
+      if (blk < 0) {
+        // No blocking row: the dual is unbounded, p is a Farkas ray (Aᵀ y = 0, bᵀ y < 0).
+        for (int i = 0; i < w_; ++i) ray_[W_[i]] = side_[i] * p_[i];
+        ray_[add] = add_side * 1.0;
+#ifdef SAFETELEOP_QP_DEBUG
+        for (int i = 0; i < w_; ++i) {
+          const int r = W_[i];
+          std::fprintf(stderr, "W[%d] row %d side %d free %d lam %g p %g slack %g\n", i, r, side_[i], is_free(r), lambda_[i], p_[i],
+                       side_[i] > 0 ? up_[r] - val_[r] : val_[r] - lo_[r]);
+        }
+        std::fprintf(stderr, "add %d side %d slack %g\n", add, add_side, add_side > 0 ? up_[add] - val_[add] : val_[add] - lo_[add]);
+#endif
+        fill_multipliers();
+        return Status::infeasible;
+      }
+      for (int i = 0; i < w_; ++i) lambda_[i] += a_min * p_[i];
+      lambda_new += a_min;
+      const int r = W_[blk];
+      remove(blk);  // also removes entry blk of mcol_
+      pos_[r] = -1;
+      ++iterations_;
+      if (iterations_ >= settings.max_iterations) {
+        compute_primal(oracle);
+        fill_multipliers();
+        return Status::max_iterations;
+      }
+    }
+  }
+}
+
+}  // namespace safeteleop::qp::detail

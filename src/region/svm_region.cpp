@@ -1,0 +1,202 @@
+#include "safeteleop/region/svm_region.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "safeteleop/core/error.hpp"
+#include "safeteleop/geometry/distance.hpp"
+#include "safeteleop/qp/min_norm.hpp"
+#include "region_detail.hpp"
+
+namespace safeteleop::region {
+namespace {
+
+// Nearest facet j = argmax (a_j^T y - b_j) of the relative set; returns the violation.
+double nearest_facet(const geometry::HalfspaceMatrix& A, const VecX& b, const Vec3& y, Eigen::Index& j_best) noexcept {
+  double worst = -std::numeric_limits<double>::infinity();
+  j_best = 0;
+  for (Eigen::Index j = 0; j < A.rows(); ++j) {
+    const double v = A.row(j).dot(y) - b(j);
+    if (v > worst) {
+      worst = v;
+      j_best = j;
+    }
+  }
+  return worst;
+}
+
+void push_row(HalfspaceSet& out, const Halfspace& h, PlaneStatus ps, RegionInfo& info) noexcept {
+  if (ps == PlaneStatus::kInvalidInput) {
+    detail::combine(info, RegionStatus::kInvalidInput);
+    return;
+  }
+  (void)detail::push_row(out, h, ps == PlaneStatus::kInsideObstacle, info);
+}
+
+std::vector<geometry::Ellipsoid3> field_ellipsoids(const ObstacleField& field) {
+  require(field.size() > 0, "field", "has no obstacles", field.size());
+  require(field.options().lowner_john, "field", "was built without Loewner-John ellipsoids (options.lowner_john)");
+  std::vector<geometry::Ellipsoid3> out;
+  out.reserve(static_cast<std::size_t>(field.size()));
+  for (int i = 0; i < field.size(); ++i) out.push_back(field.lowner_john(i));
+  return out;
+}
+
+}  // namespace
+
+const char* to_string(RegionStatus status) noexcept {
+  switch (status) {
+    case RegionStatus::kOk:
+      return "ok";
+    case RegionStatus::kInsideObstacle:
+      return "inside_obstacle";
+    case RegionStatus::kCapacityExceeded:
+      return "capacity_exceeded";
+    case RegionStatus::kInvalidInput:
+      return "invalid_input";
+  }
+  return "unknown";
+}
+
+PlaneStatus svm_halfspace(const ObstacleField& field, int i, int k, const Vec3& p_W, Halfspace& out,
+                          bool* solver_fallback) noexcept {
+  if (solver_fallback != nullptr) *solver_fallback = false;
+  if (i < 0 || i >= field.size() || k < 0 || k > field.horizon() || !p_W.allFinite()) {
+    return PlaneStatus::kInvalidInput;
+  }
+  const geometry::HalfspaceMatrix& A = field.normals(i, k);
+  const VecX& b = field.offsets_relative(i, k);
+  const geometry::VertexMatrix& V = field.vertices_relative(i, k);
+  const Vec3& d = field.translation(i, k);
+  const Vec3 y = p_W - d;  // obstacle frame
+  out.obstacle_id = field.id(i);
+  out.step = k;
+
+  auto inside_row = [&](Eigen::Index j) {
+    // Through p, nearest-facet normal, pushing out: -a_j^T x <= -a_j^T p.
+    out.a = -A.row(j).transpose();
+    out.b = out.a.dot(p_W);
+    out.source = HalfspaceSource::kInsideObstacle;
+    return PlaneStatus::kInsideObstacle;
+  };
+
+  Eigen::Index j_near = 0;
+  if (nearest_facet(A, b, y, j_near) >= -1e-9) return inside_row(j_near);
+
+  // (4.24) in the obstacle frame.
+  const qp::SeparatingPlane<3> sp = qp::svm_separating_plane<3>(y, V);
+  const double norm = sp.a.norm();
+  if (sp.status == qp::MinNormStatus::kSolved && norm > 0.0 && std::isfinite(sp.eta)) {
+    // Safe side alpha^T y + eta >= 0  <=>  (-alpha/|alpha|)^T y <= eta/|alpha|.
+    out.a = -sp.a / norm;
+    out.b = sp.eta / norm + out.a.dot(d);
+    out.source = HalfspaceSource::kSvm;
+    return PlaneStatus::kOk;
+  }
+  // Rounding trouble in the QP: the same plane from the exact nearest point (dual of (4.24)).
+  if (solver_fallback != nullptr) *solver_fallback = true;
+  const geometry::PointDistance pd = geometry::nearest_point_in_hull(V, y);
+  if (pd.status == geometry::DistanceStatus::kInvalidInput || !(pd.distance > 0.0)) return inside_row(j_near);
+  out.a = (pd.nearest_W - y) / pd.distance;
+  out.b = out.a.dot(pd.nearest_W + d);
+  out.source = HalfspaceSource::kSvm;
+  return PlaneStatus::kOk;
+}
+
+RegionInfo svm_region(const ObstacleField& field, const Vec3& p_W, HalfspaceSet& out) noexcept {
+  RegionInfo info;
+  out.clear();
+  if (!p_W.allFinite()) {
+    info.status = RegionStatus::kInvalidInput;
+    return info;
+  }
+  Halfspace h;
+  for (int i = 0; i < field.size(); ++i) {
+    bool fb = false;
+    const PlaneStatus ps = svm_halfspace(field, i, 0, p_W, h, &fb);
+    info.solver_fallbacks += fb ? 1 : 0;
+    push_row(out, h, ps, info);
+  }
+  return info;
+}
+
+RegionInfo svm_step_regions(const ObstacleField& field, const Vec3& p_W, StepRegions& out, SvmAnchor anchor,
+                            std::span<const Vec3> predicted_W) noexcept {
+  RegionInfo info;
+  out.clear();
+  const int N = out.horizon();
+  bool any_moving = false;
+  for (int i = 0; i < field.size(); ++i) any_moving = any_moving || field.is_moving(i);
+  const bool bad_sizes = (any_moving && N > field.horizon()) ||
+                         (anchor == SvmAnchor::kPredicted && predicted_W.size() < static_cast<std::size_t>(N) + 1);
+  if (N < 1 || bad_sizes || !p_W.allFinite()) {
+    info.status = RegionStatus::kInvalidInput;
+    return info;
+  }
+  if (anchor == SvmAnchor::kPredicted) {
+    for (int k = 1; k <= N; ++k) {
+      if (!predicted_W[static_cast<std::size_t>(k)].allFinite()) {
+        info.status = RegionStatus::kInvalidInput;
+        return info;
+      }
+    }
+  }
+  Halfspace h;
+  for (int i = 0; i < field.size(); ++i) {
+    const bool constant = !field.is_moving(i) && anchor == SvmAnchor::kCurrent;
+    PlaneStatus ps = PlaneStatus::kOk;
+    for (int k = 1; k <= N; ++k) {
+      if (!constant || k == 1) {
+        const Vec3& p = anchor == SvmAnchor::kCurrent ? p_W : predicted_W[static_cast<std::size_t>(k)];
+        bool fb = false;
+        ps = svm_halfspace(field, i, field.is_moving(i) ? k : 0, p, h, &fb);
+        info.solver_fallbacks += fb ? 1 : 0;
+      }
+      h.step = k;
+      push_row(out.step(k), h, ps, info);
+    }
+  }
+  return info;
+}
+
+BrodSvmRegion::BrodSvmRegion(const ObstacleField& field, const geometry::Ellipsoid3& velocity_set,
+                             const geometry::Ellipsoid3& input_set, const reach::BrodOptions& options)
+    : selector_(field_ellipsoids(field), velocity_set, input_set, options),
+      first_step_(static_cast<std::size_t>(field.size()), -1),
+      moving_(static_cast<std::size_t>(field.size()), 0) {
+  for (int i = 0; i < field.size(); ++i) moving_[static_cast<std::size_t>(i)] = field.is_moving(i) ? 1 : 0;
+}
+
+void BrodSvmRegion::sync(const ObstacleField& field) noexcept {
+  const int n = std::min(field.size(), static_cast<int>(first_step_.size()));
+  for (int i = 0; i < n; ++i) (void)selector_.set_obstacle_center(static_cast<std::size_t>(i), field.lowner_john(i).center());
+}
+
+RegionInfo BrodSvmRegion::update(const ObstacleField& field, const Vec6& x, HalfspaceSet& out) noexcept {
+  RegionInfo info;
+  out.clear();
+  if (field.size() != static_cast<int>(first_step_.size()) || !x.allFinite()) {
+    std::fill(first_step_.begin(), first_step_.end(), 0);  // conservative: everything dangerous
+    info.status = RegionStatus::kInvalidInput;
+    return info;
+  }
+  const reach::BrodResult r = selector_.select(x, first_step_);
+  if (r.status != reach::BrodStatus::kOk) {
+    info.status = RegionStatus::kInvalidInput;
+    return info;
+  }
+  const Vec3 p = x.head<3>();
+  Halfspace h;
+  for (int i = 0; i < field.size(); ++i) {
+    const auto s = static_cast<std::size_t>(i);
+    if (first_step_[s] < 0 && moving_[s] == 0) continue;
+    ++info.dangerous;
+    bool fb = false;
+    const PlaneStatus ps = svm_halfspace(field, i, 0, p, h, &fb);
+    info.solver_fallbacks += fb ? 1 : 0;
+    push_row(out, h, ps, info);
+  }
+  return info;
+}
+
+}  // namespace safeteleop::region
