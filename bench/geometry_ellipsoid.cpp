@@ -38,14 +38,18 @@ std::vector<Vec<N>> box_vertices(const Vec<N>& half) {
 
 class PercentileRecorder {
  public:
-  explicit PercentileRecorder(double calls_per_sample) : calls_(calls_per_sample) { samples_.reserve(1 << 20); }
+  explicit PercentileRecorder(double calls_per_sample) : calls_(calls_per_sample) {
+    samples_.reserve(1 << 20);
+  }
   void add(std::int64_t ns) {
     if (samples_.size() < samples_.capacity()) samples_.push_back(static_cast<double>(ns) / calls_);
   }
   void report(benchmark::State& state) {
     if (samples_.empty()) return;
     std::sort(samples_.begin(), samples_.end());
-    auto at = [&](double p) { return samples_[static_cast<std::size_t>(p * static_cast<double>(samples_.size() - 1))]; };
+    auto at = [&](double p) {
+      return samples_[static_cast<std::size_t>(p * static_cast<double>(samples_.size() - 1))];
+    };
     state.counters["p50_ns"] = at(0.50);
     state.counters["p99_ns"] = at(0.99);
   }

@@ -37,7 +37,8 @@ LownerJohnSolver<N>::LownerJohnSolver(int capacity, const LownerJohnOptions& opt
 }
 
 template <int N>
-LownerJohnStatus LownerJohnSolver<N>::solve(std::span<const Vector> points, LownerJohnResult<N>& result) noexcept {
+LownerJohnStatus LownerJohnSolver<N>::solve(std::span<const Vector> points,
+                                            LownerJohnResult<N>& result) noexcept {
   const auto m = static_cast<std::ptrdiff_t>(points.size());
   if (m < 1 || m > capacity_) {
     result = LownerJohnResult<N>{};
@@ -272,8 +273,8 @@ void LownerJohnSolver<N>::finish(int m, int iterations, int away_steps, LownerJo
     }
     for (int a = 0; a < N; ++a) {
       if (active_(a) == 0.0 && thickness_(a) > 0.0) {
-        Q_x.noalias() += (dropped * thickness_(a) * thickness_(a) / t) * rotation_.col(a) *
-                         rotation_.col(a).transpose();
+        Q_x.noalias() +=
+            (dropped * thickness_(a) * thickness_(a) / t) * rotation_.col(a) * rotation_.col(a).transpose();
       }
     }
   }

@@ -309,10 +309,11 @@ Status DualActiveSet::run(RowOracle& oracle, const Settings& settings, WarmStart
 #ifdef SAFETELEOP_QP_DEBUG
         for (int i = 0; i < w_; ++i) {
           const int r = W_[i];
-          std::fprintf(stderr, "W[%d] row %d side %d free %d lam %g p %g slack %g\n", i, r, side_[i], is_free(r), lambda_[i], p_[i],
-                       side_[i] > 0 ? up_[r] - val_[r] : val_[r] - lo_[r]);
+          std::fprintf(stderr, "W[%d] row %d side %d free %d lam %g p %g slack %g\n", i, r, side_[i],
+                       is_free(r), lambda_[i], p_[i], side_[i] > 0 ? up_[r] - val_[r] : val_[r] - lo_[r]);
         }
-        std::fprintf(stderr, "add %d side %d slack %g\n", add, add_side, add_side > 0 ? up_[add] - val_[add] : val_[add] - lo_[add]);
+        std::fprintf(stderr, "add %d side %d slack %g\n", add, add_side,
+                     add_side > 0 ? up_[add] - val_[add] : val_[add] - lo_[add]);
 #endif
         fill_multipliers();
         return Status::infeasible;

@@ -59,7 +59,7 @@ class DualActiveSet {
  private:
   bool is_free(int r) const noexcept { return lo_[r] == up_[r]; }
   double slack_at_xu(int i) const noexcept;  // b_i − s_i a_iᵀ x_u for W position i
-  void solve_kkt() noexcept;                  // λ* = −M_WW⁻¹ d_W
+  void solve_kkt() noexcept;                 // λ* = −M_WW⁻¹ d_W
   bool try_append(int r, int8_t side, double lambda, double sing_tol) noexcept;
   void remove(int k) noexcept;
   void compute_primal(RowOracle& oracle) noexcept;
@@ -72,9 +72,9 @@ class DualActiveSet {
   int w_ = 0;
   int iterations_ = 0;
   VecX lo_, up_, xu_, x_, val_u_, val_, y_, ray_, coef_;
-  Eigen::VectorXi W_;                                    // rows of the working set
+  Eigen::VectorXi W_;                                   // rows of the working set
   Eigen::Matrix<std::int8_t, Eigen::Dynamic, 1> side_;  // ±1 per working-set position
-  Eigen::VectorXi pos_;                                  // position of row r in W, or −1
+  Eigen::VectorXi pos_;                                 // position of row r in W, or −1
   VecX lambda_, lambda_star_, p_, mcol_, rhs_, z_;
   Eigen::VectorXi tmp_rows_;
   Eigen::Matrix<std::int8_t, Eigen::Dynamic, 1> tmp_side_;

@@ -47,8 +47,9 @@ KktResiduals kkt_residuals(const DenseProblem& p, const VecX& x, const VecX& y_e
                 y_b.size() ? y_b.cwiseAbs().maxCoeff() : 0.0});
   const double obj_scale =
       std::max(1.0, x.cwiseAbs().maxCoeff() * std::max(Hx.cwiseAbs().maxCoeff(), p.f.cwiseAbs().maxCoeff()));
-  r.stationarity = (Hx + p.f + g).cwiseAbs().maxCoeff() /
-                   std::max({1.0, Hx.cwiseAbs().maxCoeff(), p.f.cwiseAbs().maxCoeff(), g.cwiseAbs().maxCoeff()});
+  r.stationarity =
+      (Hx + p.f + g).cwiseAbs().maxCoeff() /
+      std::max({1.0, Hx.cwiseAbs().maxCoeff(), p.f.cwiseAbs().maxCoeff(), g.cwiseAbs().maxCoeff()});
 
   auto side = [&](double value, double lo, double up, double mult, double norm) {
     const double nrm = norm > 0.0 ? norm : 1.0;
@@ -76,7 +77,8 @@ KktResiduals kkt_residuals(const DenseProblem& p, const VecX& x, const VecX& y_e
     const double nrm = p.A_eq.row(i).norm();
     r.primal = std::max(r.primal, std::abs(v - p.b_eq[i]) / (nrm > 0.0 ? nrm : 1.0));
   }
-  for (Eigen::Index i = 0; i < p.A.rows(); ++i) side(p.A.row(i).dot(x), p.l[i], p.u[i], y[i], p.A.row(i).norm());
+  for (Eigen::Index i = 0; i < p.A.rows(); ++i)
+    side(p.A.row(i).dot(x), p.l[i], p.u[i], y[i], p.A.row(i).norm());
   if (p.lb.size() == n || p.ub.size() == n) {
     for (Eigen::Index i = 0; i < n; ++i) {
       const double lo = p.lb.size() == n ? p.lb[i] : -kInfinity;
@@ -113,13 +115,15 @@ FarkasCheck farkas_check(const DenseProblem& p, const VecX& y_eq, const VecX& y,
   bool unbounded = false;
   auto add = [&](double mult, double lo, double up) {
     if (mult > 0.0) {
-      if (!finite_bound(up)) unbounded = true;
+      if (!finite_bound(up))
+        unbounded = true;
       else {
         support += mult * up;
         max_bound = std::max(max_bound, std::abs(up));
       }
     } else if (mult < 0.0) {
-      if (!finite_bound(lo)) unbounded = true;
+      if (!finite_bound(lo))
+        unbounded = true;
       else {
         support += mult * lo;
         max_bound = std::max(max_bound, std::abs(lo));

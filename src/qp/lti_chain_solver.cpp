@@ -221,8 +221,10 @@ struct LtiChainSolver::Impl {
       oracle = std::make_unique<ChainOracle<6, 3>>(N, nw_, ny_, rows);
     else
       oracle = std::make_unique<ChainOracle<Eigen::Dynamic, Eigen::Dynamic>>(N, nw_, ny_, rows);
-    if (ny_ == 6 && nw_ == 3) fixed = static_cast<ChainOracle<6, 3>*>(oracle.get());
-    else dynamic = static_cast<ChainOracle<Eigen::Dynamic, Eigen::Dynamic>*>(oracle.get());
+    if (ny_ == 6 && nw_ == 3)
+      fixed = static_cast<ChainOracle<6, 3>*>(oracle.get());
+    else
+      dynamic = static_cast<ChainOracle<Eigen::Dynamic, Eigen::Dynamic>*>(oracle.get());
   }
   int N_cap, nw, ny, rows_cap;
   Settings settings;
@@ -282,8 +284,10 @@ struct LtiChainSolver::Impl {
       up[rows + k] = clamp_bound(p.wu[k]);
     }
     const bool keep = warm == WarmStart::keep;
-    if (fixed) fixed->setup(p, keep);
-    else dynamic->setup(p, keep);
+    if (fixed)
+      fixed->setup(p, keep);
+    else
+      dynamic->setup(p, keep);
     const Status s = core.run(*oracle, settings, warm);
     const double* xs = core.x();
     const double* ys = core.y();
@@ -308,7 +312,8 @@ struct LtiChainSolver::Impl {
   }
 };
 
-LtiChainSolver::LtiChainSolver(int horizon_capacity, int nw, int ny, int rows_capacity, const Settings& settings) {
+LtiChainSolver::LtiChainSolver(int horizon_capacity, int nw, int ny, int rows_capacity,
+                               const Settings& settings) {
   require(horizon_capacity > 0, "horizon_capacity", "must be positive", horizon_capacity);
   require(nw > 0, "nw", "must be positive", nw);
   require(ny > 0, "ny", "must be positive", ny);

@@ -37,8 +37,6 @@ void Settings::validate() const {
           "singular_tolerance", "must be in (0, 1)", singular_tolerance);
 }
 
-double KktResiduals::max() const noexcept {
-  return std::max({primal, dual, complementarity, stationarity});
-}
+double KktResiduals::max() const noexcept { return std::max({primal, dual, complementarity, stationarity}); }
 
 }  // namespace safeteleop::qp

@@ -5,6 +5,8 @@
 #include <numeric>
 #include <string>
 
+#include <Eigen/Eigenvalues>
+
 #include "safeteleop/core/error.hpp"
 
 namespace safeteleop::region {

@@ -46,8 +46,7 @@ Ellipsoid<N> random_ellipsoid(std::mt19937_64& rng, int rank = N) {
 template <int N>
 Vec<N> sample_in(const Ellipsoid<N>& E, std::mt19937_64& rng, bool boundary) {
   const Eigen::SelfAdjointEigenSolver<Mat<N, N>> eig(E.shape());
-  const Mat<N, N> L =
-      eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal();
+  const Mat<N, N> L = eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal();
   Vec<N> s = unit<N>(rng);
   if (!boundary) s *= std::pow(std::uniform_real_distribution<double>(0.0, 1.0)(rng), 1.0 / N);
   return E.center() + L * s;
@@ -81,10 +80,12 @@ TEST(Ellipsoid, RejectsNonFiniteAndBadShapesNamingTheField) {
   asym(0, 1) = 0.5;
   EXPECT_NE(message([&] { Ellipsoid3(Vec3::Zero(), asym, "E"); }).find("E.shape: must be symmetric"),
             std::string::npos);
-  EXPECT_NE(message([&] { Ellipsoid3(Vec3::Zero(), Vec3(1, -1e-3, 1).asDiagonal().toDenseMatrix(), "E"); })
-                .find("E.shape: must be positive semi-definite"),
+  EXPECT_NE(message([&] {
+              Ellipsoid3(Vec3::Zero(), Vec3(1, -1e-3, 1).asDiagonal().toDenseMatrix(), "E");
+            }).find("E.shape: must be positive semi-definite"),
             std::string::npos);
-  EXPECT_NE(message([&] { (void)Ellipsoid3::ball(Vec3::Zero(), -1.0); }).find("ball.radius"), std::string::npos);
+  EXPECT_NE(message([&] { (void)Ellipsoid3::ball(Vec3::Zero(), -1.0); }).find("ball.radius"),
+            std::string::npos);
   EXPECT_NE(message([&] { (void)Ellipsoid3::ball(Vec3::Zero(), std::nan("")); }).find("ball.radius"),
             std::string::npos);
   EXPECT_NE(message([&] { (void)Ellipsoid3::ball(Vec3(std::nan(""), 0, 0), 1.0); }).find("ball.center[0]"),
@@ -199,7 +200,8 @@ TEST(Ellipsoid, SchurComplementProjectionEqualsShapeProjection) {
     const Ellipsoid6 E(gaussian<6>(rng), random_shape<6>(rng) + 1e-3 * Mat6::Identity());
     const Mat6 P = E.shape().inverse();
     const Mat6 P_sym = 0.5 * (P + P.transpose());
-    for (const auto& idx : {std::array<int, 3>{0, 1, 2}, std::array<int, 3>{3, 4, 5}, std::array<int, 3>{5, 1, 3}}) {
+    for (const auto& idx :
+         {std::array<int, 3>{0, 1, 2}, std::array<int, 3>{3, 4, 5}, std::array<int, 3>{5, 1, 3}}) {
       const Ellipsoid3 by_shape = E.project<3>(idx);
       const Ellipsoid3 by_schur = project_inverse_form<3>(E.center(), P_sym, idx);
       EXPECT_LE((by_schur.shape() - by_shape.shape()).norm(), 1e-7 * by_shape.shape().norm());
@@ -266,7 +268,8 @@ TEST(Ellipsoid, BoundingBoxIsTheSupportInCoordinateDirectionsAndTight) {
     EXPECT_DOUBLE_EQ(E.max_coordinate_extent(), E.semi_extents().maxCoeff());
     for (int s = 0; s < 100; ++s) {
       const Vec6 x = sample_in(E, rng, true);
-      EXPECT_TRUE((x.array() <= box.upper.array() + 1e-12).all() && (x.array() >= box.lower.array() - 1e-12).all());
+      EXPECT_TRUE((x.array() <= box.upper.array() + 1e-12).all() &&
+                  (x.array() >= box.lower.array() - 1e-12).all());
     }
   }
 }
@@ -276,9 +279,9 @@ TEST(Ellipsoid, BoundingBoxIsTheSupportInCoordinateDirectionsAndTight) {
 TEST(Ellipsoid, ContainsToleranceSemantics) {
   const Ellipsoid3 E(Vec3(1, 2, 3), Vec3(4.0, 1.0, 0.25).asDiagonal().toDenseMatrix());
   const Vec3 axis(2.0, 0.0, 0.0);
-  EXPECT_TRUE(E.contains(E.center() + axis, 0.0));            // boundary, exact
-  EXPECT_TRUE(E.contains(E.center() + axis * (1 + 1e-10)));   // within default tol
-  EXPECT_FALSE(E.contains(E.center() + axis * (1 + 1e-8)));   // outside default tol
+  EXPECT_TRUE(E.contains(E.center() + axis, 0.0));           // boundary, exact
+  EXPECT_TRUE(E.contains(E.center() + axis * (1 + 1e-10)));  // within default tol
+  EXPECT_FALSE(E.contains(E.center() + axis * (1 + 1e-8)));  // outside default tol
   EXPECT_TRUE(E.contains(E.center() + axis * (1 + 1e-8), 1e-7));
   EXPECT_FALSE(E.contains(E.center() + axis * (1 + 1e-12), 0.0));
   EXPECT_FALSE(E.contains(Vec3(std::nan(""), 2, 3)));
@@ -312,7 +315,8 @@ TEST(Ellipsoid, ContainsAgreesWithQuadraticFormOnRandomPoints) {
     const Eigen::SelfAdjointEigenSolver<Mat6> eig(A);
     Vec6 lambda;
     for (int i = 0; i < 6; ++i) lambda(i) = std::pow(10.0, -8.0 * i / 5.0 + (trial % 2));
-    const Ellipsoid6 E(gaussian<6>(rng), eig.eigenvectors() * lambda.asDiagonal() * eig.eigenvectors().transpose());
+    const Ellipsoid6 E(gaussian<6>(rng),
+                       eig.eigenvectors() * lambda.asDiagonal() * eig.eigenvectors().transpose());
     for (int s = 0; s < 100; ++s) {
       const Vec6 x = E.center() + 1.2 * (sample_in(E, rng, false) - E.center());
       const double m = quadratic_form(E, x);
@@ -337,7 +341,8 @@ void check_contains_allocation_free(std::uint64_t seed) {
   for (int i = 0; i < 100; ++i) {
     count += E.contains(x) + flat.contains(x, 0.0) + flat.contains(x);
     sum += E.support(l) + flat.support(l) + E.bounding_box().upper.sum() + E.volume();
-    sum += E.template project<1>({0}).shape()(0, 0) + E.cholesky_factor()(0, 0) + flat.cholesky_factor()(0, 0);
+    sum +=
+        E.template project<1>({0}).shape()(0, 0) + E.cholesky_factor()(0, 0) + flat.cholesky_factor()(0, 0);
   }
   EXPECT_EQ(scope.allocations(), 0u);
   EXPECT_TRUE(std::isfinite(sum));
@@ -359,7 +364,7 @@ TEST(Ellipsoid, DegenerateShapesStayFinite) {
   for (const Ellipsoid6* E : {&point, &flat}) {
     const Mat6 L = E->cholesky_factor();
     EXPECT_TRUE(L.allFinite());
-    EXPECT_GT(std::abs(L.determinant()), 0.0);                                  // invertible
+    EXPECT_GT(std::abs(L.determinant()), 0.0);  // invertible
     EXPECT_LE((L * L.transpose() - E->shape()).norm(), 1e-10 * std::max(1.0, E->shape().norm()));
     EXPECT_TRUE(std::isfinite(E->support(gaussian<6>(rng))));
     EXPECT_EQ(E->volume(), 0.0);

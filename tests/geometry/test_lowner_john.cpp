@@ -175,7 +175,8 @@ TEST(LownerJohn, AffineInvariance) {
   std::mt19937_64 rng(7);
   for (int trial = 0; trial < 100; ++trial) {
     const Cloud<3> pts = random_cloud<3>(rng, 6 + trial % 20);
-    Mat3 M = Mat3::Identity() + 0.8 * random_rotation<3>(rng) * Vec3(gaussian<3>(rng).cwiseAbs()).asDiagonal();
+    Mat3 M =
+        Mat3::Identity() + 0.8 * random_rotation<3>(rng) * Vec3(gaussian<3>(rng).cwiseAbs()).asDiagonal();
     if (std::abs(M.determinant()) < 0.1) M += Mat3::Identity();
     const Vec3 c = gaussian<3>(rng);
     Cloud<3> mapped;
@@ -381,13 +382,15 @@ TEST(LownerJohn, InvalidInputThrowsAtSetupAndReturnsStatusInSolve) {
   bad[5](1) = std::nan("");
   EXPECT_NE(message([&] { (void)lowner_john_ellipsoid<3>(bad); }).find("points[5][1]"), std::string::npos);
   EXPECT_NE(message([] { LownerJohnSolver<3> s(0); }).find("capacity"), std::string::npos);
-  EXPECT_NE(message([] { LownerJohnSolver<3> s(8, {.tolerance = 0.0}); }).find("tolerance"), std::string::npos);
+  EXPECT_NE(message([] { LownerJohnSolver<3> s(8, {.tolerance = 0.0}); }).find("tolerance"),
+            std::string::npos);
   EXPECT_NE(message([] { LownerJohnSolver<3> s(8, {.max_iterations = 0}); }).find("max_iterations"),
             std::string::npos);
   EXPECT_NE(message([] { LownerJohnSolver<3> s(8, {.refresh_interval = -1}); }).find("refresh_interval"),
             std::string::npos);
-  EXPECT_NE(message([] { LownerJohnSolver<3> s(8, {.affine_rank_tolerance = 1.0}); }).find("affine_rank_tolerance"),
-            std::string::npos);
+  EXPECT_NE(
+      message([] { LownerJohnSolver<3> s(8, {.affine_rank_tolerance = 1.0}); }).find("affine_rank_tolerance"),
+      std::string::npos);
 
   LownerJohnSolver<3> solver(8);
   LownerJohnResult<3> result;

@@ -12,7 +12,9 @@ namespace safeteleop::qp::testing {
 inline double uniform(std::mt19937_64& rng, double a, double b) {
   return std::uniform_real_distribution<double>(a, b)(rng);
 }
-inline int uniform_int(std::mt19937_64& rng, int a, int b) { return std::uniform_int_distribution<int>(a, b)(rng); }
+inline int uniform_int(std::mt19937_64& rng, int a, int b) {
+  return std::uniform_int_distribution<int>(a, b)(rng);
+}
 
 inline MatX random_matrix(std::mt19937_64& rng, int r, int c) {
   MatX m(r, c);

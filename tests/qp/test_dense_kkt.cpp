@@ -25,13 +25,14 @@ TEST(DenseSolverKkt, TenThousandRandomFeasibleQpsSatisfyKktTo1e9) {
     const DenseProblem p = random_feasible_qp(rng, n, m_eq, m, bounds, diagonal);
     const Status s = solver.solve(p);
     ASSERT_EQ(s, Status::solved) << "trial " << trial << " n=" << n << " m_eq=" << m_eq << " m=" << m;
-    const KktResiduals r = kkt_residuals(p, solver.x(), solver.y_eq(), solver.y(),
-                                         bounds ? VecX(solver.y_bounds()) : VecX());
+    const KktResiduals r =
+        kkt_residuals(p, solver.x(), solver.y_eq(), solver.y(), bounds ? VecX(solver.y_bounds()) : VecX());
     EXPECT_LE(r.primal, 1e-9) << "trial " << trial;
     EXPECT_LE(r.dual, 1e-9) << "trial " << trial;
     EXPECT_LE(r.complementarity, 1e-9) << "trial " << trial;
     EXPECT_LE(r.stationarity, 1e-9) << "trial " << trial;
-    EXPECT_NEAR(solver.info().objective, objective(p, solver.x()), 1e-9 * (1 + std::abs(objective(p, solver.x()))));
+    EXPECT_NEAR(solver.info().objective, objective(p, solver.x()),
+                1e-9 * (1 + std::abs(objective(p, solver.x()))));
     ++solved;
   }
   EXPECT_EQ(solved, 10000);

@@ -38,8 +38,10 @@ TEST(LtiChainSolver, ThousandMpcQpsSatisfyKktAndMatchDenseSolve) {
     const VecX x = chain.x();
     expect_kkt(kkt_residuals(d, x, VecX(), chain.y(), chain.y_bounds()), trial);
     ASSERT_EQ(dense.solve(d), Status::solved) << "trial " << trial;
-    EXPECT_LE((dense.x() - x).cwiseAbs().maxCoeff(), 1e-7 * (1.0 + x.cwiseAbs().maxCoeff())) << "trial " << trial;
-    EXPECT_NEAR(dense.info().objective, chain.info().objective, 1e-9 * (1.0 + std::abs(dense.info().objective)));
+    EXPECT_LE((dense.x() - x).cwiseAbs().maxCoeff(), 1e-7 * (1.0 + x.cwiseAbs().maxCoeff()))
+        << "trial " << trial;
+    EXPECT_NEAR(dense.info().objective, chain.info().objective,
+                1e-9 * (1.0 + std::abs(dense.info().objective)));
   }
 }
 
@@ -90,8 +92,8 @@ TEST(LtiChainSolver, DynamicSizePathAgreesWithDense) {
 
 TEST(LtiChainSolver, WarmStartEqualsColdOnClosedLoopSequence) {
   // The warm-start contract's sequence: same rows, the operator command (f) and the half-space
-  // offsets (never below the first cycle's, so every cycle stays feasible) change; warm (keep) and cold must agree every cycle (same status,
-  // same optimum, or both infeasible with verified rays).
+  // offsets (never below the first cycle's, so every cycle stays feasible) change; warm (keep) and cold must
+  // agree every cycle (same status, same optimum, or both infeasible with verified rays).
   std::mt19937_64 rng(3);
   const int N = 50;
   LtiChainProblem p = random_chain_qp(rng, N, 10, true, true);
@@ -111,7 +113,8 @@ TEST(LtiChainSolver, WarmStartEqualsColdOnClosedLoopSequence) {
       cold_its += cold.info().iterations;
     } else {
       ASSERT_EQ(sc, Status::infeasible);
-      EXPECT_TRUE(farkas_check(d, VecX(), warm.farkas_y(), warm.farkas_y_bounds()).proves_infeasible()) << cycle;
+      EXPECT_TRUE(farkas_check(d, VecX(), warm.farkas_y(), warm.farkas_y_bounds()).proves_infeasible())
+          << cycle;
     }
     for (int k = 0; k < 3 * N; ++k) p.f[k] += 0.3 * p.h[k] * testing::uniform(rng, -1, 1);
     for (int i = 0; i < p.rows; ++i)

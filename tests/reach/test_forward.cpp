@@ -5,9 +5,13 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <iostream>
+#include <limits>
 #include <random>
+#include <span>
+#include <string>
 #include <vector>
 
 #include <Eigen/Eigenvalues>

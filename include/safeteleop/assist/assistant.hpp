@@ -84,6 +84,13 @@ struct Options {
   int max_obstacles = 64;
   int max_vertices_per_obstacle = 32;
   int max_halfspaces_per_obstacle = 32;
+  /// Distinct obstacle shapes the assistant can remember (registry; 0 = 2 · max_obstacles). A shape
+  /// is registered (setup work, allocating) the first time it is seen — call prepare() up front.
+  int max_registered_obstacles = 0;
+  /// Tube / guarded: ancillary gain K of u = ū − K (x − x̄) (thesis Ch. 7.3: [2.02 I, 2.81 I]).
+  Eigen::Matrix<double, 3, 6> tube_gain = (Eigen::Matrix<double, 3, 6>() << 2.02, 0, 0, 2.81, 0, 0, 0, 2.02, 0,
+                                           0, 2.81, 0, 0, 0, 2.02, 0, 0, 2.81)
+                                              .finished();
   void validate() const;
 };
 
@@ -126,6 +133,7 @@ struct Result {
   int active_obstacles = 0;          ///< obstacles that shaped the region this cycle
   int qp_iterations = 0;
   StageTimes times;
+  std::uint32_t notes = 0;  ///< bits of assist::Note (diagnostics.hpp): why the status is what it is
 };
 
 /// Everything a viewer or log can show about the last step (active obstacles, half-spaces per
@@ -148,6 +156,10 @@ class Assistant {
   /// noexcept, allocation-free, never returns NaN.
   [[nodiscard]] Result step(double t, const State& state, const Vec3& a_operator,
                             std::span<const Obstacle> obstacles) noexcept;
+
+  /// Setup (allocating, may throw InvalidArgument naming "obstacles[i]"): registers the shapes of
+  /// `obstacles` so that later step() calls with them perform no allocation.
+  void prepare(std::span<const Obstacle> obstacles);
 
   /// Diagnostics of the last step() (valid until the next call).
   [[nodiscard]] const Diagnostics& diagnostics() const noexcept;

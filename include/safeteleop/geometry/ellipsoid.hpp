@@ -146,8 +146,8 @@ class Ellipsoid {
     llt.compute(Q_ + reg * Matrix::Identity());
     if (llt.info() == Eigen::Success) return llt.matrixL();
     const Eigen::SelfAdjointEigenSolver<Matrix> eig(Q_);
-    const Matrix clipped = eig.eigenvectors() * eig.eigenvalues().cwiseMax(reg).asDiagonal() *
-                           eig.eigenvectors().transpose();
+    const Matrix clipped =
+        eig.eigenvectors() * eig.eigenvalues().cwiseMax(reg).asDiagonal() * eig.eigenvectors().transpose();
     llt.compute(0.5 * (clipped + clipped.transpose()) + reg * Matrix::Identity());
     return llt.matrixL();
   }
@@ -218,8 +218,8 @@ using Ellipsoid6 = Ellipsoid<6>;
 
 /// Outcome of project_inverse_form.
 enum class ProjectionStatus {
-  kOk,                    ///< projection computed
-  kNotPositiveDefinite,   ///< P (or its block P_JJ, or the Schur complement) not positive definite
+  kOk,                   ///< projection computed
+  kNotPositiveDefinite,  ///< P (or its block P_JJ, or the Schur complement) not positive definite
 };
 
 /// (C.8) Projection of E(q, Q) onto the coordinates I = idx given the *inverse* shape P = Q^-1:
@@ -259,7 +259,7 @@ template <int N, int R>
     const Eigen::LLT<Mat<kRest, kRest>> llt_JJ(P_JJ);
     if (llt_JJ.info() != Eigen::Success) return ProjectionStatus::kNotPositiveDefinite;
     const Mat<kRest, R> W = llt_JJ.matrixL().solve(P_JI);  // L^-1 P_JI
-    S -= W.transpose() * W;                                 // P_II - P_IJ P_JJ^-1 P_JI
+    S -= W.transpose() * W;                                // P_II - P_IJ P_JJ^-1 P_JI
   }
   S = 0.5 * (S + S.transpose());
   const Eigen::LLT<Mat<R, R>> llt_S(S);

@@ -50,12 +50,12 @@ namespace safeteleop::geometry {
 
 /// Plain options struct; validated by the solver constructor (InvalidArgument naming the field).
 struct LownerJohnOptions {
-  double tolerance = 1e-7;               ///< stop when epsilon <= tolerance (> 0)
-  int max_iterations = 100000;           ///< iteration cap (> 0); kMaxIterations if reached
-  bool use_away_steps = true;            ///< false: plain Khachiyan / Kumar-Yildirim toward steps
-  int refresh_interval = 64;             ///< recompute M^-1 and omega from scratch every n iterations
-  double affine_rank_tolerance = 1e-9;   ///< relative standard deviation below which a direction is
-                                         ///< treated as outside the affine hull, in (0, 1)
+  double tolerance = 1e-7;              ///< stop when epsilon <= tolerance (> 0)
+  int max_iterations = 100000;          ///< iteration cap (> 0); kMaxIterations if reached
+  bool use_away_steps = true;           ///< false: plain Khachiyan / Kumar-Yildirim toward steps
+  int refresh_interval = 64;            ///< recompute M^-1 and omega from scratch every n iterations
+  double affine_rank_tolerance = 1e-9;  ///< relative standard deviation below which a direction is
+                                        ///< treated as outside the affine hull, in (0, 1)
 
   /// Throws InvalidArgument naming the bad field and value.
   void validate() const;
@@ -69,7 +69,7 @@ enum class LownerJohnStatus {
 
 template <int N>
 struct LownerJohnResult {
-  Ellipsoid<N> ellipsoid;          ///< contains every input point (exact arithmetic; see tests)
+  Ellipsoid<N> ellipsoid;  ///< contains every input point (exact arithmetic; see tests)
   LownerJohnStatus status = LownerJohnStatus::kInvalidInput;
   int iterations = 0;              ///< toward + away steps taken
   int away_steps = 0;              ///< of which away (including drop) steps
@@ -111,17 +111,17 @@ class LownerJohnSolver {
   LownerJohnOptions options_;
   int capacity_ = 0;
   int count_ = 0;
-  int k_ = 0;                          // affine dimension
-  Points x_;                           // input points (N x capacity)
+  int k_ = 0;                                       // affine dimension
+  Points x_;                                        // input points (N x capacity)
   Eigen::Matrix<double, N + 1, Eigen::Dynamic> z_;  // lifted whitened points [y; 1], zero in
                                                     // dropped coordinates
-  Eigen::VectorXd u_, omega_, g_;      // weights, z^T M^-1 z, z^T M^-1 z_j
+  Eigen::VectorXd u_, omega_, g_;                   // weights, z^T M^-1 z, z^T M^-1 z_j
   LiftedMatrix M_inv_;
-  Lifted active_;                      // 1 for used coordinates (and the lifting one), else 0
+  Lifted active_;  // 1 for used coordinates (and the lifting one), else 0
   Vector mean_;
-  Mat<N, N> basis_;                    // V D: maps whitened y back to x - mean (dropped cols 0)
-  Mat<N, N> rotation_;                 // V (eigenvectors of the scatter)
-  Vector thickness_;                   // h_j for dropped directions (0 for used ones)
+  Mat<N, N> basis_;     // V D: maps whitened y back to x - mean (dropped cols 0)
+  Mat<N, N> rotation_;  // V (eigenvectors of the scatter)
+  Vector thickness_;    // h_j for dropped directions (0 for used ones)
 };
 
 extern template class LownerJohnSolver<2>;

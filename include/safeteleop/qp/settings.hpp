@@ -21,7 +21,8 @@ enum class Status : std::uint8_t {
 /// How solve() starts.
 enum class WarmStart : std::uint8_t {
   cold,              ///< empty working set
-  keep_working_set,  ///< start from the previous working set, refactorised for the new data (any data may change)
+  keep_working_set,  ///< start from the previous working set, refactorised for the new data (any data may
+                     ///< change)
   keep,              ///< keep working set AND factorisation. Precondition: only f, l, u, b_eq, lb, ub
                      ///< (LtiChain: f, wl, wu, l, u, y0) changed since the previous solve of this solver.
 };
@@ -31,7 +32,7 @@ struct Settings {
   int max_iterations = 2000;        ///< bound on active-set changes per solve
   double time_limit_us = 0.0;       ///< wall-clock budget per solve in µs; 0 = no limit
   double primal_tolerance = 1e-10;  ///< allowed violation of a row normalised to ‖a_i‖ = 1 (units of x)
-  double dual_tolerance = 1e-12;    ///< multipliers above -dual_tolerance·max(1,‖λ‖∞) count as non-negative
+  double dual_tolerance = 1e-12;  ///< multipliers above -dual_tolerance·max(1,‖λ‖∞) count as non-negative
   double singular_tolerance = 1e-11;  ///< relative LDLᵀ pivot below which an added row is linearly dependent
   void validate() const;
 };
@@ -41,7 +42,7 @@ struct KktResiduals {
   double primal = 0.0;           ///< max violation of rows normalised to unit norm
   double dual = 0.0;             ///< max wrong-sign multiplier / max(1, ‖y‖∞)
   double complementarity = 0.0;  ///< max |y_i|·slack_i / max(1, ‖x‖∞·max(‖Hx‖∞, ‖f‖∞))
-  double stationarity = 0.0;     ///< ‖Hx + f + Aᵀy‖∞ / max(1, ‖Hx‖∞, ‖f‖∞, ‖Aᵀy‖∞)
+  double stationarity = 0.0;  ///< ‖Hx + f + Aᵀy‖∞ / max(1, ‖Hx‖∞, ‖f‖∞, ‖Aᵀy‖∞)
   [[nodiscard]] double max() const noexcept;
 };
 
