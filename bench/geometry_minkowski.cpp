@@ -1,6 +1,7 @@
 // Outer ellipsoid of Minkowski sums (6.23)-(6.27), (B.22). Report median/p99 with
 //   bench_geometry_minkowski --benchmark_repetitions=30 --benchmark_report_aggregates_only=true
-// (the p99 aggregate is added below).
+// (median/p99 over repetitions; the p99 aggregate is added below). The *PerCall benchmarks also time
+// every call and report per-call p50_ns / p99_ns / max_ns counters (support/iteration_percentiles.hpp).
 
 #include <benchmark/benchmark.h>
 
@@ -8,6 +9,7 @@
 #include <random>
 #include <vector>
 
+#include "support/iteration_percentiles.hpp"
 #include "safeteleop/core/double_integrator.hpp"
 #include "safeteleop/geometry/minkowski.hpp"
 
@@ -41,6 +43,20 @@ void BM_TwoSum6D(benchmark::State& state) {
 }
 BENCHMARK(BM_TwoSum6D)->ComputeStatistics("p99", p99);
 
+void BM_TwoSum6DPerCall(benchmark::State& state) {
+  std::mt19937_64 rng(1);
+  const Ellipsoid6 e1(Vec6::Zero(), random_pd<6>(rng)), e2(Vec6::Ones(), random_pd<6>(rng));
+  safeteleop::bench::IterationPercentiles timer;
+  for (auto _ : state) {
+    timer.time([&] {
+      auto r = minkowski_sum<6>(e1, e2);
+      benchmark::DoNotOptimize(r);
+    });
+  }
+  timer.report(state);
+}
+BENCHMARK(BM_TwoSum6DPerCall);
+
 void BM_TwoSum6DFlatSummand(benchmark::State& state) {  // A Q A' (+) B_d Q_u B_d' as in (6.12)-(6.14)
   std::mt19937_64 rng(2);
   const Mat63 B = DoubleIntegrator::B_d(0.0375);
@@ -52,6 +68,22 @@ void BM_TwoSum6DFlatSummand(benchmark::State& state) {  // A Q A' (+) B_d Q_u B_
   }
 }
 BENCHMARK(BM_TwoSum6DFlatSummand)->ComputeStatistics("p99", p99);
+
+void BM_TwoSum6DFlatSummandPerCall(benchmark::State& state) {
+  std::mt19937_64 rng(2);
+  const Mat63 B = DoubleIntegrator::B_d(0.0375);
+  const Ellipsoid6 e1(Vec6::Zero(), random_pd<6>(rng));
+  const Ellipsoid6 e2(Vec6::Zero(), B * Vec3(12.0, 0.75, 12.0).asDiagonal() * B.transpose());
+  safeteleop::bench::IterationPercentiles timer;
+  for (auto _ : state) {
+    timer.time([&] {
+      auto r = minkowski_sum<6>(e1, e2);
+      benchmark::DoNotOptimize(r);
+    });
+  }
+  timer.report(state);
+}
+BENCHMARK(BM_TwoSum6DFlatSummandPerCall);
 
 void BM_TwoSum6DTrace(benchmark::State& state) {
   std::mt19937_64 rng(1);

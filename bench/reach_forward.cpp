@@ -1,11 +1,14 @@
 // Forward reach online update (N = 45), setup of the precomputed shapes, mRPI setup (k_eps = 3000).
 //   bench_reach_forward --benchmark_repetitions=30 --benchmark_report_aggregates_only=true
+// (median/p99 over repetitions). BM_ForwardOnlineUpdateN45PerCall also times every call and reports
+// per-call p50_ns / p99_ns / max_ns counters (support/iteration_percentiles.hpp).
 
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <vector>
 
+#include "support/iteration_percentiles.hpp"
 #include "safeteleop/reach/forward.hpp"
 #include "safeteleop/reach/mrpi.hpp"
 
@@ -43,6 +46,24 @@ void BM_ForwardOnlineUpdateN45(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_ForwardOnlineUpdateN45)->ComputeStatistics("p99", p99);
+
+void BM_ForwardOnlineUpdateN45PerCall(benchmark::State& state) {
+  const ForwardReach reach(options(ForwardForm::kDiscrete), input_shape());
+  auto sets = reach.make_sets();
+  Vec6 x0;
+  x0 << 0.1, 0.2, 1.0, 0.5, 0.0, -0.1;
+  const Vec3 q_u(0.3, 0.0, 0.1);
+  safeteleop::bench::IterationPercentiles timer;
+  for (auto _ : state) {
+    x0(0) += 1e-9;
+    timer.time([&] {
+      benchmark::DoNotOptimize(reach.update(x0, q_u, sets));
+      benchmark::DoNotOptimize(sets.center(45));
+    });
+  }
+  timer.report(state);
+}
+BENCHMARK(BM_ForwardOnlineUpdateN45PerCall);
 
 void BM_ForwardOnlineUpdateN45Sequence(benchmark::State& state) {
   const ForwardReach reach(options(ForwardForm::kDiscrete), input_shape());

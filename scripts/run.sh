@@ -6,8 +6,7 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 build="$root/build/release"
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DSAFETELEOP_BUILD_TESTS=OFF
 cmake --build "$build"
-# Main job: the numbered examples, in order (the scenario runner takes this over later).
-for exe in $(ls "$build"/examples/example_[0-9][0-9]_* | sort); do
-  echo "== $(basename "$exe")"
-  "$exe"
-done
+# Main job: fly the default scenario in closed loop and write its report (log, summary, figures).
+out="$root/runs/default"
+"$build/apps/safeteleop" run "$root/scenarios/default.yaml" --out "$out"
+echo "report written to $out (open $out/top_view.svg)"

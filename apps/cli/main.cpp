@@ -10,6 +10,11 @@
 #include "safeteleop/core/error.hpp"
 #include "safeteleop/core/version.hpp"
 
+namespace safeteleop::cli {
+void add_run_command(CLI::App& app, int& exit_code);      // cmd_run.cpp
+void add_compare_command(CLI::App& app, int& exit_code);  // cmd_compare.cpp
+}  // namespace safeteleop::cli
+
 int main(int argc, char** argv) {
   namespace cli = safeteleop::cli;
   CLI::App app{"safeteleop: collision-avoidance assistance for UAV teleoperation"};
@@ -17,6 +22,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   int exit_code = cli::kExitOk;
   cli::add_qp_command(app, exit_code);
+  cli::add_run_command(app, exit_code);
+  cli::add_compare_command(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

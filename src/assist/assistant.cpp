@@ -298,7 +298,7 @@ struct Assistant::Impl {
     return -1;
   }
   /// Allocating: adds a new shape to the field and rebuilds the parts that depend on the field.
-  int register_obstacle(const Obstacle& o) {
+  int register_obstacle(const Obstacle& o, bool rebuild_now = true) {
     const bool moving = is_moving(o);
     const int found = find(o, moving);
     if (found >= 0) return found;
@@ -314,6 +314,12 @@ struct Assistant::Impl {
     }
     registry.push_back({o.id, o.shape, moving});
     field.set_translation(index, Vec3::Constant(kParkDistance));
+    if (rebuild_now) rebuild();
+    return index;
+  }
+  /// Rebuilds what depends on the field's content (BROD targets, reach-region workspace). Allocating.
+  void rebuild() {
+    if (registry.empty()) return;
     if (form.region == mpc::RegionKind::brod) {
       brod.reset();
       brod.emplace(field, velocity_lj, input_lj, [&] {
@@ -327,7 +333,6 @@ struct Assistant::Impl {
       reach_region.reset();
       reach_region.emplace(field, N);
     }
-    return index;
   }
 
   // ---------------------------------------------------------------- helpers (real time)
@@ -772,11 +777,20 @@ Result Assistant::step(double t, const State& state, const Vec3& a_operator,
 }
 
 void Assistant::prepare(std::span<const Obstacle> obstacles) {
+  struct RebuildOnExit {  // keep the field-dependent parts consistent even if a shape is rejected
+    Impl* impl;
+    ~RebuildOnExit() {
+      try {
+        impl->rebuild();
+      } catch (...) {
+      }
+    }
+  } guard{impl_.get()};
   for (std::size_t i = 0; i < obstacles.size(); ++i) {
     const Obstacle& o = obstacles[i];
     require(Impl::obstacle_valid(o), "obstacles[" + std::to_string(i) + "]",
             "needs a shape with vertices and finite offset, velocity and uncertainty", o.id);
-    require(impl_->register_obstacle(o) >= 0, "obstacles[" + std::to_string(i) + "]",
+    require(impl_->register_obstacle(o, false) >= 0, "obstacles[" + std::to_string(i) + "]",
             "registry full (assist.max_registered_obstacles)", o.id);
   }
 }

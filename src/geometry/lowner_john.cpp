@@ -10,6 +10,12 @@
 
 namespace safeteleop::geometry {
 
+namespace {
+// Bound on the ulp bumps of the final containment check (4 eps * 2^40 ~ 5e-4 relative at most;
+// in practice one or two bumps of a few ulps).
+constexpr int kMaxContainmentBumps = 40;
+}  // namespace
+
 void LownerJohnOptions::validate() const {
   require(std::isfinite(tolerance) && tolerance > 0.0, "tolerance", "must be finite and > 0", tolerance);
   require(max_iterations > 0, "max_iterations", "must be > 0", max_iterations);
@@ -282,20 +288,43 @@ void LownerJohnSolver<N>::finish(int m, int iterations, int away_steps, LownerJo
 
   double scale = k_ > 0 ? kappa / k : 1.0;
   double extra = 1.0;
-  if (k_ == N) {  // verify containment in the input coordinates and scale if round-off demands
+  if (k_ == N) {
+    // Scale so that the worst point sits on the boundary, evaluating the quadratic form along
+    // the same path Ellipsoid::contains(p, 0) takes on a full-rank shape (Cholesky of Q).
     const Eigen::LLT<Mat<N, N>> llt(Q_x);
     if (llt.info() == Eigen::Success) {
       double worst = 0.0;
       for (int l = 0; l < m; ++l) {
         worst = std::max(worst, llt.matrixL().solve(Vector(x_.col(l) - c_x)).squaredNorm());
       }
-      // Margin for the round-off of any other evaluation of the quadratic form (another
-      // factorisation of the same Q): ~eps cond(Q) = eps cond(L)^2.
-      const auto pivots = llt.matrixLLT().diagonal();
-      const double cond_L = pivots.maxCoeff() / pivots.minCoeff();
-      const double margin = 32.0 * std::numeric_limits<double>::epsilon() * (1.0 + cond_L * cond_L);
-      extra = std::max(worst, 1.0) * (1.0 + margin);
-      Q_x *= extra;
+      if (worst > 1.0) {
+        extra = worst;
+        Q_x *= extra;
+      }
+    }
+  }
+  result.ellipsoid.set_unchecked(c_x, Q_x);
+  // The factor of (extra Q) is not exactly sqrt(extra) L, so verify with contains(p, 0) itself on
+  // the returned shape and bump by a few ulps (doubling, bounded) until every point passes.
+  // (A flat shape whose points are off its range by round-off cannot be fixed by scaling: then
+  // the unbumped shape is kept.)
+  if (k_ > 0 && c_x.allFinite() && Q_x.allFinite()) {
+    const Mat<N, N> Q_unbumped = Q_x;
+    const double extra_unbumped = extra;
+    double bump = 4.0 * std::numeric_limits<double>::epsilon();
+    bool all_inside = false;
+    for (int attempt = 0; attempt <= kMaxContainmentBumps; ++attempt) {
+      all_inside = true;
+      for (int l = 0; l < m && all_inside; ++l) all_inside = result.ellipsoid.contains(x_.col(l), 0.0);
+      if (all_inside || attempt == kMaxContainmentBumps) break;
+      Q_x *= 1.0 + bump;
+      extra *= 1.0 + bump;
+      bump *= 2.0;
+      result.ellipsoid.set_unchecked(c_x, Q_x);
+    }
+    if (!all_inside) {
+      Q_x = Q_unbumped;
+      extra = extra_unbumped;
     }
   }
   if (!c_x.allFinite() || !Q_x.allFinite()) {

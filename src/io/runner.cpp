@@ -180,6 +180,7 @@ RunOutput run_scenario(const Scenario& scenario_in, const RunOptions& options) {
   } else {
     controller = detail::make_assistant_controller(sc.assist);
   }
+  controller->prepare(seen);
 
   std::unique_ptr<sim::Vehicle> vehicle = sim::make_vehicle(sc.vehicle.model, sc.vehicle.initial);
   std::unique_ptr<operators::Operator> pilot =
@@ -264,8 +265,9 @@ RunOutput run_scenario(const Scenario& scenario_in, const RunOptions& options) {
         if (!line.empty()) out.steps_jsonl.push_back(std::move(line));
       }
       if (std::find(snapshot_cycles.begin(), snapshot_cycles.end(), k) != snapshot_cycles.end()) {
-        Snapshot snap{t, truth.p_W, {}};
+        Snapshot snap{t, truth.p_W, {}, {}};
         for (std::size_t i = 0; i < n_obs; ++i) snap.obstacle_offsets_W.push_back(seen[i].offset_W);
+        controller->fill_snapshot(snap.sets);
         out.snapshots.push_back(std::move(snap));
       }
       ++k;

@@ -9,6 +9,10 @@
 
 #include "safeteleop/assist/assistant.hpp"
 
+namespace safeteleop::io {
+struct SnapshotSets;
+}
+
 namespace safeteleop::io::detail {
 
 class Controller {
@@ -16,6 +20,10 @@ class Controller {
   virtual ~Controller() = default;
   [[nodiscard]] virtual assist::Result step(double t, const State& observed, const Vec3& a_operator,
                                             std::span<const assist::Obstacle> obstacles) noexcept = 0;
+  /// Setup: register the obstacle shapes (allocating) so that step() does not allocate.
+  virtual void prepare(std::span<const assist::Obstacle> /*obstacles*/) {}
+  /// Copies the separating planes and reach ellipses of the last step into `snapshot`.
+  virtual void fill_snapshot(SnapshotSets& /*sets*/) const {}
   /// One JSON object (no newline) describing the last step for steps.jsonl ("" if unavailable).
   [[nodiscard]] virtual std::string dump_last_step(double t) const = 0;
 };

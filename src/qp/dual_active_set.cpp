@@ -3,9 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#ifdef SAFETELEOP_QP_DEBUG
-#include <cstdio>
-#endif
 
 #include "safeteleop/core/clock.hpp"
 #include "safeteleop/qp/problem.hpp"
@@ -306,15 +303,6 @@ Status DualActiveSet::run(RowOracle& oracle, const Settings& settings, WarmStart
         // No blocking row: the dual is unbounded, p is a Farkas ray (Aᵀ y = 0, bᵀ y < 0).
         for (int i = 0; i < w_; ++i) ray_[W_[i]] = side_[i] * p_[i];
         ray_[add] = add_side * 1.0;
-#ifdef SAFETELEOP_QP_DEBUG
-        for (int i = 0; i < w_; ++i) {
-          const int r = W_[i];
-          std::fprintf(stderr, "W[%d] row %d side %d free %d lam %g p %g slack %g\n", i, r, side_[i],
-                       is_free(r), lambda_[i], p_[i], side_[i] > 0 ? up_[r] - val_[r] : val_[r] - lo_[r]);
-        }
-        std::fprintf(stderr, "add %d side %d slack %g\n", add, add_side,
-                     add_side > 0 ? up_[add] - val_[add] : val_[add] - lo_[add]);
-#endif
         fill_multipliers();
         return Status::infeasible;
       }

@@ -47,11 +47,30 @@ struct RunOptions {
   void validate() const;
 };
 
+/// A plane a^T p <= b of the assistant's region (|a| = 1, b already tightened by its margin).
+struct SnapshotPlane {
+  Vec3 a = Vec3::UnitX();
+  double b = 0.0;
+  int step = 1;  ///< horizon step k
+};
+/// Position reach ellipsoid E(center, shape) of horizon step k.
+struct SnapshotEllipsoid {
+  Vec3 center = Vec3::Zero();
+  Mat3 shape = Mat3::Zero();
+  int step = 0;
+};
+/// What the assistant showed at that instant (empty for method none).
+struct SnapshotSets {
+  std::vector<SnapshotPlane> planes;          ///< the half-spaces of horizon step 1
+  std::vector<SnapshotEllipsoid> ellipsoids;  ///< reach ellipsoids at k = N/4, N/2, 3N/4, N
+  std::vector<Vec3> planned_p_W;              ///< the plan p[0..N]
+};
 /// The vehicle and its surroundings at one instant (for the top-view figure).
 struct Snapshot {
   double t = 0.0;
   Vec3 p_W = Vec3::Zero();
   std::vector<Vec3> obstacle_offsets_W;  ///< per obstacle
+  SnapshotSets sets;
 };
 
 struct RunOutput {

@@ -1,0 +1,85 @@
+// `safeteleop run SCENARIO.yaml [--method M] [--seed S] [--out DIR] [--dump-steps] [--duration T]`:
+// flies a scenario in closed loop (io::run_scenario) and writes the report (io::write_run).
+// Exit 0 when the run completed, whatever happened in it; 2 for bad input (one line naming the
+// file/field, printed by main).
+
+#include <cstdint>
+#include <iostream>
+#include <string>
+
+#include <unistd.h>
+
+#include "cli_method.hpp"
+#include "commands.hpp"
+#include "safeteleop/io/report.hpp"
+#include "safeteleop/io/runner.hpp"
+#include "safeteleop/io/scenario.hpp"
+
+namespace safeteleop::cli {
+
+namespace {
+
+struct RunArgs {
+  std::string scenario;
+  std::string method;
+  std::uint64_t seed = 0;
+  bool seed_set = false;
+  std::string out;
+  bool dump_steps = false;
+  double duration = 0.0;
+  bool progress = false;
+  bool no_timing = false;
+};
+
+int run_run(const RunArgs& args) {
+  const io::Scenario scenario = io::load_scenario(args.scenario);
+  io::RunOptions options;
+  if (!args.method.empty()) options.method = parse_method_arg(args.method, "--method");
+  if (args.seed_set) options.seed = args.seed;
+  if (args.duration != 0.0) options.duration = args.duration;
+  options.dump_steps = args.dump_steps;
+  options.record_timing = !args.no_timing;
+  if (args.progress || ::isatty(STDERR_FILENO) == 1) {
+    options.progress = [](double t, double duration) {
+      std::cerr << "\r[run] t = " << t << " / " << duration << " s" << std::flush;
+    };
+  }
+  const io::RunOutput run = io::run_scenario(scenario, options);
+  if (options.progress) std::cerr << '\n';
+  const std::string dir = args.out.empty() ? "runs/" + run.scenario.name + "-" +
+                                                 io::method_name(run.scenario.assist.method)
+                                           : args.out;
+  (void)io::write_run(run, dir);
+  std::cout << io::summary_table(run.summary);
+  if (run.vehicle_failures > 0) {
+    std::cout << "  vehicle step failures  " << run.vehicle_failures << '\n';
+  }
+  if (args.dump_steps && run.steps_jsonl.empty()) {
+    std::cout << "  steps.jsonl            not written (method " << run.summary.method
+              << " has no per-step diagnostics)\n";
+  }
+  std::cout << "report: " << dir << "/ (log.csv, summary.json, top_view.svg, commands.svg, clearance.svg, "
+            << "cycle_time.svg" << (run.obstacles_move ? ", obstacles.csv" : "") << ")\n";
+  return kExitOk;
+}
+
+}  // namespace
+
+void add_run_command(CLI::App& app, int& exit_code) {
+  auto args = std::make_shared<RunArgs>();
+  CLI::App* run = app.add_subcommand("run", "fly a scenario in closed loop and write its report");
+  run->add_option("scenario", args->scenario, "scenario file (YAML)")->required();
+  run->add_option("--method", args->method,
+                  "assistance method: none | svm | brod | reach | robust | terminal | tube | guarded | default");
+  run->add_option("--seed", args->seed, "run seed (default: the scenario's seed)")
+      ->each([args](const std::string&) { args->seed_set = true; });
+  run->add_option("--out", args->out, "output directory (default runs/<name>-<method>)");
+  run->add_flag("--dump-steps", args->dump_steps, "write steps.jsonl (per-cycle regions and sets)");
+  run->add_option("--duration", args->duration, "simulated duration [s] (default: the scenario's)")
+      ->check(CLI::PositiveNumber);
+  run->add_flag("--progress", args->progress, "progress line on stderr even when it is not a terminal");
+  run->add_flag("--no-timing", args->no_timing, "write cycle_us = 0 (byte-identical logs for a seed)");
+  run->callback([args, &exit_code] { exit_code = run_run(*args); });
+}
+
+}  // namespace safeteleop::cli

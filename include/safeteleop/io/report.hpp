@@ -1,0 +1,30 @@
+#pragma once
+// Writing a run to disk and the tables of `run` / `compare`.
+//   write_run(run, dir) creates dir and writes: log.csv, summary.json, obstacles.csv (only when
+//   obstacles move), steps.jsonl (only when run.steps_jsonl is not empty), top_view.svg, commands.svg,
+//   clearance.svg, cycle_time.svg; returns the paths written. Throws InvalidArgument naming the path
+//   when a file cannot be written.
+//   summary_table(summary): a short human-readable table (the stdout of `safeteleop run`).
+//   compare_markdown / compare_csv: one row per (method, seed) run with the summary metrics; the
+//   markdown adds, when a method has several seeds, a "mean" row per method (collided counted).
+
+#include <string>
+#include <vector>
+
+#include "safeteleop/io/log.hpp"
+#include "safeteleop/io/runner.hpp"
+
+namespace safeteleop::io {
+
+[[nodiscard]] std::vector<std::string> write_run(const RunOutput& run, const std::string& dir);
+/// Writes `text` to `path` (throws InvalidArgument naming the path on failure).
+void write_text_file(const std::string& path, const std::string& text);
+
+[[nodiscard]] std::string summary_table(const Summary& summary);
+
+/// Column names of compare_csv (first line).
+[[nodiscard]] std::vector<std::string> compare_columns();
+[[nodiscard]] std::string compare_csv(const std::vector<Summary>& runs);
+[[nodiscard]] std::string compare_markdown(const std::vector<Summary>& runs);
+
+}  // namespace safeteleop::io

@@ -1,0 +1,165 @@
+// Run output files and tables: see include/safeteleop/io/report.hpp.
+#include "safeteleop/io/report.hpp"
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "safeteleop/core/error.hpp"
+#include "safeteleop/io/svg.hpp"
+
+namespace safeteleop::io {
+
+namespace {
+
+std::string fmt(double v, const char* f = "%.4g") {
+  if (!std::isfinite(v)) return v > 0 ? "inf" : (v < 0 ? "-inf" : "nan");
+  char buf[40];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+
+std::vector<std::string> cells(const Summary& s) {
+  return {s.scenario,
+          s.method,
+          std::to_string(s.seed),
+          fmt(s.duration_s),
+          std::to_string(s.steps),
+          s.collided ? "true" : "false",
+          fmt(s.min_clearance_m),
+          fmt(s.intervention_rms),
+          fmt(s.max_corrective),
+          std::to_string(s.correcting_steps),
+          std::to_string(s.fallback_steps),
+          std::to_string(s.infeasible_steps),
+          s.reached_goal ? "true" : "false",
+          s.time_to_goal_s ? fmt(*s.time_to_goal_s) : "",
+          fmt(s.cycle_us.median),
+          fmt(s.cycle_us.p99),
+          fmt(s.cycle_us.max)};
+}
+
+}  // namespace
+
+void write_text_file(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  if (!out) throw InvalidArgument(path + ": cannot open for writing");
+  out << text;
+  if (!out) throw InvalidArgument(path + ": write failed");
+}
+
+std::vector<std::string> write_run(const RunOutput& run, const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw InvalidArgument(dir + ": cannot create directory (" + ec.message() + ")");
+  std::vector<std::string> written;
+  auto emit = [&](const std::string& name, const std::string& text) {
+    const std::string path = (std::filesystem::path(dir) / name).string();
+    write_text_file(path, text);
+    written.push_back(path);
+  };
+  emit("log.csv", log_csv(run.log));
+  if (run.obstacles_move) emit("obstacles.csv", obstacles_csv(run.obstacle_log, run.obstacle_names));
+  emit("summary.json", summary_to_json(run.summary).dump(2) + "\n");
+  if (!run.steps_jsonl.empty()) {
+    std::string text;
+    for (const std::string& line : run.steps_jsonl) text += line + "\n";
+    emit("steps.jsonl", text);
+  }
+  emit("top_view.svg", top_view_svg(run));
+  emit("commands.svg", commands_svg(run));
+  emit("clearance.svg", clearance_svg(run));
+  emit("cycle_time.svg", cycle_histogram_svg(run));
+  return written;
+}
+
+std::string summary_table(const Summary& s) {
+  std::ostringstream o;
+  auto row = [&](const char* key, const std::string& value) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "  %-22s ", key);
+    o << buf << value << '\n';
+  };
+  row("scenario", s.scenario);
+  row("method", s.method);
+  row("seed", std::to_string(s.seed));
+  row("duration [s]", fmt(s.duration_s));
+  row("assistant cycles", std::to_string(s.steps));
+  row("collided", s.collided ? "YES" : "no");
+  row("min clearance [m]", fmt(s.min_clearance_m));
+  row("intervention rms", fmt(s.intervention_rms) + " m/s^2");
+  row("max corrective", fmt(s.max_corrective) + " m/s^2");
+  row("correcting cycles", std::to_string(s.correcting_steps));
+  row("fallback cycles", std::to_string(s.fallback_steps));
+  row("infeasible cycles", std::to_string(s.infeasible_steps));
+  row("reached goal", s.reached_goal ? "yes at t = " + fmt(*s.time_to_goal_s) + " s" : "no");
+  row("cycle time [us]", "median " + fmt(s.cycle_us.median) + ", p99 " + fmt(s.cycle_us.p99) + ", max " +
+                             fmt(s.cycle_us.max));
+  return o.str();
+}
+
+std::vector<std::string> compare_columns() {
+  return {"scenario",        "method",           "seed",           "duration_s",      "steps",
+          "collided",        "min_clearance_m",  "intervention_rms", "max_corrective", "correcting_steps",
+          "fallback_steps",  "infeasible_steps", "reached_goal",   "time_to_goal_s",  "cycle_us_median",
+          "cycle_us_p99",    "cycle_us_max"};
+}
+
+std::string compare_csv(const std::vector<Summary>& runs) {
+  std::string out;
+  const auto cols = compare_columns();
+  for (std::size_t i = 0; i < cols.size(); ++i) out += (i ? "," : "") + cols[i];
+  out += '\n';
+  for (const Summary& s : runs) {
+    const auto c = cells(s);
+    for (std::size_t i = 0; i < c.size(); ++i) out += (i ? "," : "") + c[i];
+    out += '\n';
+  }
+  return out;
+}
+
+std::string compare_markdown(const std::vector<Summary>& runs) {
+  std::string out = "| method | seed | collided | min clearance [m] | intervention rms [m/s²] | max corrective [m/s²] "
+                    "| correcting | fallback | infeasible | reached goal | time to goal [s] | cycle median/p99 [µs] |\n"
+                    "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  std::map<std::string, std::vector<const Summary*>> by_method;
+  std::vector<std::string> order;
+  for (const Summary& s : runs) {
+    if (!by_method.count(s.method)) order.push_back(s.method);
+    by_method[s.method].push_back(&s);
+    out += "| " + s.method + " | " + std::to_string(s.seed) + " | " + (s.collided ? "**yes**" : "no") + " | " +
+           fmt(s.min_clearance_m) + " | " + fmt(s.intervention_rms) + " | " + fmt(s.max_corrective) + " | " +
+           std::to_string(s.correcting_steps) + " | " + std::to_string(s.fallback_steps) + " | " +
+           std::to_string(s.infeasible_steps) + " | " + (s.reached_goal ? "yes" : "no") + " | " +
+           (s.time_to_goal_s ? fmt(*s.time_to_goal_s) : "–") + " | " + fmt(s.cycle_us.median) + " / " +
+           fmt(s.cycle_us.p99) + " |\n";
+  }
+  for (const std::string& m : order) {
+    const auto& list = by_method[m];
+    if (list.size() < 2) continue;
+    double min_c = 0, rms = 0, maxc = 0, med = 0, p99 = 0;
+    int collided = 0, reached = 0, corr = 0, fb = 0, inf = 0;
+    for (const Summary* s : list) {
+      min_c += s->min_clearance_m;
+      rms += s->intervention_rms;
+      maxc += s->max_corrective;
+      med += s->cycle_us.median;
+      p99 += s->cycle_us.p99;
+      collided += s->collided;
+      reached += s->reached_goal;
+      corr += s->correcting_steps;
+      fb += s->fallback_steps;
+      inf += s->infeasible_steps;
+    }
+    const double n = static_cast<double>(list.size());
+    const std::string k = std::to_string(list.size());
+    out += "| " + m + " | mean of " + k + " | " + std::to_string(collided) + "/" + k + " | " + fmt(min_c / n) + " | " +
+           fmt(rms / n) + " | " + fmt(maxc / n) + " | " + fmt(corr / n) + " | " + fmt(fb / n) + " | " + fmt(inf / n) +
+           " | " + std::to_string(reached) + "/" + k + " | – | " + fmt(med / n) + " / " + fmt(p99 / n) + " |\n";
+  }
+  return out;
+}
+
+}  // namespace safeteleop::io

@@ -1,0 +1,327 @@
+// SVM region (4.24), BROD selection, obstacle preparation, moving obstacles (Ch. 6), point clouds.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "region_test_support.hpp"
+#include "safeteleop/core/double_integrator.hpp"
+#include "safeteleop/core/error.hpp"
+#include "safeteleop/geometry/distance.hpp"
+#include "safeteleop/geometry/inflation.hpp"
+#include "safeteleop/region/region.hpp"
+#include "support/alloc_counter.hpp"
+
+namespace safeteleop::region {
+namespace {
+
+using test::ellipsoid_sample;
+using test::random_box;
+using test::random_hull;
+
+TEST(HalfspaceSet, RefusesRowsBeyondCapacityAndInvalidRows) {
+  HalfspaceSet set(2);
+  Halfspace h;
+  h.a = Vec3::UnitX();
+  h.b = 1.0;
+  EXPECT_TRUE(set.push(h));
+  EXPECT_TRUE(set.push(h));
+  EXPECT_FALSE(set.push(h));
+  EXPECT_EQ(set.size(), 2);
+  EXPECT_EQ(set.overflow(), 1);
+  set.clear();
+  h.a = Vec3(2.0, 0.0, 0.0);  // not unit
+  EXPECT_FALSE(set.push(h));
+  h.a = Vec3::UnitY();
+  h.b = std::nan("");
+  EXPECT_FALSE(set.push(h));
+  EXPECT_EQ(set.size(), 0);
+  EXPECT_EQ(set.overflow(), 0);
+  EXPECT_THROW(HalfspaceSet(-1), InvalidArgument);
+  EXPECT_THROW(StepRegions(0, 4), InvalidArgument);
+  StepRegions steps(3, 1);
+  EXPECT_EQ(steps.horizon(), 3);
+  EXPECT_EQ(steps.step(3).capacity(), 1);
+}
+
+TEST(ObstacleField, ValidatesOptionsAndIds) {
+  ObstacleFieldOptions o;
+  o.vehicle_radius = -0.1;
+  try {
+    ObstacleField f(o);
+    FAIL() << "no throw";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("vehicle_radius"), std::string::npos);
+  }
+  ObstacleFieldOptions ok;
+  ok.capacity = 1;
+  ok.lowner_john = false;
+  ObstacleField f(ok);
+  f.add_static(7, geometry::Polytope::box(Vec3::Zero(), Vec3::Ones()));
+  EXPECT_THROW(f.add_static(8, geometry::Polytope::box(Vec3::Zero(), Vec3::Ones())), InvalidArgument);
+  EXPECT_EQ(f.index_of(7), 0);
+  EXPECT_FALSE(f.set_translation(0, Vec3(std::nan(""), 0, 0)));
+  EXPECT_FALSE(f.set_translation(3, Vec3::Zero()));
+}
+
+TEST(ObstacleField, UndesirableSetIsSphereInflatedAndTranslated) {
+  ObstacleFieldOptions o;
+  o.vehicle_radius = 0.25;
+  o.safety_distance = 0.1;
+  ObstacleField f(o);
+  const auto box = geometry::Polytope::box(Vec3(-0.5, -0.5, 0.0), Vec3(0.5, 0.5, 1.0));
+  f.add_static(1, box);
+  const Vec3 d(2.0, -1.0, 0.5);
+  ASSERT_TRUE(f.set_translation(0, d));
+  const auto U = f.undesirable_polytope(0);
+  // Box: the inflated H-form is the box grown by r = 0.35 on every side (4.5).
+  EXPECT_NEAR(U.max_violation(d + Vec3(0.85, 0.0, 0.5)), 0.0, 1e-12);
+  EXPECT_NEAR(U.max_violation(d + Vec3(0.0, 0.0, -0.35)), 0.0, 1e-12);
+  EXPECT_EQ(U.num_vertices(), 8);
+  // Loewner-John ellipsoid of U contains every vertex of U (prepared at setup, translated online).
+  const auto E = f.lowner_john(0);
+  for (int j = 0; j < U.num_vertices(); ++j) EXPECT_TRUE(E.contains(U.vertices().col(j), 1e-6));
+}
+
+// Every SVM half-space excludes every vertex of its undesirable set, contains the vehicle and touches U
+// at the exact nearest point (oracle: geometry::distance, Wolfe's algorithm).
+TEST(SvmRegion, PlaneTouchesInflatedObstacleAtNearestPoint) {
+  std::mt19937_64 rng(4242);
+  std::uniform_real_distribution<double> pos(-4.0, 4.0);
+  ObstacleFieldOptions o;
+  ObstacleField f(o);
+  for (int i = 0; i < 20; ++i) {
+    f.add_static(100 + i, i % 2 == 0 ? random_box(rng) : random_hull(rng));
+    ASSERT_TRUE(f.set_translation(i, Vec3(pos(rng), pos(rng), pos(rng))));
+  }
+  std::vector<geometry::Polytope> U;
+  for (int i = 0; i < f.size(); ++i) U.push_back(f.undesirable_polytope(i));
+  HalfspaceSet set(f.size());
+  int checked = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const Vec3 p(pos(rng), pos(rng), pos(rng));
+    const RegionInfo info = svm_region(f, p, set);
+    ASSERT_NE(info.status, RegionStatus::kInvalidInput);
+    ASSERT_EQ(set.size(), f.size());
+    for (const Halfspace& h : set.rows()) {
+      const int i = f.index_of(h.obstacle_id);
+      ASSERT_GE(i, 0);
+      ASSERT_TRUE(h.a.allFinite() && std::isfinite(h.b));
+      EXPECT_NEAR(h.a.norm(), 1.0, 1e-12);
+      const geometry::PointDistance pd = geometry::distance(U[static_cast<std::size_t>(i)], p);
+      if (h.source == HalfspaceSource::kInsideObstacle) {
+        EXPECT_TRUE(pd.inside || pd.distance < 1e-8);
+        EXPECT_LE(h.violation(p), 1e-12);
+        continue;
+      }
+      ++checked;
+      EXPECT_LT(h.violation(p), 0.0);  // vehicle strictly safe
+      EXPECT_NEAR(-h.violation(p), pd.distance, 1e-8);
+      const auto& V = U[static_cast<std::size_t>(i)].vertices();
+      for (int j = 0; j < V.cols(); ++j) EXPECT_GE(h.violation(V.col(j)), -1e-9) << "vertex on the safe side";
+      const Vec3 n_oracle = (pd.nearest_W - p) / pd.distance;
+      EXPECT_LT((h.a - n_oracle).norm(), 1e-6);
+      EXPECT_NEAR(h.violation(pd.nearest_W), 0.0, 1e-9);  // touches at x*
+    }
+  }
+  EXPECT_GT(checked, 3000);
+}
+
+TEST(SvmRegion, VehicleInsideObstacleGivesNearestFacetPlaneNotNaN) {
+  ObstacleField f;
+  f.add_static(3, geometry::Polytope::box(Vec3(-1, -1, -1), Vec3(1, 1, 1)));
+  HalfspaceSet set(4);
+  const Vec3 p(1.2, 0.1, 0.0);  // inside the inflated box (r = 0.4), nearest facet +x
+  const RegionInfo info = svm_region(f, p, set);
+  EXPECT_EQ(info.status, RegionStatus::kInsideObstacle);
+  EXPECT_EQ(info.inside_obstacle, 1);
+  ASSERT_EQ(set.size(), 1);
+  EXPECT_EQ(set[0].source, HalfspaceSource::kInsideObstacle);
+  EXPECT_LT((set[0].a - Vec3(-1, 0, 0)).norm(), 1e-12);  // pushing out along +x
+  EXPECT_NEAR(set[0].violation(p), 0.0, 1e-12);
+  EXPECT_LT(set[0].violation(p + Vec3(0.1, 0, 0)), 0.0);
+  // Non-finite position: invalid, nothing written, no NaN.
+  const RegionInfo bad = svm_region(f, Vec3(std::nan(""), 0, 0), set);
+  EXPECT_EQ(bad.status, RegionStatus::kInvalidInput);
+  EXPECT_EQ(set.size(), 0);
+}
+
+TEST(SvmRegion, CapacityExceededIsReported) {
+  ObstacleField f;
+  f.add_static(0, geometry::Polytope::box(Vec3(2, 0, 0), Vec3(3, 1, 1)));
+  f.add_static(1, geometry::Polytope::box(Vec3(-3, 0, 0), Vec3(-2, 1, 1)));
+  HalfspaceSet set(1);
+  const RegionInfo info = svm_region(f, Vec3::Zero(), set);
+  EXPECT_EQ(info.status, RegionStatus::kCapacityExceeded);
+  EXPECT_EQ(info.dropped, 1);
+  EXPECT_EQ(set.size(), 1);
+}
+
+TEST(SvmRegion, StepRegionsRepeatCurrentPlaneOrUsePredictedAnchor) {
+  ObstacleField f;
+  f.add_static(5, geometry::Polytope::box(Vec3(2, -0.5, 0), Vec3(3, 0.5, 1)));
+  StepRegions out(4, 2);
+  const RegionInfo info = svm_step_regions(f, Vec3::Zero(), out);
+  EXPECT_EQ(info.status, RegionStatus::kOk);
+  for (int k = 1; k <= 4; ++k) {
+    ASSERT_EQ(out.step(k).size(), 1);
+    EXPECT_EQ(out.step(k)[0].step, k);
+    EXPECT_EQ(out.step(k)[0].b, out.step(1)[0].b);
+  }
+  std::vector<Vec3> pred = {Vec3::Zero(), Vec3(0.2, 0, 0.5), Vec3(0.4, 0, 0.5), Vec3(0.6, 0, 0.5), Vec3(0.8, 0, 0.5)};
+  ASSERT_EQ(svm_step_regions(f, Vec3::Zero(), out, SvmAnchor::kPredicted, pred).status, RegionStatus::kOk);
+  for (int k = 1; k <= 4; ++k) {
+    EXPECT_NEAR(-out.step(k)[0].violation(pred[static_cast<std::size_t>(k)]), 2.0 - 0.4 - 0.2 * k, 1e-9);
+  }
+  EXPECT_EQ(svm_step_regions(f, Vec3::Zero(), out, SvmAnchor::kPredicted, {}).status, RegionStatus::kInvalidInput);
+}
+
+// Fig. 4.7-like: three obstacles, the vehicle flies along +x at 1 m/s; only the one in front is dangerous.
+TEST(BrodSvmRegion, SelectsOnlyTheObstacleInFront) {
+  ObstacleFieldOptions o;
+  o.vehicle_radius = 0.2;
+  o.safety_distance = 0.1;
+  ObstacleField f(o);
+  f.add_static(10, geometry::Polytope::box(Vec3(1.5, -0.3, 0.0), Vec3(2.1, 0.3, 1.0)));   // in front
+  f.add_static(11, geometry::Polytope::box(Vec3(1.0, 2.5, 0.0), Vec3(1.6, 3.1, 1.0)));    // far left
+  f.add_static(12, geometry::Polytope::box(Vec3(1.0, -3.1, 0.0), Vec3(1.6, -2.5, 1.0)));  // far right
+  const geometry::Ellipsoid3 velocity(Vec3::Zero(), Vec3(1.5, 0.3, 1.5).cwiseAbs2().asDiagonal() * 3.0);
+  const geometry::Ellipsoid3 input(Vec3::Zero(), Vec3(2.0, 0.3, 2.0).cwiseAbs2().asDiagonal() * 3.0);
+  reach::BrodOptions bo;
+  bo.reach.direction_count = 200;
+  BrodSvmRegion brod(f, velocity, input, bo);
+  HalfspaceSet set(3);
+  Vec6 x;
+  x << 0.0, 0.0, 0.5, 1.0, 0.0, 0.0;
+  const RegionInfo info = brod.update(f, x, set);
+  EXPECT_EQ(info.status, RegionStatus::kOk);
+  ASSERT_EQ(brod.first_steps().size(), 3u);
+  EXPECT_GE(brod.first_steps()[0], 0);
+  EXPECT_EQ(brod.first_steps()[1], -1);
+  EXPECT_EQ(brod.first_steps()[2], -1);
+  ASSERT_EQ(set.size(), 1);
+  EXPECT_EQ(set[0].obstacle_id, 10);
+  // Moving the front obstacle far away (and syncing) removes it.
+  ASSERT_TRUE(f.set_translation(0, Vec3(0.0, 8.0, 0.0)));
+  brod.sync(f);
+  EXPECT_EQ(brod.update(f, x, set).status, RegionStatus::kOk);
+  EXPECT_EQ(set.size(), 0);
+  // Non-finite state: invalid status, conservative first steps.
+  x(0) = std::nan("");
+  EXPECT_EQ(brod.update(f, x, set).status, RegionStatus::kInvalidInput);
+  EXPECT_EQ(set.size(), 0);
+}
+
+// Ch. 6: sampled obstacle trajectories (initial state in E(x_c0, Q_c0), accelerations in E(q_uc, Q_uc))
+// stay inside the per-step undesirable set: every vertex of the (sphere-inflated) body lies in U[k].
+TEST(MovingObstacle, SampledTrajectoriesStayInsidePerStepInflatedPolytope) {
+  ObstacleFieldOptions o;
+  o.horizon = 45;
+  o.Ts = 1.5 / 45;
+  o.vehicle_radius = 0.2;
+  o.safety_distance = 0.1;
+  o.lowner_john = false;
+  ObstacleField f(o);
+  const auto body = geometry::Polytope::box(Vec3(-0.2, -0.2, 0.0), Vec3(0.2, 0.2, 1.0));
+  MovingObstacleModel m;  // (6.50)-(6.52)
+  m.Q_c0 = (Vec6() << 0.05 * 0.05, 0.02 * 0.02, 1e-6, 0.1 * 0.1, 0.05 * 0.05, 1e-6).finished().asDiagonal();
+  m.Q_uc = Vec3(0.1 * 0.1, 0.3 * 0.3, 1e-6).asDiagonal();
+  const int i = f.add_moving(1, body, m);
+  Vec6 x0;
+  x0 << 1.0, 2.0, 0.0, -0.5, 0.2, 0.0;
+  const Vec3 q_uc(0.0, -0.1, 0.0);
+  ASSERT_TRUE(f.set_state(i, x0, q_uc));
+  const auto body_r = geometry::inflate(body, o.inflation_radius());
+  const geometry::Ellipsoid<6> X0(x0, m.Q_c0);
+  const Mat6 L0 = X0.cholesky_factor();
+  const geometry::Ellipsoid3 U_in(q_uc, m.Q_uc);
+  const Mat6 A_d = DoubleIntegrator::A_d(o.Ts);
+  const Mat63 B_d = DoubleIntegrator::B_d(o.Ts);
+  std::mt19937_64 rng(606);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  double worst = -1e9;
+  int samples = 0;
+  for (int traj = 0; traj < 400; ++traj) {
+    Vec6 s;
+    for (int j = 0; j < 6; ++j) s(j) = g(rng);
+    s = s.normalized() * std::pow(u01(rng), 1.0 / 6.0);
+    if (traj % 4 == 0) s.normalize();  // boundary of the initial set
+    Vec6 x = x0 + L0 * s;
+    for (int k = 0; k <= o.horizon; ++k) {
+      EXPECT_TRUE(f.position_reach(i, k).contains(x.head<3>(), 1e-6)) << "k=" << k;
+      for (int j = 0; j < body_r.num_vertices(); ++j) {
+        worst = std::max(worst, f.max_violation(i, k, x.head<3>() + body_r.vertices().col(j)));
+        ++samples;
+      }
+      Vec3 a = ellipsoid_sample(U_in, rng);
+      if (traj % 2 == 0) a = U_in.center() + U_in.cholesky_factor() * test::unit_ball_sample(rng).normalized();
+      x = A_d * x + B_d * a;
+    }
+  }
+  EXPECT_LE(worst, 1e-9);
+  EXPECT_GT(samples, 100000);
+  // The uncertainty grows: the step-N set is strictly larger than the step-0 set.
+  EXPECT_GT(f.offsets_relative(i, o.horizon).sum(), f.offsets_relative(i, 0).sum());
+}
+
+TEST(PointCloud, ClustersAreDeterministicAndHullsContainTheirPoints) {
+  std::mt19937_64 rng(77);
+  std::uniform_real_distribution<double> u(-0.2, 0.2);
+  std::vector<Vec3> pts;
+  for (int j = 0; j < 40; ++j) pts.push_back(Vec3(u(rng), u(rng), u(rng)));                    // cluster A
+  for (int j = 0; j < 40; ++j) pts.push_back(Vec3(3.0 + u(rng), u(rng), 1.0 + u(rng)));        // cluster B
+  pts.push_back(Vec3(-5.0, -5.0, 0.0));                                                         // lone point
+  PointCloudOptions opt;
+  opt.cluster_radius = 0.5;
+  int count = 0;
+  const auto labels = cluster_points(pts, opt, &count);
+  EXPECT_EQ(count, 3);
+  EXPECT_EQ(labels[0], 0);
+  EXPECT_EQ(labels[40], 1);
+  EXPECT_EQ(labels[80], 2);
+  const auto obstacles = obstacles_from_point_cloud(pts, opt);
+  ASSERT_EQ(obstacles.size(), 3u);
+  for (std::size_t j = 0; j < pts.size(); ++j) {
+    EXPECT_TRUE(obstacles[static_cast<std::size_t>(labels[j])].contains(pts[j], 1e-9));
+  }
+  EXPECT_TRUE(obstacles[2].contains(Vec3(-5.0, -5.0, 0.0) + Vec3::Constant(opt.degenerate_padding), 1e-12));
+  opt.min_cluster_points = 2;
+  EXPECT_EQ(obstacles_from_point_cloud(pts, opt).size(), 2u);
+  opt.mode = PointCloudMode::kSingleHull;
+  const auto one = obstacles_from_point_cloud(pts, opt);
+  ASSERT_EQ(one.size(), 1u);
+  for (const Vec3& p : pts) EXPECT_TRUE(one[0].contains(p, 1e-9));
+  pts.push_back(Vec3(std::nan(""), 0, 0));
+  EXPECT_THROW((void)obstacles_from_point_cloud(pts, opt), InvalidArgument);
+  opt.cluster_radius = 0.0;
+  EXPECT_THROW((void)cluster_points(pts, opt), InvalidArgument);
+}
+
+TEST(SvmRegion, PerCycleCallsAllocateNothing) {
+  std::mt19937_64 rng(9);
+  ObstacleFieldOptions o;
+  o.horizon = 10;
+  ObstacleField f(o);
+  for (int i = 0; i < 10; ++i) {
+    f.add_static(i, random_box(rng));
+    ASSERT_TRUE(f.set_translation(i, Vec3(1.5 * i - 7.0, 2.0, 0.0)));
+  }
+  f.add_moving(99, random_box(rng));
+  HalfspaceSet set(16);
+  StepRegions steps(10, 16);
+  Vec6 x0;
+  x0 << 0.0, 3.0, 0.0, 0.5, 0.0, 0.0;
+  safeteleop::testing::AllocationScope scope;
+  (void)f.set_translation(0, Vec3(-7.0, 2.5, 0.0));
+  (void)f.set_state(10, x0, Vec3::Zero());
+  const RegionInfo a = svm_region(f, Vec3::Zero(), set);
+  const RegionInfo b = svm_step_regions(f, Vec3::Zero(), steps);
+  EXPECT_EQ(scope.allocations(), 0u);
+  EXPECT_EQ(a.rows, 11);
+  EXPECT_EQ(b.rows, 110);
+}
+
+}  // namespace
+}  // namespace safeteleop::region
