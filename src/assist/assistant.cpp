@@ -590,7 +590,12 @@ struct Assistant::Impl {
     }
     const std::int64_t t3 = monotonic_ns();
     diag.times.reach_us = 1e-3 * static_cast<double>(t3 - t2);
-    if (!registry.empty()) {
+    // A field-dependent part missing (its rebuild failed) falls back to the conservative SVM region.
+    const bool parts_ok = (form.region != mpc::RegionKind::brod || brod.has_value()) &&
+                          (form.region != mpc::RegionKind::reach || reach_region.has_value());
+    if (!registry.empty() && !parts_ok) {
+      info = region::svm_step_regions(field, x_plan.head<3>(), regions);
+    } else if (!registry.empty()) {
       switch (form.region) {
         case mpc::RegionKind::svm:
           info = region::svm_step_regions(field, x_plan.head<3>(), regions);  // (4.24) every step

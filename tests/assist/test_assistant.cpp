@@ -204,7 +204,9 @@ TEST(AssistPlans, EveryPlanSatisfiesDynamicsLimitsAndHalfspaces) {
         EXPECT_LE(d.plan_max_violation, 1e-6);
       }
     }
-    if (m != Method::none) EXPECT_GT(checked, 0) << to_string(m);
+    if (m != Method::none) {
+      EXPECT_GT(checked, 0) << to_string(m);
+    }
   }
 }
 
@@ -251,7 +253,9 @@ TEST(AssistFuzz, NeverNanNeverThrowsStatusExplains) {
     if (k == 3 && a.options().method != Method::none && r.status != Status::inactive) {
       if ((r.notes & kNoteInsideObstacle) || r.status == Status::braking) ++explained_inside;
     }
-    if (k == 4 && a.options().method != Method::none) EXPECT_TRUE(r.notes & kNoteObstacleInvalid);
+    if (k == 4 && a.options().method != Method::none) {
+      EXPECT_TRUE(r.notes & kNoteObstacleInvalid);
+    }
   }
   EXPECT_GT(explained_nan, 2000);
   EXPECT_GT(explained_huge, 1000);

@@ -9,7 +9,7 @@
 #include "region_test_support.hpp"
 #include "safeteleop/core/error.hpp"
 #include "safeteleop/region/region.hpp"
-#include "support/alloc_counter.hpp"
+#include "alloc_counter.hpp"
 
 namespace safeteleop::region {
 namespace {
@@ -182,8 +182,8 @@ TEST(ReachRegion, NoRowWhenTheReachSetMissesTheObstacle) {
   EXPECT_EQ(region.separate(f, 0, 1, E.center(), E.cholesky_factor(), Vec3::Zero(), h),
             SeparationOutcome::kNoIntersection);
   // Near a corner of the inflated box: Algorithm 3 flags it, (5.8) finds |eta| > |alpha|.
-  const double s = 1.0 + 0.5 + 0.2;  // inflated half-size 0.5, along the diagonal the box corner is farther
-  ASSERT_TRUE(f.set_translation(0, Vec3(s, s, s) / std::sqrt(3.0) * 1.0 + Vec3(0.05, 0.05, 0.05)));
+  // Inflated half-size 0.5: faces at 0.7 < 1 (flagged), nearest corner at |(0.7, 0.7, 0.7)| = 1.21 > 1.
+  ASSERT_TRUE(f.set_translation(0, Vec3(1.2, 1.2, 1.2)));
   EXPECT_EQ(region.separate(f, 0, 1, E.center(), E.cholesky_factor(), Vec3::Zero(), h),
             SeparationOutcome::kReachMisses);
 }

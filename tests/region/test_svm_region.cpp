@@ -11,7 +11,7 @@
 #include "safeteleop/geometry/distance.hpp"
 #include "safeteleop/geometry/inflation.hpp"
 #include "safeteleop/region/region.hpp"
-#include "support/alloc_counter.hpp"
+#include "alloc_counter.hpp"
 
 namespace safeteleop::region {
 namespace {

@@ -27,7 +27,7 @@ namespace safeteleop::qp {
 struct FarkasCheck {
   double residual = 0.0;
   double support = 0.0;
-  [[nodiscard]] bool proves_infeasible(double tolerance = 1e-8) const noexcept {
+  [[nodiscard]] bool proves_infeasible(double tolerance = 1e-9) const noexcept {
     return residual <= tolerance && support < -10.0 * tolerance;
   }
 };

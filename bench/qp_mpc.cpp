@@ -1,0 +1,242 @@
+// Speed of the QP solvers on the closed-loop MPC benchmark of issue 3 (mpc/benchmark_problem.hpp):
+// 1000 cycles of the condensed double-integrator QP (N = 50, 150 variables), easy (4 half-spaces per
+// step) and hard (10 per step, v[N] = 0, weights 1000 → 1).
+//
+// The sequence is generated once per configuration in closed loop (the reference LtiChainSolver's
+// u[0] is applied each cycle) and stored, so every variant below replays exactly the same 1000 QPs.
+// One benchmark iteration = one pass over the whole sequence; each solve is timed with the
+// monotonic clock and the counters report, over all solves of all iterations:
+//   median_us, p99_us, max_us   per-solve wall-clock time
+//   iterations_mean / _max      active-set changes per solve
+//   active_mean                 final working-set size
+//   violation_max               max violation of the (unit-norm) stage rows and of the input box,
+//                               checked by an independent chain simulation (not the solver's values)
+//   failures                    solves whose status was not `solved`
+// Variants: LtiChain cold, LtiChain warm (keep_working_set: the half-spaces change every cycle), the
+// dense path cold / warm on the same problems (dense/chain ratio = compare the two rows), `keep`
+// (working set AND factorisation) on a sequence where only f changes (cycle 0's constraints with the
+// operator commands of all cycles), and growth with N (20, 50, 100) and half-spaces per step
+// (2, 4, 10, 20). Figures are taken on a shared 2-core machine: expect noise under load.
+
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "safeteleop/core/clock.hpp"
+#include "safeteleop/mpc/benchmark_problem.hpp"
+#include "safeteleop/qp/dense_solver.hpp"
+#include "safeteleop/qp/kkt.hpp"
+#include "safeteleop/qp/lti_chain_solver.hpp"
+
+namespace {
+
+namespace st = safeteleop;
+namespace qp = safeteleop::qp;
+
+struct Sequence {
+  std::vector<qp::LtiChainProblem> problems;
+  int horizon = 0;
+  int rows_capacity = 0;
+};
+
+/// Max violation of the stage rows (unit-norm rows) and of wl ≤ x ≤ wu at x, by simulation.
+double violation(const qp::LtiChainProblem& p, const Eigen::Ref<const st::VecX>& x) {
+  std::vector<st::VecX> y(static_cast<std::size_t>(p.horizon) + 1);
+  y[0] = p.y0;
+  for (int k = 0; k < p.horizon; ++k)
+    y[static_cast<std::size_t>(k) + 1] = p.Phi * y[static_cast<std::size_t>(k)] + p.Gamma * x.segment(k * p.nw, p.nw);
+  double worst = 0.0;
+  for (int i = 0; i < p.rows; ++i) {
+    const double v = p.C.row(i).dot(y[static_cast<std::size_t>(p.stage[i])]);
+    if (p.u[i] < qp::kInfinity) worst = std::max(worst, v - p.u[i]);
+    if (p.l[i] > -qp::kInfinity) worst = std::max(worst, p.l[i] - v);
+  }
+  for (Eigen::Index j = 0; j < x.size(); ++j) worst = std::max({worst, x[j] - p.wu[j], p.wl[j] - x[j]});
+  return worst;
+}
+
+Sequence make_sequence(const st::mpc::BenchmarkProblemOptions& options) {
+  st::mpc::BenchmarkSequence seq(options);
+  Sequence out;
+  out.horizon = options.horizon;
+  out.rows_capacity = static_cast<int>(seq.chain().C.rows());
+  qp::LtiChainSolver solver(options.horizon, 3, 6, out.rows_capacity);
+  out.problems.reserve(static_cast<std::size_t>(options.cycles));
+  while (!seq.done()) {
+    out.problems.push_back(seq.chain());
+    const qp::Status s = solver.solve(seq.chain());
+    if (s == qp::Status::solved) {
+      seq.advance(st::Vec3(solver.x().head<3>()));
+    } else {
+      seq.advance();
+    }
+  }
+  return out;
+}
+
+const Sequence& cached(int horizon, int halfspaces, bool hard) {
+  struct Entry {
+    int horizon, halfspaces;
+    bool hard;
+    std::unique_ptr<Sequence> seq;
+  };
+  static std::vector<Entry> cache;
+  for (const Entry& e : cache)
+    if (e.horizon == horizon && e.halfspaces == halfspaces && e.hard == hard) return *e.seq;
+  st::mpc::BenchmarkProblemOptions o =
+      hard ? st::mpc::BenchmarkProblemOptions::hard() : st::mpc::BenchmarkProblemOptions::easy();
+  o.horizon = horizon;
+  o.halfspaces_per_step = halfspaces;
+  cache.push_back({horizon, halfspaces, hard, std::make_unique<Sequence>(make_sequence(o))});
+  return *cache.back().seq;
+}
+
+/// "Only f changes": cycle 0's constraints with the linear term of every cycle (its operator command).
+const Sequence& only_f_changes(bool hard) {
+  static std::unique_ptr<Sequence> seqs[2];
+  auto& s = seqs[hard ? 1 : 0];
+  if (!s) {
+    const Sequence& base = cached(50, hard ? 10 : 4, hard);
+    s = std::make_unique<Sequence>(base);
+    for (std::size_t i = 1; i < s->problems.size(); ++i) {
+      const st::VecX f = base.problems[i].f;
+      s->problems[i] = base.problems[0];
+      s->problems[i].f = f;
+    }
+  }
+  return *s;
+}
+
+struct Stats {
+  std::vector<double> times_us;
+  double iterations_sum = 0.0, iterations_max = 0.0, active_sum = 0.0, violation_max = 0.0;
+  int failures = 0;
+  void record(double us, const qp::Info& info, double viol) {
+    times_us.push_back(us);
+    iterations_sum += info.iterations;
+    iterations_max = std::max(iterations_max, static_cast<double>(info.iterations));
+    active_sum += info.active_constraints;
+    if (info.status == qp::Status::solved) {
+      violation_max = std::max(violation_max, viol);
+    } else {
+      ++failures;
+    }
+  }
+  void report(benchmark::State& state) {
+    std::sort(times_us.begin(), times_us.end());
+    const auto at = [&](double q) {
+      return times_us[std::min(times_us.size() - 1, static_cast<std::size_t>(q * static_cast<double>(times_us.size())))];
+    };
+    const double count = static_cast<double>(times_us.size());
+    state.counters["median_us"] = at(0.5);
+    state.counters["p99_us"] = at(0.99);
+    state.counters["max_us"] = times_us.back();
+    state.counters["iterations_mean"] = iterations_sum / count;
+    state.counters["iterations_max"] = iterations_max;
+    state.counters["active_mean"] = active_sum / count;
+    state.counters["violation_max"] = violation_max;
+    state.counters["failures"] = failures;
+  }
+};
+
+enum class Path { chain, dense };
+
+void run(benchmark::State& state, const Sequence& seq, Path path, qp::WarmStart warm) {
+  Stats stats;
+  const int n = 3 * seq.horizon;
+  std::vector<qp::DenseProblem> dense;
+  if (path == Path::dense) {
+    dense.reserve(seq.problems.size());
+    for (const auto& p : seq.problems) dense.push_back(qp::to_dense(p));
+  }
+  qp::LtiChainSolver chain(seq.horizon, 3, 6, seq.rows_capacity);
+  qp::DenseSolver dense_solver(n, 0, seq.rows_capacity);
+  for (auto _ : state) {
+    for (std::size_t i = 0; i < seq.problems.size(); ++i) {
+      const qp::WarmStart w = i == 0 ? qp::WarmStart::cold : warm;
+      const std::int64_t t0 = st::monotonic_ns();
+      qp::Status status;
+      if (path == Path::chain) {
+        status = chain.solve(seq.problems[i], w);
+      } else {
+        status = dense_solver.solve(dense[i], w);
+      }
+      const std::int64_t t1 = st::monotonic_ns();
+      benchmark::DoNotOptimize(status);
+      const qp::Info& info = path == Path::chain ? chain.info() : dense_solver.info();
+      const double viol =
+          violation(seq.problems[i], path == Path::chain ? chain.x() : dense_solver.x());
+      stats.record(static_cast<double>(t1 - t0) * 1e-3, info, viol);
+    }
+  }
+  stats.report(state);
+}
+
+void BM_Easy_Chain_Cold(benchmark::State& s) { run(s, cached(50, 4, false), Path::chain, qp::WarmStart::cold); }
+void BM_Easy_Chain_Warm(benchmark::State& s) {
+  run(s, cached(50, 4, false), Path::chain, qp::WarmStart::keep_working_set);
+}
+void BM_Easy_Dense_Cold(benchmark::State& s) { run(s, cached(50, 4, false), Path::dense, qp::WarmStart::cold); }
+void BM_Easy_Dense_Warm(benchmark::State& s) {
+  run(s, cached(50, 4, false), Path::dense, qp::WarmStart::keep_working_set);
+}
+void BM_Hard_Chain_Cold(benchmark::State& s) { run(s, cached(50, 10, true), Path::chain, qp::WarmStart::cold); }
+void BM_Hard_Chain_Warm(benchmark::State& s) {
+  run(s, cached(50, 10, true), Path::chain, qp::WarmStart::keep_working_set);
+}
+void BM_Hard_Dense_Cold(benchmark::State& s) { run(s, cached(50, 10, true), Path::dense, qp::WarmStart::cold); }
+void BM_Hard_Dense_Warm(benchmark::State& s) {
+  run(s, cached(50, 10, true), Path::dense, qp::WarmStart::keep_working_set);
+}
+void BM_Easy_OnlyF_Chain_Keep(benchmark::State& s) { run(s, only_f_changes(false), Path::chain, qp::WarmStart::keep); }
+void BM_Easy_OnlyF_Chain_Cold(benchmark::State& s) { run(s, only_f_changes(false), Path::chain, qp::WarmStart::cold); }
+void BM_Hard_OnlyF_Chain_Keep(benchmark::State& s) { run(s, only_f_changes(true), Path::chain, qp::WarmStart::keep); }
+void BM_Hard_OnlyF_Chain_Cold(benchmark::State& s) { run(s, only_f_changes(true), Path::chain, qp::WarmStart::cold); }
+void BM_Hard_OnlyF_Dense_Keep(benchmark::State& s) { run(s, only_f_changes(true), Path::dense, qp::WarmStart::keep); }
+
+// Growth: args = {N, half-spaces per step}; easy case (R = I, no terminal constraint).
+void BM_Growth_Easy_Chain_Cold(benchmark::State& s) {
+  run(s, cached(static_cast<int>(s.range(0)), static_cast<int>(s.range(1)), false), Path::chain,
+      qp::WarmStart::cold);
+}
+void BM_Growth_Easy_Chain_Warm(benchmark::State& s) {
+  run(s, cached(static_cast<int>(s.range(0)), static_cast<int>(s.range(1)), false), Path::chain,
+      qp::WarmStart::keep_working_set);
+}
+// Growth of the hard case (v[N] = 0 needs N·Ts ≥ 1.03 s, so N ≥ 31).
+void BM_Growth_Hard_Chain_Cold(benchmark::State& s) {
+  run(s, cached(static_cast<int>(s.range(0)), static_cast<int>(s.range(1)), true), Path::chain,
+      qp::WarmStart::cold);
+}
+
+void growth_args(benchmark::internal::Benchmark* b) {
+  for (int N : {20, 50, 100}) b->Args({N, 4});
+  for (int M : {2, 10, 20}) b->Args({50, M});
+}
+void growth_args_hard(benchmark::internal::Benchmark* b) {
+  for (int N : {50, 100}) b->Args({N, 10});
+  for (int M : {2, 4, 20}) b->Args({50, M});
+}
+
+}  // namespace
+
+BENCHMARK(BM_Easy_Chain_Cold)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Easy_Chain_Warm)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Easy_Dense_Cold)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Easy_Dense_Warm)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Hard_Chain_Cold)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Hard_Chain_Warm)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Hard_Dense_Cold)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Hard_Dense_Warm)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Easy_OnlyF_Chain_Cold)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Easy_OnlyF_Chain_Keep)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Hard_OnlyF_Chain_Cold)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Hard_OnlyF_Chain_Keep)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Hard_OnlyF_Dense_Keep)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Growth_Easy_Chain_Cold)->Apply(growth_args)->Unit(benchmark::kMillisecond)->Iterations(2);
+BENCHMARK(BM_Growth_Easy_Chain_Warm)->Apply(growth_args)->Unit(benchmark::kMillisecond)->Iterations(2);
+BENCHMARK(BM_Growth_Hard_Chain_Cold)->Apply(growth_args_hard)->Unit(benchmark::kMillisecond)->Iterations(2);
