@@ -20,7 +20,8 @@ vehicle: { model: double_integrator, radius: 0.3, initial: { position: [0, 0, 0.
 limits:
   acceleration: { lower: [-2, -0.5, -2], upper: [2, 0.5, 2] }
   velocity: { lower: [-1.5, -0.5, -1.5], upper: [1.5, 0.5, 1.5] }
-assist: { method: )" + method + R"(, rate: 30, horizon: 1.5, safety_distance: 0.1 }
+assist: { method: )" +
+                  method + R"(, rate: 30, horizon: 1.5, safety_distance: 0.1 }
 physics: { rate: 1000 }
 obstacles:
 )";
@@ -29,8 +30,8 @@ obstacles:
     const double x = 1.5 + 2.0 * i;
     y += "  - { name: l" + std::to_string(i) + ", box: { min: [" + std::to_string(x) + ", 0.7, 0], max: [" +
          std::to_string(x + 0.5) + ", 1.2, 1] } }\n";
-    y += "  - { name: r" + std::to_string(i) + ", box: { min: [" + std::to_string(x + 0.8) + ", -1.2, 0], max: [" +
-         std::to_string(x + 1.3) + ", -0.7, 1] } }\n";
+    y += "  - { name: r" + std::to_string(i) + ", box: { min: [" + std::to_string(x + 0.8) +
+         ", -1.2, 0], max: [" + std::to_string(x + 1.3) + ", -0.7, 1] } }\n";
   }
   y += R"(disturbance: { model: random, shape: [0.05, 0.05, 0.05], seed: 2 }
 operator:
@@ -42,7 +43,8 @@ operator:
 }
 
 void BM_ClosedLoopOneMinute(benchmark::State& state, const std::string& method) {
-  const safeteleop::io::Scenario scenario = safeteleop::io::parse_scenario(ten_obstacles_yaml(method), "bench");
+  const safeteleop::io::Scenario scenario =
+      safeteleop::io::parse_scenario(ten_obstacles_yaml(method), "bench");
   safeteleop::io::RunOptions options;
   options.snapshots = 0;
   double p99 = 0.0, median = 0.0;
@@ -60,7 +62,11 @@ void BM_ClosedLoopOneMinute(benchmark::State& state, const std::string& method) 
   state.counters["sim_seconds"] = 60.0;
 }
 
-BENCHMARK_CAPTURE(BM_ClosedLoopOneMinute, reach, std::string("reach"))->Unit(benchmark::kMillisecond)->Iterations(1);
-BENCHMARK_CAPTURE(BM_ClosedLoopOneMinute, none, std::string("none"))->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(BM_ClosedLoopOneMinute, reach, std::string("reach"))
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
+BENCHMARK_CAPTURE(BM_ClosedLoopOneMinute, none, std::string("none"))
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
 
 }  // namespace

@@ -9,9 +9,9 @@
 #include <random>
 #include <vector>
 
-#include "support/iteration_percentiles.hpp"
 #include "safeteleop/core/double_integrator.hpp"
 #include "safeteleop/geometry/minkowski.hpp"
+#include "support/iteration_percentiles.hpp"
 
 namespace {
 

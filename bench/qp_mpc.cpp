@@ -48,7 +48,8 @@ double violation(const qp::LtiChainProblem& p, const Eigen::Ref<const st::VecX>&
   std::vector<st::VecX> y(static_cast<std::size_t>(p.horizon) + 1);
   y[0] = p.y0;
   for (int k = 0; k < p.horizon; ++k)
-    y[static_cast<std::size_t>(k) + 1] = p.Phi * y[static_cast<std::size_t>(k)] + p.Gamma * x.segment(k * p.nw, p.nw);
+    y[static_cast<std::size_t>(k) + 1] =
+        p.Phi * y[static_cast<std::size_t>(k)] + p.Gamma * x.segment(k * p.nw, p.nw);
   double worst = 0.0;
   for (int i = 0; i < p.rows; ++i) {
     const double v = p.C.row(i).dot(y[static_cast<std::size_t>(p.stage[i])]);
@@ -129,7 +130,8 @@ struct Stats {
   void report(benchmark::State& state) {
     std::sort(times_us.begin(), times_us.end());
     const auto at = [&](double q) {
-      return times_us[std::min(times_us.size() - 1, static_cast<std::size_t>(q * static_cast<double>(times_us.size())))];
+      return times_us[std::min(times_us.size() - 1,
+                               static_cast<std::size_t>(q * static_cast<double>(times_us.size())))];
     };
     const double count = static_cast<double>(times_us.size());
     state.counters["median_us"] = at(0.5);
@@ -168,35 +170,52 @@ void run(benchmark::State& state, const Sequence& seq, Path path, qp::WarmStart 
       const std::int64_t t1 = st::monotonic_ns();
       benchmark::DoNotOptimize(status);
       const qp::Info& info = path == Path::chain ? chain.info() : dense_solver.info();
-      const double viol =
-          violation(seq.problems[i], path == Path::chain ? chain.x() : dense_solver.x());
+      const double viol = violation(seq.problems[i], path == Path::chain ? chain.x() : dense_solver.x());
       stats.record(static_cast<double>(t1 - t0) * 1e-3, info, viol);
     }
   }
   stats.report(state);
 }
 
-void BM_Easy_Chain_Cold(benchmark::State& s) { run(s, cached(50, 4, false), Path::chain, qp::WarmStart::cold); }
+void BM_Easy_Chain_Cold(benchmark::State& s) {
+  run(s, cached(50, 4, false), Path::chain, qp::WarmStart::cold);
+}
 void BM_Easy_Chain_Warm(benchmark::State& s) {
   run(s, cached(50, 4, false), Path::chain, qp::WarmStart::keep_working_set);
 }
-void BM_Easy_Dense_Cold(benchmark::State& s) { run(s, cached(50, 4, false), Path::dense, qp::WarmStart::cold); }
+void BM_Easy_Dense_Cold(benchmark::State& s) {
+  run(s, cached(50, 4, false), Path::dense, qp::WarmStart::cold);
+}
 void BM_Easy_Dense_Warm(benchmark::State& s) {
   run(s, cached(50, 4, false), Path::dense, qp::WarmStart::keep_working_set);
 }
-void BM_Hard_Chain_Cold(benchmark::State& s) { run(s, cached(50, 10, true), Path::chain, qp::WarmStart::cold); }
+void BM_Hard_Chain_Cold(benchmark::State& s) {
+  run(s, cached(50, 10, true), Path::chain, qp::WarmStart::cold);
+}
 void BM_Hard_Chain_Warm(benchmark::State& s) {
   run(s, cached(50, 10, true), Path::chain, qp::WarmStart::keep_working_set);
 }
-void BM_Hard_Dense_Cold(benchmark::State& s) { run(s, cached(50, 10, true), Path::dense, qp::WarmStart::cold); }
+void BM_Hard_Dense_Cold(benchmark::State& s) {
+  run(s, cached(50, 10, true), Path::dense, qp::WarmStart::cold);
+}
 void BM_Hard_Dense_Warm(benchmark::State& s) {
   run(s, cached(50, 10, true), Path::dense, qp::WarmStart::keep_working_set);
 }
-void BM_Easy_OnlyF_Chain_Keep(benchmark::State& s) { run(s, only_f_changes(false), Path::chain, qp::WarmStart::keep); }
-void BM_Easy_OnlyF_Chain_Cold(benchmark::State& s) { run(s, only_f_changes(false), Path::chain, qp::WarmStart::cold); }
-void BM_Hard_OnlyF_Chain_Keep(benchmark::State& s) { run(s, only_f_changes(true), Path::chain, qp::WarmStart::keep); }
-void BM_Hard_OnlyF_Chain_Cold(benchmark::State& s) { run(s, only_f_changes(true), Path::chain, qp::WarmStart::cold); }
-void BM_Hard_OnlyF_Dense_Keep(benchmark::State& s) { run(s, only_f_changes(true), Path::dense, qp::WarmStart::keep); }
+void BM_Easy_OnlyF_Chain_Keep(benchmark::State& s) {
+  run(s, only_f_changes(false), Path::chain, qp::WarmStart::keep);
+}
+void BM_Easy_OnlyF_Chain_Cold(benchmark::State& s) {
+  run(s, only_f_changes(false), Path::chain, qp::WarmStart::cold);
+}
+void BM_Hard_OnlyF_Chain_Keep(benchmark::State& s) {
+  run(s, only_f_changes(true), Path::chain, qp::WarmStart::keep);
+}
+void BM_Hard_OnlyF_Chain_Cold(benchmark::State& s) {
+  run(s, only_f_changes(true), Path::chain, qp::WarmStart::cold);
+}
+void BM_Hard_OnlyF_Dense_Keep(benchmark::State& s) {
+  run(s, only_f_changes(true), Path::dense, qp::WarmStart::keep);
+}
 
 // Growth: args = {N, half-spaces per step}; easy case (R = I, no terminal constraint).
 void BM_Growth_Easy_Chain_Cold(benchmark::State& s) {
@@ -224,19 +243,19 @@ void growth_args_hard(benchmark::internal::Benchmark* b) {
 
 }  // namespace
 
-BENCHMARK(BM_Easy_Chain_Cold)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_Easy_Chain_Warm)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_Easy_Dense_Cold)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_Easy_Dense_Warm)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_Hard_Chain_Cold)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_Hard_Chain_Warm)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_Hard_Dense_Cold)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_Hard_Dense_Warm)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_Easy_OnlyF_Chain_Cold)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_Easy_OnlyF_Chain_Keep)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_Hard_OnlyF_Chain_Cold)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_Hard_OnlyF_Chain_Keep)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_Hard_OnlyF_Dense_Keep)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_Growth_Easy_Chain_Cold)->Apply(growth_args)->Unit(benchmark::kMillisecond)->Iterations(2);
-BENCHMARK(BM_Growth_Easy_Chain_Warm)->Apply(growth_args)->Unit(benchmark::kMillisecond)->Iterations(2);
-BENCHMARK(BM_Growth_Hard_Chain_Cold)->Apply(growth_args_hard)->Unit(benchmark::kMillisecond)->Iterations(2);
+BENCHMARK(BM_Easy_Chain_Cold)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Easy_Chain_Warm)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Easy_Dense_Cold)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Easy_Dense_Warm)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Hard_Chain_Cold)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Hard_Chain_Warm)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Hard_Dense_Cold)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Hard_Dense_Warm)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Easy_OnlyF_Chain_Cold)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Easy_OnlyF_Chain_Keep)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Hard_OnlyF_Chain_Cold)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Hard_OnlyF_Chain_Keep)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Hard_OnlyF_Dense_Keep)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Growth_Easy_Chain_Cold)->Apply(growth_args)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Growth_Easy_Chain_Warm)->Apply(growth_args)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Growth_Hard_Chain_Cold)->Apply(growth_args_hard)->Unit(benchmark::kMillisecond);

@@ -8,9 +8,9 @@
 #include <algorithm>
 #include <vector>
 
-#include "support/iteration_percentiles.hpp"
 #include "safeteleop/reach/forward.hpp"
 #include "safeteleop/reach/mrpi.hpp"
+#include "support/iteration_percentiles.hpp"
 
 namespace {
 

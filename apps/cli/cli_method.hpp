@@ -17,8 +17,8 @@ inline assist::Method parse_method_arg(std::string_view text, std::string_view f
     if (text == io::method_name(method)) return method;
     names += std::string(names.empty() ? "" : ", ") + io::method_name(method);
   }
-  throw InvalidArgument(std::string(field) + ": unknown method '" + std::string(text) + "' (expected one of " +
-                        names + ", default)");
+  throw InvalidArgument(std::string(field) + ": unknown method '" + std::string(text) +
+                        "' (expected one of " + names + ", default)");
 }
 
 }  // namespace safeteleop::cli

@@ -52,8 +52,8 @@ int run_compare(const CompareArgs& args) {
       options.record_timing = !args.no_timing;
       if (args.duration != 0.0) options.duration = args.duration;
       const io::RunOutput run = io::run_scenario(scenario, options);
-      (void)io::write_run(run, (std::filesystem::path(dir) / (std::string(io::method_name(method)) + "-s" +
-                                                              std::to_string(run.seed)))
+      (void)io::write_run(run, (std::filesystem::path(dir) /
+                                (std::string(io::method_name(method)) + "-s" + std::to_string(run.seed)))
                                    .string());
       summaries.push_back(run.summary);
       if (k == 0) {
@@ -70,7 +70,8 @@ int run_compare(const CompareArgs& args) {
   io::write_text_file((std::filesystem::path(dir) / "compare.csv").string(), io::compare_csv(summaries));
   io::write_text_file((std::filesystem::path(dir) / "overlay.svg").string(),
                       io::overlay_svg(obstacles, inflation, trajectories, "Trajectories: " + scenario.name));
-  std::cout << markdown << "report: " << dir << "/ (compare.md, compare.csv, overlay.svg, one directory per run)\n";
+  std::cout << markdown << "report: " << dir
+            << "/ (compare.md, compare.csv, overlay.svg, one directory per run)\n";
   return kExitOk;
 }
 
@@ -78,10 +79,12 @@ int run_compare(const CompareArgs& args) {
 
 void add_compare_command(CLI::App& app, int& exit_code) {
   auto args = std::make_shared<CompareArgs>();
-  CLI::App* cmd = app.add_subcommand("compare", "fly a scenario with several methods and tabulate the results");
+  CLI::App* cmd =
+      app.add_subcommand("compare", "fly a scenario with several methods and tabulate the results");
   cmd->add_option("scenario", args->scenario, "scenario file (YAML)")->required();
   cmd->add_option("--methods", args->methods, "comma-separated methods, e.g. none,svm,reach")->required();
-  cmd->add_option("--seeds", args->seeds, "seeds per method (scenario seed + 0..K-1)")->check(CLI::Range(1, 1000));
+  cmd->add_option("--seeds", args->seeds, "seeds per method (scenario seed + 0..K-1)")
+      ->check(CLI::Range(1, 1000));
   cmd->add_option("--out", args->out, "output directory (default runs/<name>-compare)");
   cmd->add_option("--duration", args->duration, "simulated duration [s]")->check(CLI::PositiveNumber);
   cmd->add_flag("--no-timing", args->no_timing, "write cycle_us = 0");

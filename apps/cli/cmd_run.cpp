@@ -46,9 +46,9 @@ int run_run(const RunArgs& args) {
   }
   const io::RunOutput run = io::run_scenario(scenario, options);
   if (options.progress) std::cerr << '\n';
-  const std::string dir = args.out.empty() ? "runs/" + run.scenario.name + "-" +
-                                                 io::method_name(run.scenario.assist.method)
-                                           : args.out;
+  const std::string dir =
+      args.out.empty() ? "runs/" + run.scenario.name + "-" + io::method_name(run.scenario.assist.method)
+                       : args.out;
   (void)io::write_run(run, dir);
   std::cout << io::summary_table(run.summary);
   if (run.vehicle_failures > 0) {
@@ -69,8 +69,9 @@ void add_run_command(CLI::App& app, int& exit_code) {
   auto args = std::make_shared<RunArgs>();
   CLI::App* run = app.add_subcommand("run", "fly a scenario in closed loop and write its report");
   run->add_option("scenario", args->scenario, "scenario file (YAML)")->required();
-  run->add_option("--method", args->method,
-                  "assistance method: none | svm | brod | reach | robust | terminal | tube | guarded | default");
+  run->add_option(
+      "--method", args->method,
+      "assistance method: none | svm | brod | reach | robust | terminal | tube | guarded | default");
   run->add_option("--seed", args->seed, "run seed (default: the scenario's seed)")
       ->each([args](const std::string&) { args->seed_set = true; });
   run->add_option("--out", args->out, "output directory (default runs/<name>-<method>)");

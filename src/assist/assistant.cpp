@@ -25,14 +25,22 @@ namespace safeteleop::assist {
 
 const char* to_string(Method method) noexcept {
   switch (method) {
-    case Method::none: return "none";
-    case Method::svm: return "svm";
-    case Method::brod: return "brod";
-    case Method::reach: return "reach";
-    case Method::robust: return "robust";
-    case Method::terminal: return "terminal";
-    case Method::tube: return "tube";
-    case Method::guarded: return "guarded";
+    case Method::none:
+      return "none";
+    case Method::svm:
+      return "svm";
+    case Method::brod:
+      return "brod";
+    case Method::reach:
+      return "reach";
+    case Method::robust:
+      return "robust";
+    case Method::terminal:
+      return "terminal";
+    case Method::tube:
+      return "tube";
+    case Method::guarded:
+      return "guarded";
   }
   return "unknown";
 }
@@ -49,12 +57,18 @@ Method parse_method(std::string_view text, std::string_view field) {
 
 const char* to_string(Status status) noexcept {
   switch (status) {
-    case Status::inactive: return "inactive";
-    case Status::correcting: return "correcting";
-    case Status::fallback_previous_plan: return "fallback_previous_plan";
-    case Status::fallback_previous_region: return "fallback_previous_region";
-    case Status::braking: return "braking";
-    case Status::invalid_input: return "invalid_input";
+    case Status::inactive:
+      return "inactive";
+    case Status::correcting:
+      return "correcting";
+    case Status::fallback_previous_plan:
+      return "fallback_previous_plan";
+    case Status::fallback_previous_region:
+      return "fallback_previous_region";
+    case Status::braking:
+      return "braking";
+    case Status::invalid_input:
+      return "invalid_input";
   }
   return "unknown";
 }
@@ -67,21 +81,28 @@ void validate_box(const Box3& box, const std::string& field, bool must_contain_z
   require((box.upper - box.lower).minCoeff() > 0.0, field, "upper must exceed lower on every axis",
           (box.upper - box.lower).eval());
   if (must_contain_zero) {
-    require(box.lower.maxCoeff() <= 0.0 && box.upper.minCoeff() >= 0.0, field, "must contain 0",
-            box.lower);
+    require(box.lower.maxCoeff() <= 0.0 && box.upper.minCoeff() >= 0.0, field, "must contain 0", box.lower);
   }
 }
 
 mpc::Formulation formulation_of(Method m) noexcept {
   switch (m) {
-    case Method::none: return mpc::Formulation::none();
-    case Method::svm: return mpc::Formulation::svm();
-    case Method::brod: return mpc::Formulation::brod();
-    case Method::reach: return mpc::Formulation::reach();
-    case Method::robust: return mpc::Formulation::robust();
-    case Method::terminal: return mpc::Formulation::terminal();
-    case Method::tube: return mpc::Formulation::tube();
-    case Method::guarded: return mpc::Formulation::guarded();
+    case Method::none:
+      return mpc::Formulation::none();
+    case Method::svm:
+      return mpc::Formulation::svm();
+    case Method::brod:
+      return mpc::Formulation::brod();
+    case Method::reach:
+      return mpc::Formulation::reach();
+    case Method::robust:
+      return mpc::Formulation::robust();
+    case Method::terminal:
+      return mpc::Formulation::terminal();
+    case Method::tube:
+      return mpc::Formulation::tube();
+    case Method::guarded:
+      return mpc::Formulation::guarded();
   }
   return mpc::Formulation::none();
 }
@@ -89,8 +110,8 @@ mpc::Formulation formulation_of(Method m) noexcept {
 /// Löwner-John (minimum-volume outer) ellipsoid of an axis-aligned box: semi-axes √3 · half-widths.
 geometry::Ellipsoid3 box_ellipsoid(const Box3& box) {
   const Vec3 h = 0.5 * (box.upper - box.lower);
-  return geometry::Ellipsoid3(0.5 * (box.upper + box.lower), (3.0 * h.cwiseProduct(h)).asDiagonal().toDenseMatrix(),
-                              "box");
+  return geometry::Ellipsoid3(0.5 * (box.upper + box.lower),
+                              (3.0 * h.cwiseProduct(h)).asDiagonal().toDenseMatrix(), "box");
 }
 
 bool finite(const Vec3& v) noexcept { return v.allFinite(); }
@@ -101,7 +122,8 @@ constexpr double kPlanTolerance = 1e-6;
 }  // namespace
 
 void Options::validate() const {
-  require(std::isfinite(rate) && rate > 0.0 && rate <= 10000.0, "assist.rate", "must be in (0, 10000] Hz", rate);
+  require(std::isfinite(rate) && rate > 0.0 && rate <= 10000.0, "assist.rate", "must be in (0, 10000] Hz",
+          rate);
   require(std::isfinite(horizon) && horizon > 0.0, "assist.horizon", "must be > 0 s", horizon);
   const double n = std::round(horizon * rate);
   require(n >= 1.0 && n <= 1000.0, "assist.horizon", "horizon * rate must round to 1 ... 1000 steps", n);
@@ -109,11 +131,12 @@ void Options::validate() const {
   validate_box(velocity, "limits.velocity", true);
   require(std::isfinite(vehicle_radius) && vehicle_radius >= 0.0, "assist.vehicle_radius", "must be >= 0 m",
           vehicle_radius);
-  require(std::isfinite(safety_distance) && safety_distance >= 0.0, "assist.safety_distance", "must be >= 0 m",
-          safety_distance);
+  require(std::isfinite(safety_distance) && safety_distance >= 0.0, "assist.safety_distance",
+          "must be >= 0 m", safety_distance);
   require(std::isfinite(predictor_time_constant) && predictor_time_constant > 0.0,
           "assist.predictor_time_constant", "must be > 0 s", predictor_time_constant);
-  require(std::isfinite(deadline_us) && deadline_us >= 0.0, "assist.deadline_us", "must be >= 0 us", deadline_us);
+  require(std::isfinite(deadline_us) && deadline_us >= 0.0, "assist.deadline_us", "must be >= 0 us",
+          deadline_us);
   require(max_obstacles >= 1 && max_obstacles <= 10000, "assist.max_obstacles", "must be in 1 ... 10000",
           max_obstacles);
   require(max_vertices_per_obstacle >= 1, "assist.max_vertices_per_obstacle", "must be >= 1",
@@ -159,9 +182,9 @@ struct Assistant::Impl {
     bool moving = false;
   };
   std::vector<Registered> registry;
-  std::vector<char> present;        // per registry index, this cycle
-  std::vector<char> was_present;    // previous cycle (to park only once)
-  std::vector<int> cycle_index;     // per input obstacle: registry index or -1
+  std::vector<char> present;      // per registry index, this cycle
+  std::vector<char> was_present;  // previous cycle (to park only once)
+  std::vector<int> cycle_index;   // per input obstacle: registry index or -1
 
   // per-cycle scratch
   std::vector<geometry::Ellipsoid3> E;
@@ -183,6 +206,7 @@ struct Assistant::Impl {
   // tube nominal
   Vec6 x_nominal = Vec6::Zero();
   bool nominal_valid = false;
+  bool cold_start = true;  // next solve without warm start (first cycle, after reset())
 
   Diagnostics diag;
 
@@ -214,12 +238,13 @@ struct Assistant::Impl {
         velocity_lj(box_ellipsoid(o.velocity)),
         input_lj(box_ellipsoid(o.acceleration)),
         qp(mpc::CondensedQpCapacity{N, M}),
-        solver(N, 3, 6, N * (3 + M), [&] {
-          qp::Settings s;
-          s.max_iterations = 20 * N + 200;
-          s.time_limit_us = o.deadline_us > 0.0 ? o.deadline_us : 0.5e6 / o.rate;
-          return s;
-        }()),
+        solver(N, 3, 6, N * (3 + M),
+               [&] {
+                 qp::Settings s;
+                 s.max_iterations = 20 * N + 200;
+                 s.time_limit_us = o.deadline_us > 0.0 ? o.deadline_us : 0.5e6 / o.rate;
+                 return s;
+               }()),
         tightening(mpc::no_tightening(N)) {
     if (form.region == mpc::RegionKind::reach) {
       reach::ForwardReachOptions fo;
@@ -233,7 +258,8 @@ struct Assistant::Impl {
         const double beta = std::sqrt(Q_u.trace() / std::max(1e-300, Q_w.trace()));
         Q_u = (1.0 + 1.0 / beta) * Q_u + (1.0 + beta) * Q_w;
       }
-      const Mat6 Q_0 = form.robustness == mpc::Robustness::deviation ? opt.state_uncertainty.shape() : Mat6::Zero();
+      const Mat6 Q_0 =
+          form.robustness == mpc::Robustness::deviation ? opt.state_uncertainty.shape() : Mat6::Zero();
       forward.emplace(fo, Q_u, Q_0);
       reach_sets = forward->make_sets();
       reach_region.emplace(field, N);
@@ -336,7 +362,9 @@ struct Assistant::Impl {
   }
 
   // ---------------------------------------------------------------- helpers (real time)
-  Vec3 clip_input(const Vec3& a) const noexcept { return a.cwiseMax(opt.acceleration.lower).cwiseMin(opt.acceleration.upper); }
+  Vec3 clip_input(const Vec3& a) const noexcept {
+    return a.cwiseMax(opt.acceleration.lower).cwiseMin(opt.acceleration.upper);
+  }
 
   /// Maximum braking inside the limits: the acceleration that stops each axis as fast as allowed
   /// without reversing within one period.
@@ -414,9 +442,11 @@ struct Assistant::Impl {
     // Per-cycle budget: what is left of the deadline (at least 10 % of it).
     const double elapsed_us = 1e-3 * static_cast<double>(b1 - cycle_start);
     qp::Settings s = solver.settings();
-    s.time_limit_us = std::max(0.1 * deadline_us, deadline_us - elapsed_us);
+    s.time_limit_us = std::max({0.1 * deadline_us, deadline_us - elapsed_us, 1e-3});  // ≥ 1 ns (0 = no limit)
     solver.set_settings(s);  // validate() cannot fail for these values; no allocation
-    const qp::Status st = solver.solve(qp.chain(), qp::WarmStart::keep_working_set);
+    const qp::Status st =
+        solver.solve(qp.chain(), cold_start ? qp::WarmStart::cold : qp::WarmStart::keep_working_set);
+    cold_start = false;
     const std::int64_t b2 = monotonic_ns();
     diag.times.qp_us += 1e-3 * static_cast<double>(b2 - b1);
     diag.qp_status = st;
@@ -462,11 +492,20 @@ struct Assistant::Impl {
     diag.status = r.status;
     diag.notes = r.notes;
     switch (r.status) {
-      case Status::fallback_previous_plan: ++diag.counters.fallback_previous_plan; break;
-      case Status::fallback_previous_region: ++diag.counters.fallback_previous_region; break;
-      case Status::braking: ++diag.counters.braking; break;
-      case Status::invalid_input: ++diag.counters.invalid_input; break;
-      default: break;
+      case Status::fallback_previous_plan:
+        ++diag.counters.fallback_previous_plan;
+        break;
+      case Status::fallback_previous_region:
+        ++diag.counters.fallback_previous_region;
+        break;
+      case Status::braking:
+        ++diag.counters.braking;
+        break;
+      case Status::invalid_input:
+        ++diag.counters.invalid_input;
+        break;
+      default:
+        break;
     }
     return r;
   }
@@ -535,8 +574,10 @@ struct Assistant::Impl {
         idx = find(o, is_moving(o));
         if (idx < 0) {
           idx = register_obstacle(o);
-          if (idx < 0) r.notes |= kNoteObstaclesDropped;
-          else r.notes |= kNoteRegistered;
+          if (idx < 0)
+            r.notes |= kNoteObstaclesDropped;
+          else
+            r.notes |= kNoteRegistered;
         }
       }
       cycle_index[static_cast<std::size_t>(i)] = idx;
@@ -549,7 +590,8 @@ struct Assistant::Impl {
       }
     }
     for (std::size_t idx = 0; idx < registry.size(); ++idx) {
-      if (!present[idx] && was_present[idx]) field.set_translation(static_cast<int>(idx), Vec3::Constant(kParkDistance));
+      if (!present[idx] && was_present[idx])
+        field.set_translation(static_cast<int>(idx), Vec3::Constant(kParkDistance));
     }
     was_present = present;  // same size: no allocation
 
@@ -612,7 +654,8 @@ struct Assistant::Impl {
         case mpc::RegionKind::reach:
           info = reach_region->update(field, E, predicted, regions);  // Algorithms 3-4 per step
           break;
-        case mpc::RegionKind::none: break;
+        case mpc::RegionKind::none:
+          break;
       }
     } else {
       regions.clear();
@@ -656,7 +699,9 @@ struct Assistant::Impl {
           }
         }
       }
-      if (has_row) diag.active_obstacle_ids[static_cast<std::size_t>(diag.active_count++)] = obstacles[static_cast<std::size_t>(i)].id;
+      if (has_row)
+        diag.active_obstacle_ids[static_cast<std::size_t>(diag.active_count++)] =
+            obstacles[static_cast<std::size_t>(i)].id;
     }
     r.active_obstacles = diag.active_count;
     const std::int64_t t4 = monotonic_ns();
@@ -675,8 +720,8 @@ struct Assistant::Impl {
       Vec3 v = x_plan.tail<3>();
       for (int k = 0; k < N && operator_within_velocity; ++k) {
         v = v + Ts * u_h[static_cast<std::size_t>(k)];
-        operator_within_velocity = (v - opt.velocity.upper).maxCoeff() <= 1e-12 &&
-                                   (opt.velocity.lower - v).maxCoeff() <= 1e-12;
+        operator_within_velocity =
+            (v - opt.velocity.upper).maxCoeff() <= 1e-12 && (opt.velocity.lower - v).maxCoeff() <= 1e-12;
       }
     }
     if (total == 0 && operator_within_velocity) {
@@ -691,9 +736,12 @@ struct Assistant::Impl {
     // 6. the QP: (4.25)/(5.16)/(6.47)/(7.3)/(7.31)
     d.Ts = Ts;
     d.x0 = x_plan;
-    for (int k = 0; k < N; ++k) d.u_operator.col(k) = u_h[static_cast<std::size_t>(k)].cwiseMax(d.input_lower).cwiseMin(d.input_upper);
-    if (form.weight_first == form.weight_last) d.set_constant_weights(form.weight_first);
-    else d.set_falling_weights(form.weight_first, form.weight_last);  // (7.4)
+    for (int k = 0; k < N; ++k)
+      d.u_operator.col(k) = u_h[static_cast<std::size_t>(k)].cwiseMax(d.input_lower).cwiseMin(d.input_upper);
+    if (form.weight_first == form.weight_last)
+      d.set_constant_weights(form.weight_first);
+    else
+      d.set_falling_weights(form.weight_first, form.weight_last);         // (7.4)
     d.terminal_zero_velocity = form.terminal_zero_velocity && total > 0;  // (7.3c)
 
     double violation = 0.0;
@@ -712,9 +760,9 @@ struct Assistant::Impl {
     if (prev_plan_valid) {
       for (int k = 0; k + 1 < N; ++k) shifted_u.col(k) = prev_u.col(k + 1);
       shifted_u.col(N - 1).setZero();
-      double v_now = plan_violation(x_plan, shifted_u, d.halfspace_A, d.halfspace_b, d.halfspace_count,
-                                    d.input_lower, d.input_upper, d.velocity_lower, d.velocity_upper,
-                                    d.terminal_zero_velocity);
+      double v_now =
+          plan_violation(x_plan, shifted_u, d.halfspace_A, d.halfspace_b, d.halfspace_count, d.input_lower,
+                         d.input_upper, d.velocity_lower, d.velocity_upper, d.terminal_zero_velocity);
       if (!(v_now <= kPlanTolerance) && prev_region_valid) {
         v_now = plan_violation(x_plan, shifted_u, prev_A, prev_b, prev_count, prev_u_lower, prev_u_upper,
                                prev_v_lower, prev_v_upper, prev_terminal);
@@ -804,7 +852,7 @@ const Diagnostics& Assistant::diagnostics() const noexcept { return impl_->diag;
 const Options& Assistant::options() const noexcept { return impl_->opt; }
 void Assistant::reset() noexcept {
   impl_->forget();
-  impl_->diag.counters = DiagnosticCounters{};
+  impl_->cold_start = true;  // counters are kept: they count over the assistant's life
 }
 
 }  // namespace safeteleop::assist

@@ -103,7 +103,12 @@ LownerJohnStatus LownerJohnSolver<N>::solve_loaded(int m, LownerJohnResult<N>& r
   scatter /= static_cast<double>(m);
   const Eigen::SelfAdjointEigenSolver<Mat<N, N>> eig(scatter);
   rotation_ = eig.eigenvectors();
-  const Vector sigma = eig.eigenvalues().cwiseMax(0.0).cwiseSqrt();
+  // Standard deviations along the eigenvectors from the projected points themselves: the
+  // eigenvalues carry an absolute error ~eps lambda_max, i.e. sqrt(eps) in the standard deviation,
+  // which is above affine_rank_tolerance and would hide collinear/planar sets.
+  Vector sigma = Vector::Zero();
+  for (int i = 0; i < m; ++i) sigma += (rotation_.transpose() * (x_.col(i) - mean_)).cwiseAbs2();
+  sigma = (sigma / static_cast<double>(m)).cwiseSqrt();
   const double sigma_max = sigma.maxCoeff();
   k_ = 0;
   active_.setZero();

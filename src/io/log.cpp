@@ -88,7 +88,8 @@ Summary summarize(const std::vector<LogRow>& rows, std::string scenario, std::st
     sum_sq += corrective * corrective;
     s.max_corrective = std::max(s.max_corrective, corrective);
     if (is_fallback(r.status)) ++s.fallback_steps;
-    if (r.status == assist::Status::braking || r.status == assist::Status::invalid_input) ++s.infeasible_steps;
+    if (r.status == assist::Status::braking || r.status == assist::Status::invalid_input)
+      ++s.infeasible_steps;
     if (r.status == assist::Status::correcting) ++s.correcting_steps;
     if (goal && !s.reached_goal && (r.state.p_W - goal->position_W).norm() <= goal->tolerance) {
       s.reached_goal = true;
@@ -194,7 +195,8 @@ nlohmann::json summary_to_json(const Summary& s) {
   j["steps"] = s.steps;
   j["collided"] = s.collided;
   // No obstacle: +inf, written as null.
-  j["min_clearance_m"] = std::isfinite(s.min_clearance_m) ? nlohmann::json(s.min_clearance_m) : nlohmann::json(nullptr);
+  j["min_clearance_m"] =
+      std::isfinite(s.min_clearance_m) ? nlohmann::json(s.min_clearance_m) : nlohmann::json(nullptr);
   j["intervention_rms"] = s.intervention_rms;
   j["max_corrective"] = s.max_corrective;
   j["infeasible_steps"] = s.infeasible_steps;

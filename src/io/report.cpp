@@ -95,16 +95,29 @@ std::string summary_table(const Summary& s) {
   row("fallback cycles", std::to_string(s.fallback_steps));
   row("infeasible cycles", std::to_string(s.infeasible_steps));
   row("reached goal", s.reached_goal ? "yes at t = " + fmt(*s.time_to_goal_s) + " s" : "no");
-  row("cycle time [us]", "median " + fmt(s.cycle_us.median) + ", p99 " + fmt(s.cycle_us.p99) + ", max " +
-                             fmt(s.cycle_us.max));
+  row("cycle time [us]",
+      "median " + fmt(s.cycle_us.median) + ", p99 " + fmt(s.cycle_us.p99) + ", max " + fmt(s.cycle_us.max));
   return o.str();
 }
 
 std::vector<std::string> compare_columns() {
-  return {"scenario",        "method",           "seed",           "duration_s",      "steps",
-          "collided",        "min_clearance_m",  "intervention_rms", "max_corrective", "correcting_steps",
-          "fallback_steps",  "infeasible_steps", "reached_goal",   "time_to_goal_s",  "cycle_us_median",
-          "cycle_us_p99",    "cycle_us_max"};
+  return {"scenario",
+          "method",
+          "seed",
+          "duration_s",
+          "steps",
+          "collided",
+          "min_clearance_m",
+          "intervention_rms",
+          "max_corrective",
+          "correcting_steps",
+          "fallback_steps",
+          "infeasible_steps",
+          "reached_goal",
+          "time_to_goal_s",
+          "cycle_us_median",
+          "cycle_us_p99",
+          "cycle_us_max"};
 }
 
 std::string compare_csv(const std::vector<Summary>& runs) {
@@ -121,17 +134,18 @@ std::string compare_csv(const std::vector<Summary>& runs) {
 }
 
 std::string compare_markdown(const std::vector<Summary>& runs) {
-  std::string out = "| method | seed | collided | min clearance [m] | intervention rms [m/s²] | max corrective [m/s²] "
-                    "| correcting | fallback | infeasible | reached goal | time to goal [s] | cycle median/p99 [µs] |\n"
-                    "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  std::string out =
+      "| method | seed | collided | min clearance [m] | intervention rms [m/s²] | max corrective [m/s²] "
+      "| correcting | fallback | infeasible | reached goal | time to goal [s] | cycle median/p99 [µs] |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   std::map<std::string, std::vector<const Summary*>> by_method;
   std::vector<std::string> order;
   for (const Summary& s : runs) {
     if (!by_method.count(s.method)) order.push_back(s.method);
     by_method[s.method].push_back(&s);
-    out += "| " + s.method + " | " + std::to_string(s.seed) + " | " + (s.collided ? "**yes**" : "no") + " | " +
-           fmt(s.min_clearance_m) + " | " + fmt(s.intervention_rms) + " | " + fmt(s.max_corrective) + " | " +
-           std::to_string(s.correcting_steps) + " | " + std::to_string(s.fallback_steps) + " | " +
+    out += "| " + s.method + " | " + std::to_string(s.seed) + " | " + (s.collided ? "**yes**" : "no") +
+           " | " + fmt(s.min_clearance_m) + " | " + fmt(s.intervention_rms) + " | " + fmt(s.max_corrective) +
+           " | " + std::to_string(s.correcting_steps) + " | " + std::to_string(s.fallback_steps) + " | " +
            std::to_string(s.infeasible_steps) + " | " + (s.reached_goal ? "yes" : "no") + " | " +
            (s.time_to_goal_s ? fmt(*s.time_to_goal_s) : "–") + " | " + fmt(s.cycle_us.median) + " / " +
            fmt(s.cycle_us.p99) + " |\n";
@@ -155,9 +169,10 @@ std::string compare_markdown(const std::vector<Summary>& runs) {
     }
     const double n = static_cast<double>(list.size());
     const std::string k = std::to_string(list.size());
-    out += "| " + m + " | mean of " + k + " | " + std::to_string(collided) + "/" + k + " | " + fmt(min_c / n) + " | " +
-           fmt(rms / n) + " | " + fmt(maxc / n) + " | " + fmt(corr / n) + " | " + fmt(fb / n) + " | " + fmt(inf / n) +
-           " | " + std::to_string(reached) + "/" + k + " | – | " + fmt(med / n) + " / " + fmt(p99 / n) + " |\n";
+    out += "| " + m + " | mean of " + k + " | " + std::to_string(collided) + "/" + k + " | " +
+           fmt(min_c / n) + " | " + fmt(rms / n) + " | " + fmt(maxc / n) + " | " + fmt(corr / n) + " | " +
+           fmt(fb / n) + " | " + fmt(inf / n) + " | " + std::to_string(reached) + "/" + k + " | – | " +
+           fmt(med / n) + " / " + fmt(p99 / n) + " |\n";
   }
   return out;
 }

@@ -140,11 +140,14 @@ RunOutput run_scenario(const Scenario& scenario_in, const RunOptions& options) {
   out.seed = options.seed.value_or(sc.seed);
   sc.seed = out.seed;
   sc.assist.vehicle_radius = sc.vehicle.radius;
-  require(std::isfinite(sc.assist.rate) && sc.assist.rate > 0.0, "assist.rate", "must be > 0", sc.assist.rate);
+  require(std::isfinite(sc.assist.rate) && sc.assist.rate > 0.0, "assist.rate", "must be > 0",
+          sc.assist.rate);
   require(std::isfinite(sc.physics.rate) && sc.physics.rate >= 500.0, "physics.rate", "must be >= 500 Hz",
           sc.physics.rate);
   require(std::isfinite(sc.duration) && sc.duration > 0.0, "duration", "must be > 0", sc.duration);
 
+  // Without timing the run must not depend on wall time: lift the assistant's QP deadline (1000 s).
+  if (!options.record_timing && sc.assist.deadline_us == 0.0) sc.assist.deadline_us = 1e9;
   const double h = 1.0 / sc.physics.rate;
   const double Ts = 1.0 / sc.assist.rate;
   require(Ts >= h * (1.0 - 1e-9), "assist.rate", "must not exceed physics.rate", sc.assist.rate);
@@ -183,8 +186,8 @@ RunOutput run_scenario(const Scenario& scenario_in, const RunOptions& options) {
   controller->prepare(seen);
 
   std::unique_ptr<sim::Vehicle> vehicle = sim::make_vehicle(sc.vehicle.model, sc.vehicle.initial);
-  std::unique_ptr<operators::Operator> pilot =
-      make_operator(sc.pilot, sc.assist.acceleration, sc.goal, Ts, mix_seed(out.seed, sc.pilot.seed + kTagOperator));
+  std::unique_ptr<operators::Operator> pilot = make_operator(
+      sc.pilot, sc.assist.acceleration, sc.goal, Ts, mix_seed(out.seed, sc.pilot.seed + kTagOperator));
 
   // Clearance to every true obstacle at the current offsets; also the direction to the nearest point.
   Vec3 towards_nearest = Vec3::Zero();
@@ -192,7 +195,8 @@ RunOutput run_scenario(const Scenario& scenario_in, const RunOptions& options) {
     double best = std::numeric_limits<double>::infinity();
     for (std::size_t i = 0; i < n_obs; ++i) {
       const Vec3 offset = motions[i] ? motions[i]->translation_W() : Vec3::Zero();
-      const geometry::PointDistance d = geometry::sphere_signed_distance(out.obstacles[i], p_W - offset, radius);
+      const geometry::PointDistance d =
+          geometry::sphere_signed_distance(out.obstacles[i], p_W - offset, radius);
       if (d.distance < best) {
         best = d.distance;
         towards_nearest = d.nearest_W + offset - p_W;
@@ -206,7 +210,8 @@ RunOutput run_scenario(const Scenario& scenario_in, const RunOptions& options) {
   dist_options.set = geometry::Ellipsoid3(sc.disturbance.center, sc.disturbance.shape);
   dist_options.wind_W = sc.disturbance.acceleration;
   dist_options.seed = mix_seed(out.seed, sc.disturbance.seed + kTagDisturbance);
-  sim::Disturbance disturbance(dist_options, [&towards_nearest](double, const State&) { return towards_nearest; });
+  sim::Disturbance disturbance(dist_options,
+                               [&towards_nearest](double, const State&) { return towards_nearest; });
   const double resample_period = sc.disturbance.period;
 
   sim::SensorNoiseOptions noise_options;
@@ -222,7 +227,8 @@ RunOutput run_scenario(const Scenario& scenario_in, const RunOptions& options) {
   out.physics_positions_W.reserve(static_cast<std::size_t>(physics_steps / 10 + 2));
   std::vector<std::size_t> snapshot_cycles;
   for (int s = 0; s < options.snapshots; ++s) {
-    snapshot_cycles.push_back(static_cast<std::size_t>(s + 1) * cycles / static_cast<std::size_t>(options.snapshots + 1));
+    snapshot_cycles.push_back(static_cast<std::size_t>(s + 1) * cycles /
+                              static_cast<std::size_t>(options.snapshots + 1));
   }
 
   // ---- the loop ----
@@ -278,7 +284,8 @@ RunOutput run_scenario(const Scenario& scenario_in, const RunOptions& options) {
       if (resample_period > 0.0) next_resample = t + resample_period;
     }
     const sim::StepStatus status = vehicle->step(h, a_assisted, w);
-    if (status == sim::StepStatus::kInvalidInput || status == sim::StepStatus::kDiverged) ++out.vehicle_failures;
+    if (status == sim::StepStatus::kInvalidInput || status == sim::StepStatus::kDiverged)
+      ++out.vehicle_failures;
     for (auto& m : motions) {
       if (m) (void)m->step(h);
     }

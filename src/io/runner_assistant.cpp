@@ -38,8 +38,8 @@ class AssistantController final : public Controller {
       const int N = d.horizon;
       for (int k : {N / 4, N / 2, (3 * N) / 4, N}) {
         if (k < 1 || k >= static_cast<int>(d.reach_center.size())) continue;
-        sets.ellipsoids.push_back({d.reach_center[static_cast<std::size_t>(k)],
-                                   d.reach_shape[static_cast<std::size_t>(k)], k});
+        sets.ellipsoids.push_back(
+            {d.reach_center[static_cast<std::size_t>(k)], d.reach_shape[static_cast<std::size_t>(k)], k});
       }
     }
     if (d.plan_valid) sets.planned_p_W = d.planned_p;
@@ -53,7 +53,8 @@ class AssistantController final : public Controller {
     j["horizon"] = d.horizon;
     j["Ts"] = d.Ts;
     nlohmann::json active = nlohmann::json::array();
-    for (int i = 0; i < d.active_count; ++i) active.push_back(d.active_obstacle_ids[static_cast<std::size_t>(i)]);
+    for (int i = 0; i < d.active_count; ++i)
+      active.push_back(d.active_obstacle_ids[static_cast<std::size_t>(i)]);
     j["active_obstacles"] = active;
     nlohmann::json steps = nlohmann::json::array();
     for (int k = 1; k <= d.horizon && k <= static_cast<int>(d.halfspace_count.size()); ++k) {

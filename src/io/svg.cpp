@@ -19,12 +19,23 @@ std::string xml_escape(const std::string& text) {
   out.reserve(text.size());
   for (const char c : text) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&apos;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&apos;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -45,7 +56,7 @@ const std::array<const char*, 8> kPalette = {"#1f77b4", "#d62728", "#2ca02c", "#
 
 /// Data range -> pixel rectangle (y up in data, down in pixels).
 struct Frame {
-  double x0 = 0, x1 = 1, y0 = 0, y1 = 1;  // data range
+  double x0 = 0, x1 = 1, y0 = 0, y1 = 1;               // data range
   double px = 60, py = 30, width = 600, height = 400;  // pixel rectangle
   bool equal = false;
   void fit_equal() {  // enlarge the data range so one metre is the same in x and y
@@ -76,19 +87,22 @@ void pad_range(double& lo, double& hi, double fraction) {
 }
 
 std::string header(double width, double height, const std::string& title) {
-  std::string s = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<svg xmlns=\"http://www.w3.org/2000/svg\" version=\"1.1\" width=\"" +
-                  num(width) + "\" height=\"" + num(height) + "\" viewBox=\"0 0 " + num(width) + " " + num(height) +
-                  "\" font-family=\"sans-serif\" font-size=\"12\">\n";
+  std::string s =
+      "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<svg xmlns=\"http://www.w3.org/2000/svg\" version=\"1.1\" "
+      "width=\"" +
+      num(width) + "\" height=\"" + num(height) + "\" viewBox=\"0 0 " + num(width) + " " + num(height) +
+      "\" font-family=\"sans-serif\" font-size=\"12\">\n";
   s += "<rect class=\"background\" x=\"0\" y=\"0\" width=\"" + num(width) + "\" height=\"" + num(height) +
        "\" fill=\"white\"/>\n";
-  s += "<text class=\"title\" x=\"" + num(width / 2) + "\" y=\"18\" text-anchor=\"middle\" font-size=\"14\">" +
-       xml_escape(title) + "</text>\n";
+  s += "<text class=\"title\" x=\"" + num(width / 2) +
+       "\" y=\"18\" text-anchor=\"middle\" font-size=\"14\">" + xml_escape(title) + "</text>\n";
   return s;
 }
 
-std::string polyline(const Frame& f, const std::vector<Point2>& pts, const std::string& cls, const std::string& color,
-                     double width = 1.5, const std::string& dash = "") {
-  std::string s = "<polyline class=\"" + cls + "\" fill=\"none\" stroke=\"" + color + "\" stroke-width=\"" + num(width) + "\"";
+std::string polyline(const Frame& f, const std::vector<Point2>& pts, const std::string& cls,
+                     const std::string& color, double width = 1.5, const std::string& dash = "") {
+  std::string s = "<polyline class=\"" + cls + "\" fill=\"none\" stroke=\"" + color + "\" stroke-width=\"" +
+                  num(width) + "\"";
   if (!dash.empty()) s += " stroke-dasharray=\"" + dash + "\"";
   s += " points=\"";
   for (const Point2& p : pts) s += num(f.X(p.x())) + "," + num(f.Y(p.y())) + " ";
@@ -96,8 +110,8 @@ std::string polyline(const Frame& f, const std::vector<Point2>& pts, const std::
   return s;
 }
 
-std::string polygon(const Frame& f, const std::vector<Point2>& pts, const std::string& cls, const std::string& fill,
-                    const std::string& stroke, const std::string& dash = "") {
+std::string polygon(const Frame& f, const std::vector<Point2>& pts, const std::string& cls,
+                    const std::string& fill, const std::string& stroke, const std::string& dash = "") {
   std::string s = "<polygon class=\"" + cls + "\" fill=\"" + fill + "\" stroke=\"" + stroke + "\"";
   if (!dash.empty()) s += " stroke-dasharray=\"" + dash + "\"";
   s += " points=\"";
@@ -107,26 +121,28 @@ std::string polygon(const Frame& f, const std::vector<Point2>& pts, const std::s
 }
 
 std::string axes(const Frame& f, const std::string& xlabel, const std::string& ylabel) {
-  std::string s = "<rect class=\"axes\" x=\"" + num(f.px) + "\" y=\"" + num(f.py) + "\" width=\"" + num(f.width) +
-                  "\" height=\"" + num(f.height) + "\" fill=\"none\" stroke=\"black\"/>\n";
+  std::string s = "<rect class=\"axes\" x=\"" + num(f.px) + "\" y=\"" + num(f.py) + "\" width=\"" +
+                  num(f.width) + "\" height=\"" + num(f.height) + "\" fill=\"none\" stroke=\"black\"/>\n";
   for (int i = 0; i <= 4; ++i) {
     const double xv = f.x0 + (f.x1 - f.x0) * i / 4.0, yv = f.y0 + (f.y1 - f.y0) * i / 4.0;
     s += "<text class=\"tick\" x=\"" + num(f.X(xv)) + "\" y=\"" + num(f.py + f.height + 14) +
          "\" text-anchor=\"middle\">" + num(xv) + "</text>\n";
-    s += "<text class=\"tick\" x=\"" + num(f.px - 4) + "\" y=\"" + num(f.Y(yv) + 4) + "\" text-anchor=\"end\">" +
-         num(yv) + "</text>\n";
+    s += "<text class=\"tick\" x=\"" + num(f.px - 4) + "\" y=\"" + num(f.Y(yv) + 4) +
+         "\" text-anchor=\"end\">" + num(yv) + "</text>\n";
   }
   s += "<text class=\"label\" x=\"" + num(f.px + f.width / 2) + "\" y=\"" + num(f.py + f.height + 30) +
        "\" text-anchor=\"middle\">" + xml_escape(xlabel) + "</text>\n";
   s += "<text class=\"label\" x=\"" + num(f.px - 45) + "\" y=\"" + num(f.py + f.height / 2) +
-       "\" text-anchor=\"middle\" transform=\"rotate(-90 " + num(f.px - 45) + " " + num(f.py + f.height / 2) + ")\">" +
-       xml_escape(ylabel) + "</text>\n";
+       "\" text-anchor=\"middle\" transform=\"rotate(-90 " + num(f.px - 45) + " " + num(f.py + f.height / 2) +
+       ")\">" + xml_escape(ylabel) + "</text>\n";
   return s;
 }
 
 /// Convex hull (monotone chain) of 2-D points, counter-clockwise.
 std::vector<Point2> hull2(std::vector<Point2> p) {
-  std::sort(p.begin(), p.end(), [](const Point2& a, const Point2& b) { return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y()); });
+  std::sort(p.begin(), p.end(), [](const Point2& a, const Point2& b) {
+    return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
+  });
   if (p.size() < 3) return p;
   std::vector<Point2> h(2 * p.size());
   std::size_t k = 0;
@@ -203,8 +219,9 @@ std::string obstacles_layer(const Frame& f, const std::vector<geometry::Polytope
 std::string top_view_svg(const RunOutput& run) {
   const double inflation = run.scenario.vehicle.radius + run.scenario.assist.safety_distance;
   const Frame f = top_frame(run.obstacles, inflation, {run.physics_positions_W});
-  std::string s = header(f.width + 90, f.height + 80,
-                         "Top view: " + run.scenario.name + " (" + method_name(run.scenario.assist.method) + ")");
+  std::string s =
+      header(f.width + 90, f.height + 80,
+             "Top view: " + run.scenario.name + " (" + method_name(run.scenario.assist.method) + ")");
   s += axes(f, "x [m]", "y [m]");
   std::vector<Vec3> first_offsets(run.obstacles.size(), Vec3::Zero());
   if (!run.log.empty()) {
@@ -217,8 +234,8 @@ std::string top_view_svg(const RunOutput& run) {
     for (const Snapshot& snap : run.snapshots) {
       for (std::size_t i = 0; i < run.obstacles.size(); ++i) {
         if (!run.scenario.obstacles[i].motion) continue;
-        s += polygon(f, footprint(run.obstacles[i], snap.obstacle_offsets_W[i], 0.0), "obstacle-moved", "none",
-                     "#444444", "2,2");
+        s += polygon(f, footprint(run.obstacles[i], snap.obstacle_offsets_W[i], 0.0), "obstacle-moved",
+                     "none", "#444444", "2,2");
       }
     }
   }
@@ -254,10 +271,10 @@ std::string top_view_svg(const RunOutput& run) {
       for (const Vec3& p : snap.sets.planned_p_W) plan.emplace_back(p.x(), p.y());
       s += polyline(f, plan, "plan", "#ff7f0e", 1.0, "3,2");
     }
-    s += "<circle class=\"vehicle\" cx=\"" + num(f.X(snap.p_W.x())) + "\" cy=\"" + num(f.Y(snap.p_W.y())) + "\" r=\"" +
-         num(r_px) + "\" fill=\"none\" stroke=\"" + kPalette[1] + "\"/>\n";
-    s += "<text class=\"instant\" x=\"" + num(f.X(snap.p_W.x())) + "\" y=\"" + num(f.Y(snap.p_W.y()) - r_px - 3) +
-         "\" text-anchor=\"middle\">t=" + num(snap.t) + "</text>\n";
+    s += "<circle class=\"vehicle\" cx=\"" + num(f.X(snap.p_W.x())) + "\" cy=\"" + num(f.Y(snap.p_W.y())) +
+         "\" r=\"" + num(r_px) + "\" fill=\"none\" stroke=\"" + kPalette[1] + "\"/>\n";
+    s += "<text class=\"instant\" x=\"" + num(f.X(snap.p_W.x())) + "\" y=\"" +
+         num(f.Y(snap.p_W.y()) - r_px - 3) + "\" text-anchor=\"middle\">t=" + num(snap.t) + "</text>\n";
   }
   s += "</svg>\n";
   return s;
@@ -265,7 +282,8 @@ std::string top_view_svg(const RunOutput& run) {
 
 std::string commands_svg(const RunOutput& run) {
   const double width = 700, panel_h = 150;
-  std::string s = header(width + 90, 3 * (panel_h + 50) + 40, "Commands: operator, corrective, assisted [m/s^2]");
+  std::string s =
+      header(width + 90, 3 * (panel_h + 50) + 40, "Commands: operator, corrective, assisted [m/s^2]");
   const double t_end = run.log.empty() ? 1.0 : run.log.back().t;
   static constexpr std::array<const char*, 3> kAxis = {"x", "y", "z"};
   for (int axis = 0; axis < 3; ++axis) {
@@ -294,9 +312,12 @@ std::string commands_svg(const RunOutput& run) {
     s += polyline(f, as, "assisted", kPalette[2], 1.5, "5,3");
   }
   const double ly = 3 * (panel_h + 50) + 25;
-  s += "<text class=\"legend\" x=\"60\" y=\"" + num(ly) + "\" fill=\"" + kPalette[0] + "\">operator a_h</text>\n";
-  s += "<text class=\"legend\" x=\"200\" y=\"" + num(ly) + "\" fill=\"" + kPalette[1] + "\">corrective a - a_h</text>\n";
-  s += "<text class=\"legend\" x=\"380\" y=\"" + num(ly) + "\" fill=\"" + kPalette[2] + "\">assisted a</text>\n";
+  s += "<text class=\"legend\" x=\"60\" y=\"" + num(ly) + "\" fill=\"" + kPalette[0] +
+       "\">operator a_h</text>\n";
+  s += "<text class=\"legend\" x=\"200\" y=\"" + num(ly) + "\" fill=\"" + kPalette[1] +
+       "\">corrective a - a_h</text>\n";
+  s += "<text class=\"legend\" x=\"380\" y=\"" + num(ly) + "\" fill=\"" + kPalette[2] +
+       "\">assisted a</text>\n";
   s += "</svg>\n";
   return s;
 }
@@ -347,8 +368,9 @@ std::string cycle_histogram_svg(const RunOutput& run, int bins) {
   for (int b = 0; b < bins; ++b) {
     const double xa = hi * b / bins, xb = hi * (b + 1) / bins;
     const double c = count[static_cast<std::size_t>(b)];
-    s += "<rect class=\"bar\" x=\"" + num(f.X(xa)) + "\" y=\"" + num(f.Y(c)) + "\" width=\"" + num(f.X(xb) - f.X(xa)) +
-         "\" height=\"" + num(f.Y(0.0) - f.Y(c)) + "\" fill=\"" + kPalette[0] + "\" stroke=\"white\"/>\n";
+    s += "<rect class=\"bar\" x=\"" + num(f.X(xa)) + "\" y=\"" + num(f.Y(c)) + "\" width=\"" +
+         num(f.X(xb) - f.X(xa)) + "\" height=\"" + num(f.Y(0.0) - f.Y(c)) + "\" fill=\"" + kPalette[0] +
+         "\" stroke=\"white\"/>\n";
   }
   s += "</svg>\n";
   return s;
@@ -359,7 +381,8 @@ std::string overlay_svg(const std::vector<geometry::Polytope>& obstacles, double
   std::vector<std::vector<Vec3>> all;
   for (const auto& t : trajectories) all.push_back(t.p_W);
   const Frame f = top_frame(obstacles, inflation, all);
-  std::string s = header(f.width + 90, f.height + 80 + 16.0 * static_cast<double>(trajectories.size()), title);
+  std::string s =
+      header(f.width + 90, f.height + 80 + 16.0 * static_cast<double>(trajectories.size()), title);
   s += axes(f, "x [m]", "y [m]");
   s += obstacles_layer(f, obstacles, {}, inflation);
   for (std::size_t i = 0; i < trajectories.size(); ++i) {

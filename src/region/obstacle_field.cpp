@@ -196,7 +196,8 @@ geometry::Polytope ObstacleField::undesirable_polytope(int i, int k) const {
   geometry::VertexMatrix V = e.V_rel[s].colwise() + d;
   // A flat undesirable set only occurs for r = 0 and a flat shape: its first two rows are n and -n.
   const bool flat = e.V_rel[s].cols() >= 3 && e.A[s].rows() >= 2 &&
-                    (e.A[s].row(0) + e.A[s].row(1)).norm() < 1e-12 && std::abs(e.b_rel[s](0) + e.b_rel[s](1)) < 1e-12;
+                    (e.A[s].row(0) + e.A[s].row(1)).norm() < 1e-12 &&
+                    std::abs(e.b_rel[s](0) + e.b_rel[s](1)) < 1e-12;
   return geometry::Polytope::from_consistent(e.A[s], std::move(b), std::move(V), flat,
                                              flat ? Vec3(e.A[s].row(0).transpose()) : Vec3::Zero());
 }

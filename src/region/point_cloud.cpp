@@ -69,7 +69,8 @@ void PointCloudOptions::validate() const {
           "must be finite and > 0", degenerate_padding);
 }
 
-std::vector<int> cluster_points(std::span<const Vec3> points, const PointCloudOptions& options, int* cluster_count) {
+std::vector<int> cluster_points(std::span<const Vec3> points, const PointCloudOptions& options,
+                                int* cluster_count) {
   options.validate();
   check_points(points);
   const int n = static_cast<int>(points.size());
@@ -78,10 +79,12 @@ std::vector<int> cluster_points(std::span<const Vec3> points, const PointCloudOp
   const double r2 = options.cluster_radius * options.cluster_radius;
   for (int i = 0; i < n; ++i) {
     for (int j = i + 1; j < n; ++j) {
-      if ((points[static_cast<std::size_t>(i)] - points[static_cast<std::size_t>(j)]).squaredNorm() > r2) continue;
+      if ((points[static_cast<std::size_t>(i)] - points[static_cast<std::size_t>(j)]).squaredNorm() > r2)
+        continue;
       const int ri = find_root(parent, i);
       const int rj = find_root(parent, j);
-      if (ri != rj) parent[static_cast<std::size_t>(std::max(ri, rj))] = std::min(ri, rj);  // root = smallest index
+      if (ri != rj)
+        parent[static_cast<std::size_t>(std::max(ri, rj))] = std::min(ri, rj);  // root = smallest index
     }
   }
   std::vector<int> size(points.size(), 0);

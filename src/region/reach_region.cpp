@@ -3,9 +3,9 @@
 #include <cmath>
 #include <limits>
 
+#include "region_detail.hpp"
 #include "safeteleop/core/error.hpp"
 #include "safeteleop/qp/min_norm.hpp"
-#include "region_detail.hpp"
 
 namespace safeteleop::region {
 namespace {
@@ -96,8 +96,9 @@ ReachRegion::ReachRegion(const ObstacleField& field, int horizon, const ReachReg
   target_scratch_.resize(static_cast<std::size_t>(horizon) + 1, Vec3::Zero());
 }
 
-SeparationOutcome ReachRegion::separate(const ObstacleField& field, int i, int k, const Vec3& q_W, const Mat3& L,
-                                        const Vec3& target_W, Halfspace& out, bool* solver_fallback) noexcept {
+SeparationOutcome ReachRegion::separate(const ObstacleField& field, int i, int k, const Vec3& q_W,
+                                        const Mat3& L, const Vec3& target_W, Halfspace& out,
+                                        bool* solver_fallback) noexcept {
   if (solver_fallback != nullptr) *solver_fallback = false;
   if (i < 0 || i >= field.size() || k < 0 || k > field.horizon() || !q_W.allFinite() || !L.allFinite() ||
       !target_W.allFinite()) {
@@ -127,7 +128,7 @@ SeparationOutcome ReachRegion::separate(const ObstacleField& field, int i, int k
       j_near = j;
     }
   }
-  if (worst >= 0.0) {
+  if (worst <= 0.0) {
     out.a = -A.row(j_near).transpose();
     out.b = out.a.dot(target_W);
     out.source = HalfspaceSource::kInsideObstacle;
@@ -191,7 +192,7 @@ Vec3 ReachRegion::target_point(const ObstacleField& field, int k, const geometry
   for (int pass = 0; pass < options_.target_passes; ++pass) {
     bool changed = false;
     for (int i = 0; i < field.size(); ++i) {
-      if (field.max_violation(i, k, t) < 0.0) continue;
+      if (field.max_violation(i, k, t) > 0.0) continue;  // outside U_i
       bool m = false;
       t = push_out(field, i, k, t, E_k.center(), Linv, options_.target_margin, m);
       changed = changed || m;
@@ -202,7 +203,7 @@ Vec3 ReachRegion::target_point(const ObstacleField& field, int k, const geometry
   if (moved != nullptr) *moved = any_moved;
   if (inside_obstacle != nullptr) {
     int count = 0;
-    for (int i = 0; i < field.size(); ++i) count += field.max_violation(i, k, t) >= 0.0 ? 1 : 0;
+    for (int i = 0; i < field.size(); ++i) count += field.max_violation(i, k, t) <= 0.0 ? 1 : 0;
     *inside_obstacle = count;
   }
   return t;

@@ -3,16 +3,17 @@
 #include <cmath>
 #include <limits>
 
+#include "region_detail.hpp"
 #include "safeteleop/core/error.hpp"
 #include "safeteleop/geometry/distance.hpp"
 #include "safeteleop/qp/min_norm.hpp"
-#include "region_detail.hpp"
 
 namespace safeteleop::region {
 namespace {
 
 // Nearest facet j = argmax (a_j^T y - b_j) of the relative set; returns the violation.
-double nearest_facet(const geometry::HalfspaceMatrix& A, const VecX& b, const Vec3& y, Eigen::Index& j_best) noexcept {
+double nearest_facet(const geometry::HalfspaceMatrix& A, const VecX& b, const Vec3& y,
+                     Eigen::Index& j_best) noexcept {
   double worst = -std::numeric_limits<double>::infinity();
   j_best = 0;
   for (Eigen::Index j = 0; j < A.rows(); ++j) {
@@ -35,7 +36,8 @@ void push_row(HalfspaceSet& out, const Halfspace& h, PlaneStatus ps, RegionInfo&
 
 std::vector<geometry::Ellipsoid3> field_ellipsoids(const ObstacleField& field) {
   require(field.size() > 0, "field", "has no obstacles", field.size());
-  require(field.options().lowner_john, "field", "was built without Loewner-John ellipsoids (options.lowner_john)");
+  require(field.options().lowner_john, "field",
+          "was built without Loewner-John ellipsoids (options.lowner_john)");
   std::vector<geometry::Ellipsoid3> out;
   out.reserve(static_cast<std::size_t>(field.size()));
   for (int i = 0; i < field.size(); ++i) out.push_back(field.lowner_john(i));
@@ -81,7 +83,7 @@ PlaneStatus svm_halfspace(const ObstacleField& field, int i, int k, const Vec3& 
   };
 
   Eigen::Index j_near = 0;
-  if (nearest_facet(A, b, y, j_near) >= -1e-9) return inside_row(j_near);
+  if (nearest_facet(A, b, y, j_near) <= 1e-9) return inside_row(j_near);  // in U or on its boundary
 
   // (4.24) in the obstacle frame.
   const qp::SeparatingPlane<3> sp = qp::svm_separating_plane<3>(y, V);
@@ -127,8 +129,9 @@ RegionInfo svm_step_regions(const ObstacleField& field, const Vec3& p_W, StepReg
   const int N = out.horizon();
   bool any_moving = false;
   for (int i = 0; i < field.size(); ++i) any_moving = any_moving || field.is_moving(i);
-  const bool bad_sizes = (any_moving && N > field.horizon()) ||
-                         (anchor == SvmAnchor::kPredicted && predicted_W.size() < static_cast<std::size_t>(N) + 1);
+  const bool bad_sizes =
+      (any_moving && N > field.horizon()) ||
+      (anchor == SvmAnchor::kPredicted && predicted_W.size() < static_cast<std::size_t>(N) + 1);
   if (N < 1 || bad_sizes || !p_W.allFinite()) {
     info.status = RegionStatus::kInvalidInput;
     return info;
@@ -169,7 +172,8 @@ BrodSvmRegion::BrodSvmRegion(const ObstacleField& field, const geometry::Ellipso
 
 void BrodSvmRegion::sync(const ObstacleField& field) noexcept {
   const int n = std::min(field.size(), static_cast<int>(first_step_.size()));
-  for (int i = 0; i < n; ++i) (void)selector_.set_obstacle_center(static_cast<std::size_t>(i), field.lowner_john(i).center());
+  for (int i = 0; i < n; ++i)
+    (void)selector_.set_obstacle_center(static_cast<std::size_t>(i), field.lowner_john(i).center());
 }
 
 RegionInfo BrodSvmRegion::update(const ObstacleField& field, const Vec6& x, HalfspaceSet& out) noexcept {

@@ -39,11 +39,11 @@ struct Scene {
 
 struct LoopMetrics {
   int cycles = 0;
-  int collisions = 0;            // cycles with distance(true obstacles) < vehicle radius
-  double min_clearance = 1e300;  // min distance − radius [m]
-  double corrective_rms = 0.0;   // [m/s²]
-  double max_jerk_step = 0.0;    // max |a[k] − a[k−1]| [m/s²]
-  int plan_checks = 0;           // cycles whose plan was verified
+  int collisions = 0;             // cycles with distance(true obstacles) < vehicle radius
+  double min_clearance = 1e300;   // min distance − radius [m]
+  double corrective_rms = 0.0;    // [m/s²]
+  double max_jerk_step = 0.0;     // max |a[k] − a[k−1]| [m/s²]
+  int plan_checks = 0;            // cycles whose plan was verified
   double worst_plan_error = 0.0;  // dynamics / limits / half-spaces [m, m/s, m/s²]
   int non_finite = 0;
   int status_count[6] = {0, 0, 0, 0, 0, 0};

@@ -132,7 +132,8 @@ TEST(Svg, ClearanceAndHistogram) {
 
 TEST(Svg, OverlayHasOneTrajectoryPerRunAndEscapesLabels) {
   const RunOutput run = sample_run();
-  std::vector<LabelledTrajectory> t = {{"none <a&b>", run.physics_positions_W}, {"x", run.physics_positions_W}};
+  std::vector<LabelledTrajectory> t = {{"none <a&b>", run.physics_positions_W},
+                                       {"x", run.physics_positions_W}};
   const std::string doc = overlay_svg(run.obstacles, 0.4, t, "title \"q\"");
   const XmlCheck x = check_xml(doc);
   ASSERT_TRUE(x.ok) << x.error;
@@ -178,7 +179,8 @@ TEST(Report, CompareTablesHaveOneRowPerRunAndMeans) {
   std::string line;
   int n = 0;
   while (std::getline(lines, line)) {
-    EXPECT_EQ(static_cast<std::size_t>(std::count(line.begin(), line.end(), ',')) + 1, compare_columns().size());
+    EXPECT_EQ(static_cast<std::size_t>(std::count(line.begin(), line.end(), ',')) + 1,
+              compare_columns().size());
     ++n;
   }
   EXPECT_EQ(n, 1 + 6);

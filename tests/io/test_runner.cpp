@@ -104,7 +104,8 @@ TEST(Runner, ClearanceMatchesBruteForceBoxDistanceAndCollisionIsSeen) {
   const Vec3 lo_a(2.0, -0.5, 0.0), hi_a(2.4, 0.5, 1.0), lo_b(0.5, 1.0, 0.0), hi_b(1.5, 1.4, 1.0);
   for (const LogRow& r : run.log) {
     const double brute =
-        std::min(box_signed_distance(r.state.p_W, lo_a, hi_a), box_signed_distance(r.state.p_W, lo_b, hi_b)) - 0.3;
+        std::min(box_signed_distance(r.state.p_W, lo_a, hi_a), box_signed_distance(r.state.p_W, lo_b, hi_b)) -
+        0.3;
     EXPECT_NEAR(r.clearance, brute, 1e-9) << "t = " << r.t;
     EXPECT_LE(r.clearance_min, r.clearance + 1e-15);
     // Over one cycle the vehicle moves at most |v| Ts + |a| Ts² / 2 (|v| <= ~2.5 m/s here).
@@ -113,7 +114,8 @@ TEST(Runner, ClearanceMatchesBruteForceBoxDistanceAndCollisionIsSeen) {
   // The physics-step positions (every 10th step) recomputed by brute force never go below the min.
   double brute_min = std::numeric_limits<double>::infinity();
   for (const Vec3& p : run.physics_positions_W) {
-    brute_min = std::min(brute_min, std::min(box_signed_distance(p, lo_a, hi_a), box_signed_distance(p, lo_b, hi_b)) - 0.3);
+    brute_min = std::min(
+        brute_min, std::min(box_signed_distance(p, lo_a, hi_a), box_signed_distance(p, lo_b, hi_b)) - 0.3);
   }
   EXPECT_GE(brute_min, run.summary.min_clearance_m - 1e-9);
   // Pass-through into the front box: penetration, reported as a collision.
@@ -174,7 +176,8 @@ TEST(Runner, MovingObstacleStaysWithinItsMotionBoundsAndIsLogged) {
     EXPECT_DOUBLE_EQ(r.t, run.log[k].t);
     // |d - v t| <= a_max t² / 2 per axis.
     const Vec3 dev = r.offset_W - m.velocity * r.t;
-    for (int i = 0; i < 3; ++i) EXPECT_LE(std::abs(dev(i)), 0.5 * m.acceleration_bound(i) * r.t * r.t + 1e-12);
+    for (int i = 0; i < 3; ++i)
+      EXPECT_LE(std::abs(dev(i)), 0.5 * m.acceleration_bound(i) * r.t * r.t + 1e-12);
     // The clearance uses the moved obstacle: brute force with the logged offset.
     const Vec3 lo_a(2.0, -0.5, 0.0), hi_a(2.4, 0.5, 1.0);
     const Vec3 lo_b = Vec3(0.5, 1.0, 0.0) + r.offset_W, hi_b = Vec3(1.5, 1.4, 1.0) + r.offset_W;
@@ -230,6 +233,36 @@ TEST(Runner, LogCsvRoundTripIsExact) {
     EXPECT_EQ(rows[k].clearance_min, run.log[k].clearance_min);
   }
   EXPECT_THROW((void)parse_log_csv("t,px\n1,2\n"), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace safeteleop::io
+
+namespace safeteleop::io {
+namespace {
+
+TEST(RunnerWithAssistant, DefaultScenarioAssistedStaysClearWherePassThroughCollides) {
+  const Scenario s = load_scenario(std::string(SAFETELEOP_SOURCE_DIR) + "/scenarios/default.yaml");
+  RunOptions o;
+  o.record_timing = false;
+  o.method = assist::Method::none;
+  const RunOutput raw = run_scenario(s, o);
+  EXPECT_TRUE(raw.summary.collided);  // the operator flies into the end wall
+  o.method = assist::Method::reach;
+  o.dump_steps = true;
+  const RunOutput assisted = run_scenario(s, o);
+  EXPECT_FALSE(assisted.summary.collided);
+  EXPECT_GT(assisted.summary.min_clearance_m, 0.0);
+  EXPECT_GT(assisted.summary.correcting_steps, 0);
+  // steps.jsonl: one parseable line per cycle, with N entries of half-spaces and N+1 planned positions.
+  ASSERT_EQ(assisted.steps_jsonl.size(), assisted.log.size());
+  const nlohmann::json j = nlohmann::json::parse(assisted.steps_jsonl.back());
+  const int N = j.at("horizon").get<int>();
+  EXPECT_EQ(N, 45);  // 1.5 s at 30 Hz
+  EXPECT_EQ(static_cast<int>(j.at("halfspaces").size()), N);
+  EXPECT_TRUE(j.at("planned_p").empty() || static_cast<int>(j.at("planned_p").size()) == N + 1);
+  // The assisted command is a deterministic function of the seed too.
+  EXPECT_EQ(log_csv(assisted.log), log_csv(run_scenario(s, o).log));
 }
 
 }  // namespace

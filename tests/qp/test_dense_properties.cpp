@@ -29,7 +29,8 @@ void expect_kkt(const DenseProblem& p, const DenseSolver& s, int trial) {
 // Oracle: enumerate every assignment (inactive / lower / upper / equality) of the rows, solve the
 // equality-constrained QP of each, keep the best primal-feasible point. Exponential; n ≤ 4, m ≤ 6.
 double brute_force(const DenseProblem& p, VecX* best_x) {
-  const int n = static_cast<int>(p.H.rows()), m = static_cast<int>(p.A.rows()), me = static_cast<int>(p.A_eq.rows());
+  const int n = static_cast<int>(p.H.rows()), m = static_cast<int>(p.A.rows()),
+            me = static_cast<int>(p.A_eq.rows());
   double best = std::numeric_limits<double>::infinity();
   int combos = 1;
   for (int i = 0; i < m; ++i) combos *= 3;

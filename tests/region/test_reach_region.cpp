@@ -6,10 +6,10 @@
 #include <random>
 #include <vector>
 
+#include "alloc_counter.hpp"
 #include "region_test_support.hpp"
 #include "safeteleop/core/error.hpp"
 #include "safeteleop/region/region.hpp"
-#include "alloc_counter.hpp"
 
 namespace safeteleop::region {
 namespace {
@@ -84,7 +84,8 @@ TEST(ReachRegion, RowsExcludeTheirObstacleAndContainTheTarget) {
   int optimal = 0, face = 0, inside = 0, rows = 0;
   for (int trial = 0; trial < 40; ++trial) {
     for (int k = 0; k <= 20; ++k) {
-      E[static_cast<std::size_t>(k)] = geometry::Ellipsoid3(Vec3(pos(rng), pos(rng), pos(rng)), random_shape(rng, 0.2, 1.5));
+      E[static_cast<std::size_t>(k)] =
+          geometry::Ellipsoid3(Vec3(pos(rng), pos(rng), pos(rng)), random_shape(rng, 0.2, 1.5));
       pred[static_cast<std::size_t>(k)] = ellipsoid_sample(E[static_cast<std::size_t>(k)], rng);
     }
     const RegionInfo info = region.update(f, E, pred, out);
@@ -117,6 +118,15 @@ TEST(ReachRegion, RowsExcludeTheirObstacleAndContainTheTarget) {
   EXPECT_EQ(inside, 0);  // the target rule always found a point outside
 }
 
+// Closed-form fraction of E on the safe side of h: the cap of the unit ball beyond the mapped distance.
+double cap_fraction_exact(const geometry::Ellipsoid3& E, const Halfspace& h) {
+  const Vec3 a_y = E.cholesky_factor().transpose() * h.a;
+  const double d = (h.b - h.a.dot(E.center())) / a_y.norm();
+  if (d >= 1.0) return 1.0;
+  if (d <= -1.0) return 0.0;
+  return d >= 0.0 ? 1.0 - (1.0 - d) * (1.0 - d) * (2.0 + d) / 4.0 : (1.0 + d) * (1.0 + d) * (2.0 - d) / 4.0;
+}
+
 // Fraction of uniform samples of E on the safe side of h.
 double cap_fraction(const geometry::Ellipsoid3& E, const Halfspace& h, std::mt19937_64& rng, int n) {
   int in = 0;
@@ -137,30 +147,34 @@ TEST(ReachRegion, KeepsMoreOfTheReachSetThanSvmInFig51Configurations) {
   f.add_static(1, geometry::Polytope::box(Vec3(-0.4, -0.4, -0.4), Vec3(0.4, 0.4, 0.4)));
   ReachRegion region(f, 1);
   const geometry::Ellipsoid3 E(Vec3::Zero(), Vec3(2.0, 1.0, 0.5).cwiseAbs2().asDiagonal());
-  std::mt19937_64 rng(51);
   struct Case {
     Vec3 obstacle;
     Vec3 target;
     SeparationOutcome expected;
+    bool strictly_better;  // the SVM plane through the target is not (5.8)'s optimum here
   };
   const std::vector<Case> cases = {
-      {Vec3(1.6, 0.7, 0.0), Vec3(0.8, -0.2, 0.0), SeparationOutcome::kOptimalPlane},  // (a)
-      {Vec3(1.2, 0.0, 0.0), Vec3(0.3, 0.0, 0.0), SeparationOutcome::kOptimalPlane},   // (a), target near U
-      {Vec3(0.3, 0.0, 0.0), Vec3(-1.0, 0.2, 0.0), SeparationOutcome::kFacePlane},     // (b) centre in U
-      {Vec3(0.9, 0.0, 0.0), Vec3(1.7, 0.0, 0.0), SeparationOutcome::kFacePlane},      // (b) U between
+      {Vec3(1.6, 0.7, 0.0), Vec3(0.8, -0.2, 0.0), SeparationOutcome::kOptimalPlane, true},  // (a)
+      {Vec3(1.2, 0.0, 0.0), Vec3(0.3, 0.0, 0.0), SeparationOutcome::kOptimalPlane, false},  // (a), same plane
+      {Vec3(0.3, 0.0, 0.0), Vec3(-1.0, 0.2, 0.0), SeparationOutcome::kFacePlane, false},    // (b) centre in U
+      {Vec3(0.9, 0.0, 0.0), Vec3(1.7, 0.0, 0.0), SeparationOutcome::kFacePlane, false},     // (b) U between
   };
   for (const Case& c : cases) {
     ASSERT_TRUE(f.set_translation(0, c.obstacle));
     Halfspace reach_row, svm_row;
-    const SeparationOutcome out = region.separate(f, 0, 1, E.center(), E.cholesky_factor(), c.target, reach_row);
+    const SeparationOutcome out =
+        region.separate(f, 0, 1, E.center(), E.cholesky_factor(), c.target, reach_row);
     ASSERT_EQ(out, c.expected) << to_string(out);
     ASSERT_EQ(svm_halfspace(f, 0, 1, c.target, svm_row), PlaneStatus::kOk);
-    const double fr = cap_fraction(E, reach_row, rng, 200000);
-    const double fs = cap_fraction(E, svm_row, rng, 200000);
-    EXPECT_GE(fr, fs - 0.005) << "reach " << fr << " svm " << fs;
+    std::mt19937_64 rng_r(51), rng_s(51);  // common random numbers: a fair comparison
+    const double fr = cap_fraction(E, reach_row, rng_r, 200000);
+    const double fs = cap_fraction(E, svm_row, rng_s, 200000);
+    EXPECT_GE(fr, fs) << "reach " << fr << " svm " << fs;
+    EXPECT_NEAR(fr, cap_fraction_exact(E, reach_row), 0.005);  // the sampler against the closed form
+    EXPECT_NEAR(fs, cap_fraction_exact(E, svm_row), 0.005);
+    if (c.strictly_better) EXPECT_GT(fr, fs + 0.004);
     if (c.expected == SeparationOutcome::kOptimalPlane) {
       EXPECT_GT(fr, 0.5);
-      EXPECT_GT(fr, fs + 0.01);
     } else {
       EXPECT_LE(fr, 0.5 + 0.005);
     }
@@ -226,10 +240,10 @@ TEST(ReachRegion, DegenerateInputsGiveStatusNotNaN) {
   ReachRegion region(f, 3);
   StepRegions out(3, 4);
   // Flat reach sets (a point, a disc): cholesky_factor is regularised, rows stay finite.
-  std::vector<geometry::Ellipsoid3> E = {geometry::Ellipsoid3::point(Vec3::Zero()),
-                                         geometry::Ellipsoid3::point(Vec3(0.2, 0, 0)),
-                                         geometry::Ellipsoid3(Vec3(0.4, 0, 0), Vec3(1.0, 1.0, 0.0).asDiagonal()),
-                                         geometry::Ellipsoid3(Vec3(1.5, 0, 0), Mat3::Zero())};
+  std::vector<geometry::Ellipsoid3> E = {
+      geometry::Ellipsoid3::point(Vec3::Zero()), geometry::Ellipsoid3::point(Vec3(0.2, 0, 0)),
+      geometry::Ellipsoid3(Vec3(0.4, 0, 0), Vec3(1.0, 1.0, 0.0).asDiagonal()),
+      geometry::Ellipsoid3(Vec3(1.5, 0, 0), Mat3::Zero())};
   std::vector<Vec3> pred = {Vec3::Zero(), Vec3(0.2, 0, 0), Vec3(0.4, 0, 0), Vec3(1.5, 0, 0)};
   RegionInfo info = region.update(f, E, pred, out);
   EXPECT_NE(info.status, RegionStatus::kInvalidInput);

@@ -5,13 +5,13 @@
 #include <random>
 #include <vector>
 
+#include "alloc_counter.hpp"
 #include "region_test_support.hpp"
 #include "safeteleop/core/double_integrator.hpp"
 #include "safeteleop/core/error.hpp"
 #include "safeteleop/geometry/distance.hpp"
 #include "safeteleop/geometry/inflation.hpp"
 #include "safeteleop/region/region.hpp"
-#include "alloc_counter.hpp"
 
 namespace safeteleop::region {
 namespace {
@@ -169,12 +169,14 @@ TEST(SvmRegion, StepRegionsRepeatCurrentPlaneOrUsePredictedAnchor) {
     EXPECT_EQ(out.step(k)[0].step, k);
     EXPECT_EQ(out.step(k)[0].b, out.step(1)[0].b);
   }
-  std::vector<Vec3> pred = {Vec3::Zero(), Vec3(0.2, 0, 0.5), Vec3(0.4, 0, 0.5), Vec3(0.6, 0, 0.5), Vec3(0.8, 0, 0.5)};
+  std::vector<Vec3> pred = {Vec3::Zero(), Vec3(0.2, 0, 0.5), Vec3(0.4, 0, 0.5), Vec3(0.6, 0, 0.5),
+                            Vec3(0.8, 0, 0.5)};
   ASSERT_EQ(svm_step_regions(f, Vec3::Zero(), out, SvmAnchor::kPredicted, pred).status, RegionStatus::kOk);
   for (int k = 1; k <= 4; ++k) {
     EXPECT_NEAR(-out.step(k)[0].violation(pred[static_cast<std::size_t>(k)]), 2.0 - 0.4 - 0.2 * k, 1e-9);
   }
-  EXPECT_EQ(svm_step_regions(f, Vec3::Zero(), out, SvmAnchor::kPredicted, {}).status, RegionStatus::kInvalidInput);
+  EXPECT_EQ(svm_step_regions(f, Vec3::Zero(), out, SvmAnchor::kPredicted, {}).status,
+            RegionStatus::kInvalidInput);
 }
 
 // Fig. 4.7-like: three obstacles, the vehicle flies along +x at 1 m/s; only the one in front is dangerous.
@@ -256,7 +258,8 @@ TEST(MovingObstacle, SampledTrajectoriesStayInsidePerStepInflatedPolytope) {
         ++samples;
       }
       Vec3 a = ellipsoid_sample(U_in, rng);
-      if (traj % 2 == 0) a = U_in.center() + U_in.cholesky_factor() * test::unit_ball_sample(rng).normalized();
+      if (traj % 2 == 0)
+        a = U_in.center() + U_in.cholesky_factor() * test::unit_ball_sample(rng).normalized();
       x = A_d * x + B_d * a;
     }
   }
@@ -270,9 +273,9 @@ TEST(PointCloud, ClustersAreDeterministicAndHullsContainTheirPoints) {
   std::mt19937_64 rng(77);
   std::uniform_real_distribution<double> u(-0.2, 0.2);
   std::vector<Vec3> pts;
-  for (int j = 0; j < 40; ++j) pts.push_back(Vec3(u(rng), u(rng), u(rng)));                    // cluster A
-  for (int j = 0; j < 40; ++j) pts.push_back(Vec3(3.0 + u(rng), u(rng), 1.0 + u(rng)));        // cluster B
-  pts.push_back(Vec3(-5.0, -5.0, 0.0));                                                         // lone point
+  for (int j = 0; j < 40; ++j) pts.push_back(Vec3(u(rng), u(rng), u(rng)));              // cluster A
+  for (int j = 0; j < 40; ++j) pts.push_back(Vec3(3.0 + u(rng), u(rng), 1.0 + u(rng)));  // cluster B
+  pts.push_back(Vec3(-5.0, -5.0, 0.0));                                                  // lone point
   PointCloudOptions opt;
   opt.cluster_radius = 0.5;
   int count = 0;

@@ -66,12 +66,12 @@ struct Box3 {
 /// field, e.g. "assist.rate"). The scenario file's `assist:` and `limits:` keys fill these fields.
 struct Options {
   Method method = Method::guarded;
-  double rate = 30.0;             ///< assistant rate [Hz]; Ts = 1 / rate
-  double horizon = 1.5;           ///< prediction horizon [s]; N = round(horizon · rate)
+  double rate = 30.0;    ///< assistant rate [Hz]; Ts = 1 / rate
+  double horizon = 1.5;  ///< prediction horizon [s]; N = round(horizon · rate)
   Box3 acceleration{Vec3(-2.0, -0.5, -2.0), Vec3(2.0, 0.5, 2.0)};  ///< input box [m/s²] (4.26)-(4.27)
   Box3 velocity{Vec3(-1.5, -0.5, -1.5), Vec3(1.5, 0.5, 1.5)};      ///< velocity box [m/s] (4.28)
-  double vehicle_radius = 0.3;    ///< R of (4.5) [m]
-  double safety_distance = 0.1;   ///< d_s of 5.3.5 [m], added to the inflation
+  double vehicle_radius = 0.3;                                     ///< R of (4.5) [m]
+  double safety_distance = 0.1;  ///< d_s of 5.3.5 [m], added to the inflation
   /// Additive acceleration disturbance set W = E(q_w, Q_w) [m/s²] (6.1); zero shape = none.
   geometry::Ellipsoid3 disturbance{};
   /// Uncertainty of the measured state, E(0, Q_x0) in R⁶ [m, m/s] (6.3); zero shape = exact.
@@ -88,8 +88,8 @@ struct Options {
   /// is registered (setup work, allocating) the first time it is seen — call prepare() up front.
   int max_registered_obstacles = 0;
   /// Tube / guarded: ancillary gain K of u = ū − K (x − x̄) (thesis Ch. 7.3: [2.02 I, 2.81 I]).
-  Eigen::Matrix<double, 3, 6> tube_gain = (Eigen::Matrix<double, 3, 6>() << 2.02, 0, 0, 2.81, 0, 0, 0, 2.02, 0,
-                                           0, 2.81, 0, 0, 0, 2.02, 0, 0, 2.81)
+  Eigen::Matrix<double, 3, 6> tube_gain = (Eigen::Matrix<double, 3, 6>() << 2.02, 0, 0, 2.81, 0, 0, 0, 2.02,
+                                           0, 0, 2.81, 0, 0, 0, 2.02, 0, 0, 2.81)
                                               .finished();
   void validate() const;
 };
@@ -107,8 +107,8 @@ struct Obstacle {
 
 /// What the assistant did this cycle (the HUD shows it).
 enum class Status : std::uint8_t {
-  inactive,                  ///< no obstacle can be reached within the horizon: a_assisted = a_operator (clipped)
-  correcting,                ///< the QP was solved; a_corrective may be zero if the operator is safe
+  inactive,    ///< no obstacle can be reached within the horizon: a_assisted = a_operator (clipped)
+  correcting,  ///< the QP was solved; a_corrective may be zero if the operator is safe
   fallback_previous_plan,    ///< QP infeasible/overran: previous plan shifted by one step (Ch. 7 Prop. 1)
   fallback_previous_region,  ///< QP re-solved with the previous cycle's constraints (end of 7.2.3)
   braking,                   ///< every fallback failed: maximum braking inside the limits
@@ -130,7 +130,7 @@ struct Result {
   Vec3 a_assisted = Vec3::Zero();    ///< command to the inner loop [m/s²]
   Vec3 a_corrective = Vec3::Zero();  ///< a_assisted − a_operator [m/s²]
   Status status = Status::inactive;
-  int active_obstacles = 0;          ///< obstacles that shaped the region this cycle
+  int active_obstacles = 0;  ///< obstacles that shaped the region this cycle
   int qp_iterations = 0;
   StageTimes times;
   std::uint32_t notes = 0;  ///< bits of assist::Note (diagnostics.hpp): why the status is what it is

@@ -26,17 +26,17 @@ struct DiagnosticHalfspace {
 /// Bits of Diagnostics::notes / Result::notes: why the status is what it is.
 enum Note : std::uint32_t {
   kNoteNone = 0,
-  kNoteCommandClipped = 1u << 0,        ///< a_operator outside the input box (clipped)
-  kNoteCommandInvalid = 1u << 1,        ///< a_operator NaN/Inf
-  kNoteStateInvalid = 1u << 2,          ///< state NaN/Inf or beyond ±1e5 m, ±1e3 m/s
-  kNoteObstacleInvalid = 1u << 3,       ///< an obstacle had no shape or non-finite data (ignored)
-  kNoteObstaclesDropped = 1u << 4,      ///< more obstacles than max_obstacles / registry full (ignored)
-  kNoteInsideObstacle = 1u << 5,        ///< the vehicle (or its target) is inside an undesirable set
-  kNoteQpInfeasible = 1u << 6,          ///< the QP of this cycle was infeasible
-  kNoteDeadline = 1u << 7,              ///< the QP hit its time limit (Options::deadline_us)
-  kNoteQpFailed = 1u << 8,              ///< max_iterations / invalid_input / plan failed verification
-  kNoteRegistered = 1u << 9,            ///< a new obstacle shape was registered (this call allocated)
-  kNoteOutsideTube = 1u << 10,          ///< tube: x − x̄ ∉ S, nominal reset to the measured state
+  kNoteCommandClipped = 1u << 0,    ///< a_operator outside the input box (clipped)
+  kNoteCommandInvalid = 1u << 1,    ///< a_operator NaN/Inf
+  kNoteStateInvalid = 1u << 2,      ///< state NaN/Inf or beyond ±1e5 m, ±1e3 m/s
+  kNoteObstacleInvalid = 1u << 3,   ///< an obstacle had no shape or non-finite data (ignored)
+  kNoteObstaclesDropped = 1u << 4,  ///< more obstacles than max_obstacles / registry full (ignored)
+  kNoteInsideObstacle = 1u << 5,    ///< the vehicle (or its target) is inside an undesirable set
+  kNoteQpInfeasible = 1u << 6,      ///< the QP of this cycle was infeasible
+  kNoteDeadline = 1u << 7,          ///< the QP hit its time limit (Options::deadline_us)
+  kNoteQpFailed = 1u << 8,          ///< max_iterations / invalid_input / plan failed verification
+  kNoteRegistered = 1u << 9,        ///< a new obstacle shape was registered (this call allocated)
+  kNoteOutsideTube = 1u << 10,      ///< tube: x − x̄ ∉ S, nominal reset to the measured state
 };
 
 struct DiagnosticCounters {
@@ -50,8 +50,8 @@ struct DiagnosticCounters {
 };
 
 struct Diagnostics {
-  int horizon = 0;                 ///< N
-  double Ts = 0.0;                 ///< [s]
+  int horizon = 0;                  ///< N
+  double Ts = 0.0;                  ///< [s]
   int max_halfspaces_per_step = 0;  ///< M (storage stride)
   Status status = Status::inactive;
   std::uint32_t notes = kNoteNone;
@@ -67,16 +67,18 @@ struct Diagnostics {
   std::vector<int> halfspace_count;             ///< N; entry k−1 = rows of step k
   [[nodiscard]] std::span<const DiagnosticHalfspace> step_halfspaces(int k) const noexcept {
     const auto first = static_cast<std::size_t>(k - 1) * static_cast<std::size_t>(max_halfspaces_per_step);
-    return {halfspaces.data() + first, static_cast<std::size_t>(halfspace_count[static_cast<std::size_t>(k - 1)])};
+    return {halfspaces.data() + first,
+            static_cast<std::size_t>(halfspace_count[static_cast<std::size_t>(k - 1)])};
   }
 
   // ---- plan (nominal for tube/guarded) ----
-  bool plan_valid = false;        ///< planned_* hold the plan applied this cycle
-  std::vector<Vec3> planned_p;    ///< N+1 [m]
-  std::vector<Vec3> planned_v;    ///< N+1 [m/s]
-  std::vector<Vec3> planned_u;    ///< N [m/s²]
+  bool plan_valid = false;            ///< planned_* hold the plan applied this cycle
+  std::vector<Vec3> planned_p;        ///< N+1 [m]
+  std::vector<Vec3> planned_v;        ///< N+1 [m/s]
+  std::vector<Vec3> planned_u;        ///< N [m/s²]
   Vec6 nominal_state = Vec6::Zero();  ///< x̄[0] the plan starts from (= measured state unless tube)
-  double plan_max_violation = 0.0;    ///< max violation of dynamics-propagated plan vs its constraints [m, m/s, m/s²]
+  double plan_max_violation =
+      0.0;  ///< max violation of dynamics-propagated plan vs its constraints [m, m/s, m/s²]
 
   // ---- sets ----
   bool reach_valid = false;

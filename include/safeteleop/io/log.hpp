@@ -36,14 +36,14 @@
 namespace safeteleop::io {
 
 struct LogRow {
-  double t = 0.0;                    ///< s
-  State state{};                     ///< true state at t [m, m/s]
-  Vec3 a_operator = Vec3::Zero();    ///< m/s²
-  Vec3 a_assisted = Vec3::Zero();    ///< m/s²
+  double t = 0.0;                  ///< s
+  State state{};                   ///< true state at t [m, m/s]
+  Vec3 a_operator = Vec3::Zero();  ///< m/s²
+  Vec3 a_assisted = Vec3::Zero();  ///< m/s²
   assist::Status status = assist::Status::inactive;
-  double cycle_us = 0.0;             ///< µs
-  double clearance = 0.0;            ///< m, at t
-  double clearance_min = 0.0;        ///< m, over the cycle's physics steps
+  double cycle_us = 0.0;       ///< µs
+  double clearance = 0.0;      ///< m, at t
+  double clearance_min = 0.0;  ///< m, over the cycle's physics steps
   int active_obstacles = 0;
 };
 

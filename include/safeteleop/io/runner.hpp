@@ -39,7 +39,10 @@ struct RunOptions {
   std::optional<assist::Method> method;  ///< overrides scenario.assist.method
   std::optional<std::uint64_t> seed;     ///< overrides scenario.seed
   std::optional<double> duration;        ///< overrides scenario.duration [s], > 0
-  bool record_timing = true;             ///< false: cycle_us = 0 (byte-identical logs)
+  /// false: cycle_us = 0 and, unless the scenario sets assist.deadline_us, the assistant's wall-clock
+  /// QP deadline is lifted (1e9 µs) so that the result does not depend on machine load
+  /// (byte-identical logs). true: the assistant runs with its real-time deadline, as on the vehicle.
+  bool record_timing = true;
   bool dump_steps = false;               ///< fill RunOutput::steps_jsonl (needs assist diagnostics)
   int snapshots = 4;                     ///< instants drawn on the top view (>= 0)
   /// Called about once per simulated second with (t, duration); for progress lines.
@@ -81,10 +84,10 @@ struct RunOutput {
   bool obstacles_move = false;
   std::vector<LogRow> log;
   std::vector<ObstacleRow> obstacle_log;  ///< one row per cycle per moving obstacle
-  std::vector<Vec3> physics_positions_W;   ///< true p at every 10th physics step (figures)
+  std::vector<Vec3> physics_positions_W;  ///< true p at every 10th physics step (figures)
   std::vector<Snapshot> snapshots;
-  std::vector<std::string> steps_jsonl;   ///< one JSON line per cycle when dump_steps
-  int vehicle_failures = 0;               ///< physics steps the vehicle rejected or that diverged
+  std::vector<std::string> steps_jsonl;  ///< one JSON line per cycle when dump_steps
+  int vehicle_failures = 0;              ///< physics steps the vehicle rejected or that diverged
   Summary summary;
 };
 

@@ -29,7 +29,7 @@ enum class RegionKind : std::uint8_t {
 enum class Robustness : std::uint8_t {
   none,       ///< nominal constraints
   deviation,  ///< (6.44) rows tightened by the open-loop deviation ellipsoid of each step (Ch. 6)
-  tube,       ///< (7.27) rows tightened by the mRPI ellipsoid S, inputs by K S, u = ū − K (x − x̄) (Ch. 7)
+  tube,  ///< (7.27) rows tightened by the mRPI ellipsoid S, inputs by K S, u = ū − K (x − x̄) (Ch. 7)
 };
 
 struct Formulation {
@@ -41,7 +41,9 @@ struct Formulation {
   bool reuse_previous_region = true;    ///< second rung of the fallback ladder (end of 7.2.3)
 
   [[nodiscard]] static Formulation none() noexcept { return {}; }
-  [[nodiscard]] static Formulation svm() noexcept { return {RegionKind::svm, Robustness::none, false, 1.0, 1.0, true}; }
+  [[nodiscard]] static Formulation svm() noexcept {
+    return {RegionKind::svm, Robustness::none, false, 1.0, 1.0, true};
+  }
   [[nodiscard]] static Formulation brod() noexcept {
     return {RegionKind::brod, Robustness::none, false, 1.0, 1.0, true};
   }

@@ -31,9 +31,9 @@ namespace safeteleop::mpc {
 [[nodiscard]] double ellipsoid_row_margin(const Vec3& a, const Vec3& q, const Mat3& Q) noexcept;
 
 struct Tightening {
-  bool active = false;                 ///< false: every margin is zero
-  std::vector<Vec3> position_center;   ///< q_k, k = 0..N
-  std::vector<Mat3> position_shape;    ///< Q_k, k = 0..N
+  bool active = false;                  ///< false: every margin is zero
+  std::vector<Vec3> position_center;    ///< q_k, k = 0..N
+  std::vector<Mat3> position_shape;     ///< Q_k, k = 0..N
   Vec3 velocity_margin = Vec3::Zero();  ///< m_v [m/s]
   Vec3 input_margin = Vec3::Zero();     ///< m_u [m/s²]
 

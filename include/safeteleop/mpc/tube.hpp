@@ -18,8 +18,8 @@ namespace safeteleop::mpc {
 
 struct Tube {
   reach::FeedbackGain K = reach::FeedbackGain::Zero();
-  geometry::Ellipsoid6 S;   ///< mRPI outer ellipsoid of the error (a point when W = {0})
-  Tightening tightening;    ///< position rows by S_pp, velocity by S_vv, input by K S Kᵀ (7.27)
+  geometry::Ellipsoid6 S;        ///< mRPI outer ellipsoid of the error (a point when W = {0})
+  Tightening tightening;         ///< position rows by S_pp, velocity by S_vv, input by K S Kᵀ (7.27)
   double spectral_radius = 0.0;  ///< ρ(A_d − B_d K)
   /// (x − x̄) ∈ S, with a relative tolerance: whether the measured state is still inside the tube.
   [[nodiscard]] bool contains_error(const Vec6& e, double tol = 1e-9) const noexcept;

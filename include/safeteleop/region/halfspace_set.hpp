@@ -20,9 +20,9 @@ namespace safeteleop::region {
 
 /// How a half-space was made (diagnostics, viewer colouring).
 enum class HalfspaceSource {
-  kSvm,             ///< (4.24) SVM plane between the vehicle (or anchor) position and the obstacle
-  kReachOptimal,    ///< Algorithm 4, branch (5.8): optimal plane in the reach-set frame
-  kReachFace,       ///< Algorithm 4, branch (5.9): visible face of the undesirable set nearest to E_k's centre
+  kSvm,           ///< (4.24) SVM plane between the vehicle (or anchor) position and the obstacle
+  kReachOptimal,  ///< Algorithm 4, branch (5.8): optimal plane in the reach-set frame
+  kReachFace,     ///< Algorithm 4, branch (5.9): visible face of the undesirable set nearest to E_k's centre
   kInsideObstacle,  ///< anchor inside the undesirable set: plane through the anchor, nearest-facet normal
 };
 
@@ -60,7 +60,9 @@ class HalfspaceSet {
   /// Rows with a non-finite entry or |a| not within 1e-9 of 1 are refused too (returns false, not counted).
   bool push(const Halfspace& h) noexcept;
 
-  [[nodiscard]] const Halfspace& operator[](int i) const noexcept { return rows_[static_cast<std::size_t>(i)]; }
+  [[nodiscard]] const Halfspace& operator[](int i) const noexcept {
+    return rows_[static_cast<std::size_t>(i)];
+  }
   [[nodiscard]] std::span<const Halfspace> rows() const noexcept {
     return {rows_.data(), static_cast<std::size_t>(size_)};
   }

@@ -118,8 +118,8 @@ class ObstacleField {
     std::vector<geometry::HalfspaceMatrix> A;  // per step (1 for static)
     std::vector<VecX> b_rel;
     std::vector<geometry::VertexMatrix> V_rel;
-    std::vector<Mat3> Q_pp;      // moving: position shadow shapes per step
-    std::vector<Vec3> centers;   // translation per step (1 for static)
+    std::vector<Mat3> Q_pp;       // moving: position shadow shapes per step
+    std::vector<Vec3> centers;    // translation per step (1 for static)
     geometry::Ellipsoid3 lj_rel;  // Loewner-John ellipsoid of U_rel (step 0)
   };
   [[nodiscard]] const Entry& entry(int i) const noexcept { return entries_[static_cast<std::size_t>(i)]; }

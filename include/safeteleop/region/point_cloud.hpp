@@ -38,7 +38,7 @@ struct PointCloudOptions {
 
 /// Obstacles (one polytope per cluster, or one hull). Throws naming "points" (empty), "points[i]"
 /// (non-finite) or the bad option field.
-[[nodiscard]] std::vector<geometry::Polytope> obstacles_from_point_cloud(std::span<const Vec3> points,
-                                                                         const PointCloudOptions& options = {});
+[[nodiscard]] std::vector<geometry::Polytope> obstacles_from_point_cloud(
+    std::span<const Vec3> points, const PointCloudOptions& options = {});
 
 }  // namespace safeteleop::region

@@ -66,12 +66,12 @@ struct ReachRegionOptions {
 };
 
 struct ReachStepInfo {
-  int intersecting = 0;      ///< obstacles flagged by Algorithm 3
-  int optimal_planes = 0;    ///< (5.8) rows
-  int face_planes = 0;       ///< (5.9) rows
-  int reach_misses = 0;      ///< (5.8) feasible but |eta| > |alpha|
-  int target_inside = 0;     ///< kTargetInside rows
-  bool target_moved = false;  ///< the target rule moved the predicted position
+  int intersecting = 0;          ///< obstacles flagged by Algorithm 3
+  int optimal_planes = 0;        ///< (5.8) rows
+  int face_planes = 0;           ///< (5.9) rows
+  int reach_misses = 0;          ///< (5.8) feasible but |eta| > |alpha|
+  int target_inside = 0;         ///< kTargetInside rows
+  bool target_moved = false;     ///< the target rule moved the predicted position
   Vec3 target_W = Vec3::Zero();  ///< the target point used
 };
 
@@ -90,7 +90,8 @@ class ReachRegion {
 
   /// Target rule (5.3.3) for step k; returns the target and whether it had to be moved.
   Vec3 target_point(const ObstacleField& field, int k, const geometry::Ellipsoid3& E_k,
-                    const Vec3& predicted_W, bool* moved = nullptr, int* inside_obstacle = nullptr) const noexcept;
+                    const Vec3& predicted_W, bool* moved = nullptr,
+                    int* inside_obstacle = nullptr) const noexcept;
 
   /// Full region: E[k], predicted_W[k] for k = 0..N (sizes >= out.horizon() + 1; index 0 unused);
   /// out.horizon() must equal horizon(). out is cleared first.
@@ -101,7 +102,9 @@ class ReachRegion {
                     const reach::ForwardReachSets& sets, StepRegions& out) noexcept;
 
   /// Per-step diagnostics of the last update (k = 1..N).
-  [[nodiscard]] const ReachStepInfo& step_info(int k) const noexcept { return steps_[static_cast<std::size_t>(k)]; }
+  [[nodiscard]] const ReachStepInfo& step_info(int k) const noexcept {
+    return steps_[static_cast<std::size_t>(k)];
+  }
 
  private:
   RegionInfo update_step(const ObstacleField& field, int k, const geometry::Ellipsoid3& E_k,

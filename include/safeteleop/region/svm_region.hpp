@@ -41,11 +41,11 @@ enum class RegionStatus {
 
 struct RegionInfo {
   RegionStatus status = RegionStatus::kOk;
-  int rows = 0;                ///< rows written
-  int inside_obstacle = 0;     ///< rows of source kInsideObstacle
-  int dangerous = 0;           ///< BROD: obstacles selected; reach: (obstacle, step) pairs flagged by Alg. 3
-  int solver_fallbacks = 0;    ///< (4.24)/(5.8) solver hit its iteration cap and a fallback was used
-  int dropped = 0;             ///< rows refused by a full output set
+  int rows = 0;              ///< rows written
+  int inside_obstacle = 0;   ///< rows of source kInsideObstacle
+  int dangerous = 0;         ///< BROD: obstacles selected; reach: (obstacle, step) pairs flagged by Alg. 3
+  int solver_fallbacks = 0;  ///< (4.24)/(5.8) solver hit its iteration cap and a fallback was used
+  int dropped = 0;           ///< rows refused by a full output set
 };
 
 /// Status of a single plane construction.
