@@ -21,8 +21,14 @@ foreach(dir ${test_dirs})
   endif()
   set(exe safeteleop_${module}_tests)
   add_executable(${exe} ${sources})
-  target_link_libraries(${exe} PRIVATE safeteleop::safeteleop safeteleop_test_support GTest::gtest_main
-                                       GTest::gmock safeteleop_build_flags)
+  # A module's tests link that module (and what it depends on) only, so they build without the rest.
+  if(TARGET safeteleop::${module})
+    set(module_target safeteleop::${module})
+  else()
+    set(module_target safeteleop::safeteleop)
+  endif()
+  target_link_libraries(${exe} PRIVATE ${module_target} safeteleop_test_support GTest::gtest_main GTest::gmock
+                                       safeteleop_build_flags)
   if(EXISTS ${dir}/CMakeLists.txt)
     include(${dir}/CMakeLists.txt)  # optional extra dependencies of a module's tests
   endif()
