@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -105,9 +107,16 @@ MrpiResult mrpi_outer_ellipsoid(const FeedbackGain& K, const geometry::Ellipsoid
   r.mu = std::sqrt(std::max(0.0, lambda_max_normalised(L_inv, Q_W)));  // (7.13)
 
   // Reach ellipsoids of the centred error system (7.16)-(7.20) by the two-sum recursion (7.23)-(7.25).
+  // Early stop (growth_tolerance > 0): the outer-MVE recursion is not monotone in volume near
+  // convergence, so a small volume growth alone does not mean E[k] has converged. Stop only when both
+  //  (a) E[k] has stopped changing in every direction: all eigenvalues of Q[k-1]^-1/2 Q[k] Q[k-1]^-1/2
+  //      are within tol of 1, and
+  //  (b) the tail lambda^k (1-lambda)^-1 mu E_L of (7.26) is negligible relative to E[k]:
+  //      tail_factor * sqrt(lambda_max(Q[k]^-1/2 Q_L Q[k]^-1/2)) < tol (E_tail in t E[k]).
   Mat6 Q = Mat6::Zero();
-  double previous_logdet = 0.0;
+  Mat6 previous_L_inv = Mat6::Zero();
   bool previous_full = false;
+  const bool debug = std::getenv("M1_MRPI_DEBUG") != nullptr;
   int k = 0;
   while (k < options.k_epsilon) {
     const std::array<Mat6, 2> summands{r.A_K * Q * r.A_K.transpose(), Q_W};
@@ -119,9 +128,19 @@ MrpiResult mrpi_outer_ellipsoid(const FeedbackGain& K, const geometry::Ellipsoid
       const Eigen::LLT<Mat6> llt(Q);
       const bool full = llt.info() == Eigen::Success && llt.matrixLLT().diagonal().minCoeff() > 0.0;
       if (full) {
-        const double logdet = 2.0 * llt.matrixLLT().diagonal().array().log().sum();
-        if (previous_full && std::expm1(0.5 * (logdet - previous_logdet)) < options.growth_tolerance) break;
-        previous_logdet = logdet;
+        const Mat6 L_inv = llt.matrixL().solve(Mat6::Identity());
+        if (previous_full) {
+          const Mat6 Y = previous_L_inv * Q * previous_L_inv.transpose();
+          const Eigen::SelfAdjointEigenSolver<Mat6> es(0.5 * (Y + Y.transpose()), Eigen::EigenvaluesOnly);
+          const double change =
+              std::max(es.eigenvalues().maxCoeff() - 1.0, 1.0 - es.eigenvalues().minCoeff());
+          const double tail = std::pow(r.lambda, k) / (1.0 - r.lambda) * r.mu *
+                              std::sqrt(std::max(0.0, lambda_max_normalised(L_inv, Q_L)));
+          if (debug && (k % 50 == 0 || (change < options.growth_tolerance && tail < options.growth_tolerance)))
+            std::fprintf(stderr, "k=%d change=%.3e tail=%.3e\n", k, change, tail);
+          if (change < options.growth_tolerance && tail < options.growth_tolerance) break;
+        }
+        previous_L_inv = L_inv;
       }
       previous_full = full;
     }
