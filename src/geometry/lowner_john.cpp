@@ -290,6 +290,13 @@ void LownerJohnSolver<N>::finish(int m, int iterations, int away_steps, LownerJo
     }
   }
   Q_x = 0.5 * (Q_x + Q_x.transpose());
+  if (k_ < N) {
+    // Flat result: round-off can leave eigenvalues of order -eps|Q| across the affine hull; clamp
+    // them so the shape is positive semi-definite (support functions never take sqrt of < 0).
+    const Eigen::SelfAdjointEigenSolver<Mat<N, N>> eig(Q_x);
+    Q_x = eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).asDiagonal() * eig.eigenvectors().transpose();
+    Q_x = 0.5 * (Q_x + Q_x.transpose());
+  }
 
   double scale = k_ > 0 ? kappa / k : 1.0;
   double extra = 1.0;

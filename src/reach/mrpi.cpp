@@ -3,8 +3,6 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -116,7 +114,6 @@ MrpiResult mrpi_outer_ellipsoid(const FeedbackGain& K, const geometry::Ellipsoid
   Mat6 Q = Mat6::Zero();
   Mat6 previous_L_inv = Mat6::Zero();
   bool previous_full = false;
-  const bool debug = std::getenv("M1_MRPI_DEBUG") != nullptr;
   int k = 0;
   while (k < options.k_epsilon) {
     const std::array<Mat6, 2> summands{r.A_K * Q * r.A_K.transpose(), Q_W};
@@ -136,8 +133,6 @@ MrpiResult mrpi_outer_ellipsoid(const FeedbackGain& K, const geometry::Ellipsoid
               std::max(es.eigenvalues().maxCoeff() - 1.0, 1.0 - es.eigenvalues().minCoeff());
           const double tail = std::pow(r.lambda, k) / (1.0 - r.lambda) * r.mu *
                               std::sqrt(std::max(0.0, lambda_max_normalised(L_inv, Q_L)));
-          if (debug && (k % 50 == 0 || (change < options.growth_tolerance && tail < options.growth_tolerance)))
-            std::fprintf(stderr, "k=%d change=%.3e tail=%.3e\n", k, change, tail);
           if (change < options.growth_tolerance && tail < options.growth_tolerance) break;
         }
         previous_L_inv = L_inv;

@@ -20,8 +20,15 @@
 //     Q_L = (A_K / lambda_0) Q_L (A_K / lambda_0)^T + M (M = shape of W_d + small I), and the lambda used
 //     is the actual contraction ||Q_L^-1/2 A_K Q_L^1/2||_2 <= lambda_0. mu = min{a : W_d - c in a E_L}
 //     = sqrt(lambda_max(Q_L^-1/2 D_d Q_w D_d^T Q_L^-1/2)) (7.13).
-//  3. E_s = outer-MVE(E[k] (+) lambda^k (1-lambda)^-1 mu E_L) (7.26), k = k_epsilon (thesis: 3000) or the
-//     first k at which the relative volume growth of E[k] falls below growth_tolerance.
+//  3. E_s = outer-MVE(E[k] (+) lambda^k (1-lambda)^-1 mu E_L) (7.26), k = k_epsilon (thesis: 3000) or, if
+//     growth_tolerance = tol > 0, the first k <= k_epsilon at which both
+//       (a) E[k] has stopped changing in every direction: all eigenvalues of Q[k-1]^-1/2 Q[k] Q[k-1]^-1/2
+//           lie in (1 - tol, 1 + tol) (a volume test alone is not enough: the outer-MVE recursion is not
+//           monotone in volume, its growth can be ~0 or negative long before the shape has converged), and
+//       (b) the tail is negligible relative to E[k]: lambda^k (1-lambda)^-1 mu sqrt(lambda_max(
+//           Q[k]^-1/2 Q_L Q[k]^-1/2)) < tol, i.e. the tail ellipsoid fits in tol E[k].
+//     (Thesis gain, Ts = 33 ms, tol = 1e-10: k = 1040, (b) is the binding condition, volume within 1e-7
+//     of k = 3000 and no certificate scaling needed.)
 //  4. Certificate: the returned set is verified to be robustly invariant, A_K E_s (+) W_d in E_s, through the
 //     sufficient matrix inequality (1 + 1/b) A_K Q A_K^T + (1 + b) Q_W <= Q for the best b > 0; if it fails
 //     (the recursion had not converged), E_s is scaled by the smallest alpha >= 1 that satisfies it.
@@ -40,7 +47,10 @@ struct MrpiOptions {
   double Ts = 0.033;              ///< sample time [s] (Ch. 7 experiments: 33 ms)
   int k_epsilon = 3000;           ///< number of reach steps k_eps of (7.14) (thesis: 3000); upper bound if
                                   ///< growth_tolerance > 0
-  double growth_tolerance = 0.0;  ///< > 0: stop at the first k with vol(E[k+1]) / vol(E[k]) - 1 < tol
+  double growth_tolerance = 0.0;  ///< tol > 0: stop at the first k where the shape of E[k] changed by
+                                  ///< < tol in every direction (eigenvalues of Q[k-1]^-1 Q[k] in
+                                  ///< (1 - tol, 1 + tol)) AND the tail lambda^k (1-lambda)^-1 mu E_L lies
+                                  ///< in tol E[k] (see 3. above); 0 = always k_epsilon steps
   double lambda = 0.0;            ///< contraction target lambda_0 in (rho(A_K), 1) for E_L; 0 = (1 + rho) / 2
   geometry::MinkowskiOptions minkowski{};
 
