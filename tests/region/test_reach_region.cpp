@@ -172,7 +172,9 @@ TEST(ReachRegion, KeepsMoreOfTheReachSetThanSvmInFig51Configurations) {
     EXPECT_GE(fr, fs) << "reach " << fr << " svm " << fs;
     EXPECT_NEAR(fr, cap_fraction_exact(E, reach_row), 0.005);  // the sampler against the closed form
     EXPECT_NEAR(fs, cap_fraction_exact(E, svm_row), 0.005);
-    if (c.strictly_better) EXPECT_GT(fr, fs + 0.004);
+    if (c.strictly_better) {
+      EXPECT_GT(fr, fs + 0.004);
+    }
     if (c.expected == SeparationOutcome::kOptimalPlane) {
       EXPECT_GT(fr, 0.5);
     } else {
