@@ -29,6 +29,7 @@ class AssistantController final : public Controller {
                       std::span<const assist::Obstacle> obstacles) noexcept override {
     return assistant_.step(t, observed, a_operator, obstacles);
   }
+  const assist::Diagnostics* diagnostics() const noexcept override { return &assistant_.diagnostics(); }
   void fill_snapshot(SnapshotSets& sets) const override {
     const assist::Diagnostics& d = assistant_.diagnostics();
     if (d.horizon >= 1 && !d.halfspace_count.empty()) {

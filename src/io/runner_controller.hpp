@@ -1,6 +1,6 @@
 #pragma once
-// Internal: what the runner calls once per assistant cycle. `none` is handled by the runner itself
-// (pass-through clipped to the acceleration box); every other method by assist::Assistant
+// Internal: what the runner (io::Flight, session.cpp) calls once per assistant cycle. `none` is handled by
+// the runner itself (pass-through clipped to the acceleration box); every other method by assist::Assistant
 // (runner_assistant.cpp).
 
 #include <memory>
@@ -8,6 +8,7 @@
 #include <string>
 
 #include "safeteleop/assist/assistant.hpp"
+#include "safeteleop/assist/diagnostics.hpp"
 
 namespace safeteleop::io {
 struct SnapshotSets;
@@ -24,6 +25,8 @@ class Controller {
   virtual void prepare(std::span<const assist::Obstacle> /*obstacles*/) {}
   /// Copies the separating planes and reach ellipses of the last step into `snapshot`.
   virtual void fill_snapshot(SnapshotSets& /*sets*/) const {}
+  /// Diagnostics of the last step (nullptr for the pass-through).
+  [[nodiscard]] virtual const assist::Diagnostics* diagnostics() const noexcept { return nullptr; }
   /// One JSON object (no newline) describing the last step for steps.jsonl ("" if unavailable).
   [[nodiscard]] virtual std::string dump_last_step(double t) const = 0;
 };

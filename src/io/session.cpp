@@ -1,0 +1,405 @@
+// A flight stepped one assistant cycle at a time: see include/safeteleop/io/session.hpp.
+#include "safeteleop/io/session.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <utility>
+
+#include "runner_controller.hpp"
+#include "safeteleop/core/clock.hpp"
+#include "safeteleop/core/error.hpp"
+#include "safeteleop/geometry/distance.hpp"
+#include "safeteleop/io/runner.hpp"
+#include "safeteleop/operator/human_model.hpp"
+#include "safeteleop/operator/operator.hpp"
+#include "safeteleop/sim/disturbance.hpp"
+#include "safeteleop/sim/vehicle.hpp"
+
+namespace safeteleop::io {
+
+void FlightOptions::validate() const {
+  if (duration) require(std::isfinite(*duration) && *duration > 0.0, "duration", "must be > 0", *duration);
+}
+
+namespace {
+
+// Seed tags of the random sources.
+constexpr std::uint64_t kTagDisturbance = 1, kTagSensor = 2, kTagOperator = 3, kTagObstacle = 100;
+
+/// Method `none`: a_assisted = a_operator clipped to the acceleration box.
+class PassThrough final : public detail::Controller {
+ public:
+  explicit PassThrough(const assist::Box3& box) : box_(box) {}
+  assist::Result step(double, const State&, const Vec3& a_operator,
+                      std::span<const assist::Obstacle>) noexcept override {
+    assist::Result r;
+    r.a_assisted = a_operator.cwiseMax(box_.lower).cwiseMin(box_.upper);
+    r.a_corrective = r.a_assisted - a_operator;
+    r.status = assist::Status::inactive;
+    return r;
+  }
+  std::string dump_last_step(double) const override { return {}; }
+
+ private:
+  assist::Box3 box_;
+};
+
+/// `script:` of the scenario file: piecewise constant, a(t) = entry with the largest t_i <= t (0 before).
+class StepScriptOperator final : public operators::Operator {
+ public:
+  StepScriptOperator(std::vector<ScriptEntry> script, const operators::AccelerationLimits& limits,
+                     const operators::Goal& goal)
+      : Operator(limits, goal), script_(std::move(script)) {}
+
+ private:
+  Vec3 do_command(double t, const State&) noexcept override {
+    Vec3 a = Vec3::Zero();
+    for (const ScriptEntry& e : script_) {
+      if (e.t <= t) a = e.acceleration;
+    }
+    return a;
+  }
+  std::vector<ScriptEntry> script_;
+};
+
+std::unique_ptr<operators::Operator> make_operator(const OperatorSpec& spec, const assist::Box3& box,
+                                                   const std::optional<GoalSpec>& goal_spec, double Ts,
+                                                   std::uint64_t seed) {
+  const operators::AccelerationLimits limits{box.lower, box.upper};
+  operators::Goal goal;
+  if (goal_spec) goal = {true, goal_spec->position, goal_spec->tolerance};
+  switch (spec.model) {
+    case OperatorModel::constant:
+      return std::make_unique<operators::ConstantOperator>(operators::ConstantOptions{spec.constant}, limits,
+                                                           goal);
+    case OperatorModel::script:
+      return std::make_unique<StepScriptOperator>(spec.script, limits, goal);
+    case OperatorModel::pursuit: {
+      operators::PursuitOptions o;
+      o.path = spec.path;
+      o.speed = spec.speed;
+      o.sample_time = Ts;
+      o.seed = seed;
+      if (goal_spec) o.goal_tolerance = goal_spec->tolerance;
+      const PursuitGains& g = spec.gains;
+      auto set = [](double& field, const std::optional<double>& value) {
+        if (value) field = *value;
+      };
+      set(o.hmi_gain, g.hmi_gain);
+      set(o.near_gain, g.near_gain);
+      set(o.near_preview, g.near_preview);
+      set(o.far_gain, g.far_gain);
+      set(o.far_lag, g.far_lag);
+      set(o.far_preview, g.far_preview);
+      set(o.error_gain, g.error_gain);
+      set(o.lead_time, g.lead_time);
+      set(o.lag_time, g.lag_time);
+      set(o.nms_frequency, g.nms_frequency);
+      set(o.nms_damping, g.nms_damping);
+      set(o.noise_std, g.noise_std);
+      set(o.noise_bandwidth, g.noise_bandwidth);
+      set(o.max_lead, g.max_lead);
+      return std::make_unique<operators::PursuitOperator>(o, limits);
+    }
+  }
+  throw InvalidArgument("operator.model: unknown model");
+}
+
+sim::DisturbanceModel to_sim(DisturbanceModel m) {
+  switch (m) {
+    case DisturbanceModel::none:
+      return sim::DisturbanceModel::kNone;
+    case DisturbanceModel::random:
+      return sim::DisturbanceModel::kRandom;
+    case DisturbanceModel::worst_case:
+      return sim::DisturbanceModel::kWorstCase;
+    case DisturbanceModel::wind:
+      return sim::DisturbanceModel::kWind;
+  }
+  return sim::DisturbanceModel::kNone;
+}
+
+}  // namespace
+
+struct Flight::Impl {
+  // ---- inputs (kept for reset) ----
+  Scenario input;
+  FlightOptions options;
+  // ---- the flight as set up ----
+  Scenario sc;
+  std::uint64_t seed = 0;
+  double h = 0.0, Ts = 0.0, radius = 0.0;
+  std::vector<geometry::Polytope> obstacles;
+  std::vector<std::string> names;
+  bool obstacles_move = false;
+  std::vector<std::optional<sim::ObstacleMotion>> motions;
+  std::vector<assist::Obstacle> seen;
+  std::unique_ptr<detail::Controller> controller;
+  std::unique_ptr<sim::Vehicle> vehicle;
+  std::unique_ptr<operators::Operator> pilot;
+  Vec3 towards_nearest = Vec3::Zero();
+  sim::DisturbanceOptions dist_options;
+  std::unique_ptr<sim::Disturbance> disturbance;
+  double resample_period = 0.0;
+  std::unique_ptr<sim::SensorNoise> sensor;
+  long physics_steps = 0;  // bounded flights
+  std::size_t cycles = 0;  // bounded flights
+  // ---- where it is ----
+  long j = 0;         // next physics step
+  std::size_t k = 0;  // next cycle
+  double clearance_now = 0.0;
+  Vec3 a_assisted = Vec3::Zero();
+  Vec3 w = Vec3::Zero();
+  double next_resample = 0.0;
+  double next_progress = 1.0;
+  assist::Result last_result;
+  bool stepped = false;
+  // ---- records ----
+  std::vector<LogRow> log;
+  std::vector<ObstacleRow> obstacle_log;
+  std::vector<Vec3> physics_positions;
+  int vehicle_failures = 0;
+
+  Impl(const Scenario& scenario_in, FlightOptions options_in)
+      : input(scenario_in), options(std::move(options_in)) {
+    options.validate();
+    sc = input;
+    if (options.method) sc.assist.method = *options.method;
+    if (options.duration) sc.duration = *options.duration;
+    seed = options.seed.value_or(sc.seed);
+    sc.seed = seed;
+    sc.assist.vehicle_radius = sc.vehicle.radius;
+    require(std::isfinite(sc.assist.rate) && sc.assist.rate > 0.0, "assist.rate", "must be > 0",
+            sc.assist.rate);
+    require(std::isfinite(sc.physics.rate) && sc.physics.rate >= 500.0, "physics.rate", "must be >= 500 Hz",
+            sc.physics.rate);
+    require(std::isfinite(sc.duration) && sc.duration > 0.0, "duration", "must be > 0", sc.duration);
+
+    // Without timing the run must not depend on wall time: lift the assistant's QP deadline (1000 s).
+    if (!options.record_timing && sc.assist.deadline_us == 0.0) sc.assist.deadline_us = 1e9;
+    h = 1.0 / sc.physics.rate;
+    Ts = 1.0 / sc.assist.rate;
+    require(Ts >= h * (1.0 - 1e-9), "assist.rate", "must not exceed physics.rate", sc.assist.rate);
+    radius = sc.vehicle.radius;
+
+    // ---- setup (allocates) ----
+    const std::size_t n_obs = sc.obstacles.size();
+    obstacles.reserve(n_obs);
+    motions.resize(n_obs);
+    for (std::size_t i = 0; i < n_obs; ++i) {
+      const ObstacleSpec& spec = sc.obstacles[i];
+      obstacles.push_back(make_polytope(spec));
+      names.push_back(spec.name);
+      if (spec.motion) {
+        obstacles_move = true;
+        motions[i].emplace(sim::ObstacleMotionOptions{spec.motion->velocity, spec.motion->acceleration_bound,
+                                                      mix_seed(seed, kTagObstacle + i)});
+      }
+    }
+    seen.resize(n_obs);
+    for (std::size_t i = 0; i < n_obs; ++i) {
+      seen[i].shape = &obstacles[i];
+      seen[i].id = static_cast<int>(i);
+      if (sc.obstacles[i].motion) {
+        seen[i].Q_state = sc.obstacles[i].motion->Q_state;
+        seen[i].Q_accel = sc.obstacles[i].motion->Q_accel;
+      }
+    }
+    build_controller();
+
+    vehicle = sim::make_vehicle(sc.vehicle.model, sc.vehicle.initial);
+    pilot = make_operator(sc.pilot, sc.assist.acceleration, sc.goal, Ts,
+                          mix_seed(seed, sc.pilot.seed + kTagOperator));
+
+    dist_options.model = to_sim(sc.disturbance.model);
+    dist_options.set = geometry::Ellipsoid3(sc.disturbance.center, sc.disturbance.shape);
+    dist_options.wind_W = sc.disturbance.acceleration;
+    dist_options.seed = mix_seed(seed, sc.disturbance.seed + kTagDisturbance);
+    disturbance = std::make_unique<sim::Disturbance>(
+        dist_options, [this](double, const State&) { return towards_nearest; });
+    resample_period = sc.disturbance.period;
+
+    sim::SensorNoiseOptions noise_options;
+    noise_options.enabled = !sc.sensor_noise.shape.isZero(0.0) || !sc.sensor_noise.center.isZero(0.0);
+    noise_options.set = geometry::Ellipsoid6(sc.sensor_noise.center, sc.sensor_noise.shape);
+    noise_options.seed = mix_seed(seed, sc.sensor_noise.seed + kTagSensor);
+    sensor = std::make_unique<sim::SensorNoise>(noise_options);
+
+    if (!options.endless) {
+      physics_steps = static_cast<long>(std::llround(sc.duration / h));
+      cycles = static_cast<std::size_t>(std::ceil(sc.duration / Ts - 1e-9));
+      log.reserve(cycles);
+      if (obstacles_move && options.record_obstacle_log) obstacle_log.reserve(cycles * n_obs);
+      if (options.record_physics_positions)
+        physics_positions.reserve(static_cast<std::size_t>(physics_steps / 10 + 2));
+    }
+    clearance_now = clearance_at(vehicle->state().p_W);
+  }
+
+  void build_controller() {
+    std::unique_ptr<detail::Controller> c;
+    if (sc.assist.method == assist::Method::none) {
+      c = std::make_unique<PassThrough>(sc.assist.acceleration);
+    } else {
+      c = detail::make_assistant_controller(sc.assist);
+    }
+    c->prepare(seen);
+    controller = std::move(c);
+  }
+
+  // Clearance to every true obstacle at the current offsets; also the direction to the nearest point.
+  double clearance_at(const Vec3& p_W) noexcept {
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < obstacles.size(); ++i) {
+      const Vec3 offset = motions[i] ? motions[i]->translation_W() : Vec3::Zero();
+      const geometry::PointDistance d = geometry::sphere_signed_distance(obstacles[i], p_W - offset, radius);
+      if (d.distance < best) {
+        best = d.distance;
+        towards_nearest = d.nearest_W + offset - p_W;
+      }
+    }
+    return best;
+  }
+
+  [[nodiscard]] bool finished() const noexcept {
+    return !options.endless && (k >= cycles || j >= physics_steps);
+  }
+  [[nodiscard]] bool cycle_starts_at(long step) const noexcept {
+    return (options.endless || k < cycles) &&
+           static_cast<double>(step) * h >= static_cast<double>(k) * Ts - 1e-9;
+  }
+
+  const LogRow& step_cycle(const std::optional<Vec3>& a_operator_override) {
+    require(!finished(), "step_cycle", "the flight has finished", static_cast<double>(k));
+    // ---- the cycle at t_k (physics step j) ----
+    {
+      const double t = static_cast<double>(j) * h;
+      const State truth = vehicle->state();
+      const State observed = sensor->observe(truth);
+      const Vec3 a_operator = a_operator_override ? *a_operator_override : pilot->command(t, observed);
+      for (std::size_t i = 0; i < seen.size(); ++i) {
+        if (motions[i]) {
+          seen[i].offset_W = motions[i]->translation_W();
+          seen[i].velocity_W = motions[i]->velocity_W();
+          if (options.record_obstacle_log) obstacle_log.push_back({t, static_cast<int>(i), seen[i].offset_W});
+        }
+      }
+      const std::int64_t t0 = options.record_timing ? monotonic_ns() : 0;
+      const assist::Result result = controller->step(t, observed, a_operator, seen);
+      const std::int64_t t1 = options.record_timing ? monotonic_ns() : 0;
+      a_assisted = result.a_assisted;
+      last_result = result;
+      stepped = true;
+      LogRow row;
+      row.t = t;
+      row.state = truth;
+      row.a_operator = a_operator;
+      row.a_assisted = a_assisted;
+      row.status = result.status;
+      row.cycle_us = static_cast<double>(t1 - t0) * 1e-3;
+      row.clearance = clearance_now;
+      row.clearance_min = clearance_now;
+      row.active_obstacles = result.active_obstacles;
+      log.push_back(row);
+      ++k;
+    }
+    // ---- physics steps up to the next cycle ----
+    do {
+      const double t = static_cast<double>(j) * h;
+      if (options.record_physics_positions && j % 10 == 0) physics_positions.push_back(vehicle->state().p_W);
+      if (dist_options.model != sim::DisturbanceModel::kRandom || t >= next_resample - 1e-12) {
+        w = disturbance->sample(t, vehicle->state());
+        if (resample_period > 0.0) next_resample = t + resample_period;
+      }
+      const sim::StepStatus status = vehicle->step(h, a_assisted, w);
+      if (status == sim::StepStatus::kInvalidInput || status == sim::StepStatus::kDiverged)
+        ++vehicle_failures;
+      for (auto& m : motions) {
+        if (m) (void)m->step(h);
+      }
+      clearance_now = clearance_at(vehicle->state().p_W);
+      log.back().clearance_min = std::min(log.back().clearance_min, clearance_now);
+      if (options.progress && t + h >= next_progress) {
+        options.progress(t + h, sc.duration);
+        next_progress += 1.0;
+      }
+      ++j;
+    } while (!(!options.endless && j >= physics_steps) && !cycle_starts_at(j));
+    return log.back();
+  }
+};
+
+Flight::Flight(const Scenario& scenario, FlightOptions options)
+    : impl_(std::make_unique<Impl>(scenario, std::move(options))) {}
+Flight::~Flight() = default;
+Flight::Flight(Flight&&) noexcept = default;
+Flight& Flight::operator=(Flight&&) noexcept = default;
+
+const LogRow& Flight::step_cycle(const std::optional<Vec3>& a_operator) {
+  return impl_->step_cycle(a_operator);
+}
+bool Flight::finished() const noexcept { return impl_->finished(); }
+
+void Flight::reset() {
+  FlightOptions options = impl_->options;
+  options.method = impl_->sc.assist.method;
+  impl_ = std::make_unique<Impl>(impl_->input, std::move(options));
+}
+
+void Flight::set_method(assist::Method method) {
+  Impl& s = *impl_;
+  const assist::Method previous = s.sc.assist.method;
+  s.sc.assist.method = method;
+  try {
+    s.build_controller();
+  } catch (...) {
+    s.sc.assist.method = previous;
+    throw;
+  }
+  s.options.method = method;
+  s.last_result = assist::Result{};
+  s.stepped = false;
+}
+
+const Scenario& Flight::scenario() const noexcept { return impl_->sc; }
+std::uint64_t Flight::seed() const noexcept { return impl_->seed; }
+assist::Method Flight::method() const noexcept { return impl_->sc.assist.method; }
+double Flight::Ts() const noexcept { return impl_->Ts; }
+double Flight::h() const noexcept { return impl_->h; }
+const std::vector<geometry::Polytope>& Flight::obstacles() const noexcept { return impl_->obstacles; }
+const std::vector<std::string>& Flight::obstacle_names() const noexcept { return impl_->names; }
+bool Flight::obstacles_move() const noexcept { return impl_->obstacles_move; }
+double Flight::t() const noexcept { return static_cast<double>(impl_->j) * impl_->h; }
+std::size_t Flight::cycles() const noexcept { return impl_->k; }
+State Flight::true_state() const noexcept { return impl_->vehicle->state(); }
+double Flight::clearance() const noexcept { return impl_->clearance_now; }
+Vec3 Flight::obstacle_offset(std::size_t i) const noexcept {
+  if (i >= impl_->motions.size() || !impl_->motions[i]) return Vec3::Zero();
+  return impl_->motions[i]->translation_W();
+}
+std::span<const assist::Obstacle> Flight::observed_obstacles() const noexcept { return impl_->seen; }
+const assist::Result& Flight::last_result() const noexcept { return impl_->last_result; }
+const assist::Diagnostics* Flight::diagnostics() const noexcept {
+  return impl_->stepped ? impl_->controller->diagnostics() : nullptr;
+}
+void Flight::fill_snapshot(SnapshotSets& sets) const { impl_->controller->fill_snapshot(sets); }
+std::string Flight::dump_last_step() const {
+  if (impl_->log.empty()) return {};
+  return impl_->controller->dump_last_step(impl_->log.back().t);
+}
+const std::vector<LogRow>& Flight::log() const noexcept { return impl_->log; }
+const std::vector<ObstacleRow>& Flight::obstacle_log() const noexcept { return impl_->obstacle_log; }
+const std::vector<Vec3>& Flight::physics_positions() const noexcept { return impl_->physics_positions; }
+int Flight::vehicle_failures() const noexcept { return impl_->vehicle_failures; }
+
+Summary Flight::summary() const {
+  const Impl& s = *impl_;
+  std::optional<SummaryGoal> goal;
+  if (s.sc.goal) goal = SummaryGoal{s.sc.goal->position, s.sc.goal->tolerance};
+  return summarize(s.log, s.sc.name, method_name(s.sc.assist.method), s.seed, static_cast<double>(s.j) * s.h,
+                   goal);
+}
+
+}  // namespace safeteleop::io
