@@ -11,8 +11,9 @@
 #include "safeteleop/core/version.hpp"
 
 namespace safeteleop::cli {
-void add_run_command(CLI::App& app, int& exit_code);      // cmd_run.cpp
-void add_compare_command(CLI::App& app, int& exit_code);  // cmd_compare.cpp
+void add_run_command(CLI::App& app, int& exit_code);       // cmd_run.cpp
+void add_compare_command(CLI::App& app, int& exit_code);   // cmd_compare.cpp
+void add_campaign_command(CLI::App& app, int& exit_code);  // cmd_campaign.cpp
 }  // namespace safeteleop::cli
 
 int main(int argc, char** argv) {
@@ -24,6 +25,7 @@ int main(int argc, char** argv) {
   cli::add_qp_command(app, exit_code);
   cli::add_run_command(app, exit_code);
   cli::add_compare_command(app, exit_code);
+  cli::add_campaign_command(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
