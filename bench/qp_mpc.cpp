@@ -71,7 +71,7 @@ Sequence make_sequence(const st::mpc::BenchmarkProblemOptions& options) {
     out.problems.push_back(seq.chain());
     const qp::Status s = solver.solve(seq.chain());
     if (s == qp::Status::solved) {
-      seq.advance(st::Vec3(solver.x().head<3>()));
+      seq.advance_with_plan(solver.x());  // hard case: next planes along this plan
     } else {
       seq.advance();
     }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "safeteleop/core/double_integrator.hpp"
@@ -45,6 +46,10 @@ BenchmarkProblemOptions BenchmarkProblemOptions::hard() {
   o.halfspaces_per_step = 10;
   o.terminal_zero_velocity = true;
   o.falling_weights = true;
+  o.cruise_speed = 3.0;
+  o.operator_gain = 10.0;
+  o.operator_height_offset = 0.6;
+  o.planes_at_previous_plan = true;
   return o;
 }
 
@@ -58,8 +63,13 @@ void BenchmarkProblemOptions::validate() const {
   require_finite("velocity_max", velocity_max);
   require((input_max.array() > 0.0).all(), "input_max", "must be positive", input_max.transpose());
   require((velocity_max.array() > 0.0).all(), "velocity_max", "must be positive", velocity_max.transpose());
-  require(std::isfinite(cruise_speed) && cruise_speed > 0.0 && cruise_speed <= velocity_max(0),
-          "cruise_speed", "must be in (0, velocity_max.x]", cruise_speed);
+  require(std::isfinite(cruise_speed) && cruise_speed > 0.0 && cruise_speed <= 3.0 * velocity_max(0),
+          "cruise_speed", "must be in (0, 3 velocity_max.x]", cruise_speed);
+  require(std::isfinite(operator_gain) && operator_gain > 0.0 && operator_gain <= 100.0, "operator_gain",
+          "must be in (0, 100]", operator_gain);
+  require(
+      std::isfinite(operator_height_offset) && operator_height_offset >= 0.0 && operator_height_offset <= 1.0,
+      "operator_height_offset", "must be in [0, 1] m", operator_height_offset);
   require(std::isfinite(min_margin) && min_margin > 0.0, "min_margin", "must be positive", min_margin);
   if (terminal_zero_velocity) {
     const double braking_time = (velocity_max.array() / input_max.array()).maxCoeff() + Ts;
@@ -74,6 +84,7 @@ BenchmarkSequence::BenchmarkSequence(const BenchmarkProblemOptions& options)
       qp_(CondensedQpCapacity{options.horizon, options.halfspaces_per_step}) {
   const int N = options_.horizon;
   reference_plan_.setZero(3, N);
+  previous_plan_.setZero(3, N);
   // ---- world: obstacle slots every kObstacleSpacing m on both sides of the path ----
   const double length = options_.cruise_speed * options_.Ts * options_.cycles + 2.0 * kSearchWindow;
   for (double x = -kSearchWindow; x < length; x += kObstacleSpacing) {
@@ -128,23 +139,31 @@ void BenchmarkSequence::build_cycle() {
   // ---- operator: speed hold along x, PD on the path (+ slowly varying offset) in y and z ----
   if (cycle_ % 45 == 0) lateral_offset_target_ = 0.3 * (uniform() - 0.5);
   lateral_offset_ += 0.05 * (lateral_offset_target_ - lateral_offset_);
+  if (options_.operator_height_offset > 0.0) {  // no draw otherwise: the easy sequence is unchanged
+    if (cycle_ % 30 == 0) height_offset_target_ = 2.0 * options_.operator_height_offset * (uniform() - 0.5);
+    height_offset_ += 0.1 * (height_offset_target_ - height_offset_);
+  }
   const Vec3& p = state_.p_W;
   const Vec3& v = state_.v_W;
   const double vx = std::max(0.1, v.x());
   Vec3 a_operator;
   a_operator.x() = 1.5 * (options_.cruise_speed - v.x());
-  a_operator.y() = 3.0 * (path_y(p.x()) + lateral_offset_ - p.y()) + 2.5 * (path_dy(p.x()) * vx - v.y());
-  a_operator.z() = 3.0 * (path_z(p.x()) - p.z()) + 2.5 * (path_dz(p.x()) * vx - v.z());
+  const double gain = options_.operator_gain;
+  a_operator.y() = gain * (path_y(p.x()) + lateral_offset_ - p.y()) + 2.5 * (path_dy(p.x()) * vx - v.y());
+  a_operator.z() = gain * (path_z(p.x()) + height_offset_ - p.z()) + 2.5 * (path_dz(p.x()) * vx - v.z());
   operator_command_ = clip(a_operator, -options_.input_max, options_.input_max);
 
   d.x0 = state_.stacked();
   for (int k = 0; k < N; ++k) d.u_operator.col(k) = operator_command_;  // held constant (thesis)
 
-  // ---- braking plan (feasible point by construction) ----
+  // ---- reference plan (feasible point by construction): braking plan or shifted previous plan ----
+  const bool use_plan = options_.planes_at_previous_plan && has_plan_;
   Vec6 y = d.x0;
   Eigen::Matrix<double, 3, Eigen::Dynamic> p_ref(3, N);
   for (int k = 0; k < N; ++k) {
-    const Vec3 u = clip(-y.tail<3>() / Ts, -options_.input_max, options_.input_max);
+    const Vec3 u = use_plan && k + 1 < N
+                       ? clip(Vec3(previous_plan_.col(k + 1)), -options_.input_max, options_.input_max)
+                       : clip(-y.tail<3>() / Ts, -options_.input_max, options_.input_max);
     reference_plan_.col(k) = u;
     y = DoubleIntegrator::step(y, u, Ts);
     p_ref.col(k) = y.head<3>();  // p[k+1]
@@ -168,15 +187,41 @@ void BenchmarkSequence::build_cycle() {
       const Vec3 nearest = q.cwiseMax(box.lower).cwiseMin(box.upper);
       Vec3 n = q - nearest;
       double distance = n.norm();
+      const Eigen::Index row = static_cast<Eigen::Index>(k) * M + j;
+      if (distance < 1e-9 && use_plan) {
+        // Reference on a face (the previous plan pressed it) or inside by round-off: the plane of the
+        // nearest face, moved out to the reference if needed (slack ≥ 0 keeps the reference feasible).
+        int axis = 0;
+        double depth = std::numeric_limits<double>::infinity();
+        double sign = 1.0;
+        for (int i = 0; i < 3; ++i) {
+          if (q(i) - box.lower(i) < depth) {
+            depth = q(i) - box.lower(i);
+            axis = i;
+            sign = -1.0;
+          }
+          if (box.upper(i) - q(i) < depth) {
+            depth = box.upper(i) - q(i);
+            axis = i;
+            sign = 1.0;
+          }
+        }
+        const Vec3 normal = sign * Vec3::Unit(axis);  // outward normal of that face
+        const Vec3 on_face = q + (sign * depth) * Vec3::Unit(axis);
+        d.halfspace_A.row(row) = -normal.transpose();
+        d.halfspace_b(row) = std::max(-normal.dot(on_face), -normal.dot(q));
+        continue;
+      }
       if (distance < 1e-9) {  // reference inside the box: push away from its centre
         n = q - 0.5 * (box.lower + box.upper);
         if (n.norm() < 1e-9) n = Vec3::UnitZ();
         distance = 0.0;
       }
       n.normalize();
-      // Safe side nᵀp ≥ nᵀx*  ⇔  (−n)ᵀ p ≤ −nᵀx*; slack at p_ref at least min_margin.
-      const double b = distance >= options_.min_margin ? -n.dot(nearest) : -n.dot(q) + options_.min_margin;
-      const Eigen::Index row = static_cast<Eigen::Index>(k) * M + j;
+      // Safe side nᵀp ≥ nᵀx*  ⇔  (−n)ᵀ p ≤ −nᵀx*; slack at p_ref at least min_margin (braking
+      // reference), or the supporting plane itself (previous-plan reference, slack = distance > 0).
+      const double margin = use_plan ? 0.0 : options_.min_margin;
+      const double b = distance >= margin ? -n.dot(nearest) : -n.dot(q) + margin;
       d.halfspace_A.row(row) = -n.transpose();
       d.halfspace_b(row) = b;
     }
@@ -202,9 +247,22 @@ void BenchmarkSequence::apply(const Vec3& u) {
 
 void BenchmarkSequence::advance(const Vec3& first_input) {
   require_finite("first_input", first_input);
+  has_plan_ = false;
   apply(first_input);
 }
 
-void BenchmarkSequence::advance() { apply(operator_command_); }
+void BenchmarkSequence::advance_with_plan(const Eigen::Ref<const VecX>& plan) {
+  const int N = options_.horizon;
+  require(plan.size() == 3 * static_cast<Eigen::Index>(N), "plan", "must have 3 N entries", plan.size());
+  require_finite("plan", plan);
+  for (int k = 0; k < N; ++k) previous_plan_.col(k) = plan.segment<3>(3 * static_cast<Eigen::Index>(k));
+  has_plan_ = true;
+  apply(Vec3(plan.head<3>()));
+}
+
+void BenchmarkSequence::advance() {
+  has_plan_ = false;
+  apply(operator_command_);
+}
 
 }  // namespace safeteleop::mpc
