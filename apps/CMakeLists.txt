@@ -9,6 +9,7 @@ set_target_properties(safeteleop_cli PROPERTIES OUTPUT_NAME safeteleop)
 target_include_directories(safeteleop_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli)
 target_link_libraries(safeteleop_cli PRIVATE safeteleop::safeteleop CLI11::CLI11 safeteleop_build_flags)
 install(TARGETS safeteleop_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+add_subdirectory(serve)  # `safeteleop serve` (server library, page, its tests)
 
 if(SAFETELEOP_BUILD_TESTS)
   # End-to-end checks of `safeteleop qp mpc` + `safeteleop qp solve` and of the exit code 2 path;
@@ -31,4 +32,21 @@ if(SAFETELEOP_BUILD_TESTS)
                      -DWORK=${work}/run_${case} -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/check_run_cli.cmake)
     set_tests_properties(cli.run_${case} PROPERTIES LABELS "unit;cli")
   endforeach()
+endif()
+
+if(SAFETELEOP_BUILD_TESTS)
+  # `safeteleop campaign` (docs/safety.md): the CI-sized campaign (label campaign; fails on a collision of a
+  # guaranteed method), exact replay of collision files, shard merge, soundness sampling, zero-allocation probe.
+  set(campaign_check ${CMAKE_CURRENT_SOURCE_DIR}/tests/check_campaign.cmake)
+  find_program(SAFETELEOP_VALGRIND valgrind)
+  foreach(case ci replay merge soundness alloc)
+    if(case STREQUAL "alloc" AND NOT SAFETELEOP_SANITIZE AND NOT SAFETELEOP_VALGRIND)
+      continue()
+    endif()
+    add_test(NAME cli.campaign_${case}
+             COMMAND ${CMAKE_COMMAND} -DCLI=$<TARGET_FILE:safeteleop_cli> -DCASE=${case} -DWORK=${work}/campaign_${case}
+                     -DSANITIZED=${SAFETELEOP_SANITIZE} -DVALGRIND=${SAFETELEOP_VALGRIND} -P ${campaign_check})
+    set_tests_properties(cli.campaign_${case} PROPERTIES LABELS "cli;campaign" TIMEOUT 900)
+  endforeach()
+  set_tests_properties(cli.campaign_ci PROPERTIES RUN_SERIAL TRUE)
 endif()

@@ -358,9 +358,10 @@ void on_free(const volatile void*) {}
 int run_probe(const ProbeArgs& a) {
   io::CampaignOptions o;
   o.families = {io::CampaignFamily::pillar_forest, io::CampaignFamily::moving_crossing,
-                io::CampaignFamily::disturbance};
+                io::CampaignFamily::disturbance, io::CampaignFamily::wall_head_on,
+                io::CampaignFamily::gap_narrow};
   std::vector<io::GeneratedScenario> scenes;
-  for (int i = 0; i < 3; ++i) scenes.push_back(io::generate_scenario(a.seed, i, o));
+  for (int i = 0; i < 5; ++i) scenes.push_back(io::generate_scenario(a.seed, i, o));
   const assist::Method method = parse_method_arg(a.method, "--method");
   struct Setup {
     std::vector<geometry::Polytope> shapes;
