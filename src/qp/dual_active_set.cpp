@@ -173,18 +173,11 @@ Status DualActiveSet::run(RowOracle& oracle, const Settings& settings, WarmStart
   prev_rows_ = rows_;
   oracle.unconstrained(xu_.data());
   oracle.values(xu_.data(), val_u_.data());
-  {
-    // Multipliers beyond 1e10 · (scale of the cost gradient at the constrained points) mean a
-    // diverging dual, i.e. an infeasible primal.
-    double g = 1.0;
-    for (int r = 0; r < rows_; ++r) {
-      const double b = std::max(std::abs(lo_[r]) < kInfinity ? std::abs(lo_[r] - val_u_[r]) : 0.0,
-                                std::abs(up_[r]) < kInfinity ? std::abs(up_[r] - val_u_[r]) : 0.0);
-      const double nr = oracle.row_norm(r);
-      if (nr > 0.0) g = std::max(g, b / nr);
-    }
-    divergence_ = 1e14 * g * oracle.gradient_scale();
-  }
+  // Multipliers beyond 1e14 · g · max Hᵢᵢ, g = max(1, max_r distance of x_u to row r's bounds), mean a
+  // diverging dual, i.e. an infeasible primal. g ≥ 1, so the full threshold (which needs every row
+  // norm) is only computed once |λ| exceeds the floor 1e14 · max Hᵢᵢ, almost never.
+  const double divergence_floor = 1e14 * oracle.gradient_scale();
+  divergence_ = -1.0;  // not computed yet
 
   if (!same_shape || warm == WarmStart::cold) {
     w_ = 0;
@@ -251,7 +244,17 @@ Status DualActiveSet::run(RowOracle& oracle, const Settings& settings, WarmStart
       lam_max = std::max(lam_max, std::abs(lambda_[i]) * oracle.row_norm(W_[i]));
     }
     compute_primal(oracle);
-    if (lam_max > divergence_) {
+    if (lam_max > divergence_floor && divergence_ < 0.0) {
+      double g = 1.0;
+      for (int r = 0; r < rows_; ++r) {
+        const double b = std::max(std::abs(lo_[r]) < kInfinity ? std::abs(lo_[r] - val_u_[r]) : 0.0,
+                                  std::abs(up_[r]) < kInfinity ? std::abs(up_[r] - val_u_[r]) : 0.0);
+        const double nr = oracle.row_norm(r);
+        if (nr > 0.0) g = std::max(g, b / nr);
+      }
+      divergence_ = divergence_floor * g;
+    }
+    if (lam_max > divergence_floor && lam_max > divergence_) {
       // The dual iterate diverges (nearly dependent rows the pivot test accepted): the problem is
       // infeasible and the normalised multipliers are an approximate Farkas ray, Aᵀy = −(Hx+f)/‖λ‖.
       for (int i = 0; i < w_; ++i) ray_[W_[i]] = side_[i] * lambda_[i] / lam_max;

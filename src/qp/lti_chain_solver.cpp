@@ -53,16 +53,19 @@ class ChainOracle final : public detail::RowOracle {
     n_ = N_ * nw_;
     for (int k = 0; k < n_; ++k) hinv_[k] = 1.0 / p.h[k];
     if (keep) return;
-    Phi_ = p.Phi;
-    PhiT_ = Phi_.transpose();
-    Gamma_ = p.Gamma;
-    GammaT_ = Gamma_.transpose();
-    GGt_.noalias() = Gamma_ * GammaT_;
     for (int i = 0; i < rows_; ++i) {
       Ct_.col(i) = p.C.row(i).transpose();
       stage_[i] = p.stage[i];
       norms_[i] = -1.0;  // computed lazily from the Gramian
     }
+    // Φ, Γ and N are the same every cycle of an MPC: the Gramians are recomputed only when they change
+    // (exact comparison, so any change is seen).
+    if (gram_horizon_ >= N_ && Phi_ == p.Phi && Gamma_ == p.Gamma) return;
+    Phi_ = p.Phi;
+    PhiT_ = Phi_.transpose();
+    Gamma_ = p.Gamma;
+    GammaT_ = Gamma_.transpose();
+    GGt_.noalias() = Gamma_ * GammaT_;
     // Controllability Gramians G_s = Σ_{j<s} Φʲ Γ Γᵀ Φʲᵀ give ‖a_i‖² = c_iᵀ G_{s_i} c_i.
     gram_.block(0, 0, ny_, ny_) = GGt_;
     for (int s = 1; s < N_; ++s) {
@@ -70,6 +73,7 @@ class ChainOracle final : public detail::RowOracle {
       gram_.block(0, s * ny_, ny_, ny_).noalias() = T_ * PhiT_;
       gram_.block(0, s * ny_, ny_, ny_) += GGt_;
     }
+    gram_horizon_ = N_;
   }
 
   void unconstrained(double* x_u) noexcept override {
@@ -177,6 +181,7 @@ class ChainOracle final : public detail::RowOracle {
   const LtiChainProblem* p_ = nullptr;
   int nw_, ny_;
   int N_ = 0, rows_ = 0, n_ = 0;
+  int gram_horizon_ = 0;  // gram_ holds G_1 … G_{gram_horizon_} for Phi_, Gamma_
   MatYY Phi_, PhiT_;
   MatYW Gamma_;
   MatWY GammaT_;
@@ -187,14 +192,6 @@ class ChainOracle final : public detail::RowOracle {
   Eigen::VectorXi stage_;
   VecX hinv_, w_, g_, norms_;
 };
-
-template <typename Derived>
-bool finite(const Eigen::DenseBase<Derived>& m) noexcept {
-  for (Eigen::Index j = 0; j < m.cols(); ++j)
-    for (Eigen::Index i = 0; i < m.rows(); ++i)
-      if (!std::isfinite(m(i, j))) return false;
-  return true;
-}
 
 double clamp_bound(double v) noexcept {
   if (v >= kInfinity) return kInfinity;
@@ -253,17 +250,12 @@ struct LtiChainSolver::Impl {
     if (p.C.rows() < p.rows || p.C.cols() != ny || p.l.size() < p.rows || p.u.size() < p.rows ||
         p.stage.size() < p.rows)
       return false;
-    if (!finite(p.Phi) || !finite(p.Gamma) || !finite(p.y0) || !finite(p.f)) return false;
-    for (int k = 0; k < nn; ++k)
-      if (!(p.h[k] > 0.0) || !std::isfinite(p.h[k]) || std::isnan(p.wl[k]) || std::isnan(p.wu[k]) ||
-          p.wl[k] > p.wu[k])
-        return false;
-    for (int i = 0; i < p.rows; ++i) {
-      if (p.stage[i] < 1 || p.stage[i] > N || std::isnan(p.l[i]) || std::isnan(p.u[i]) || p.l[i] > p.u[i])
-        return false;
-      for (int j = 0; j < ny; ++j)
-        if (!std::isfinite(p.C(i, j))) return false;
-    }
+    if (!p.Phi.allFinite() || !p.Gamma.allFinite() || !p.y0.allFinite() || !p.f.allFinite()) return false;
+    // Vectorised checks; a comparison with NaN is false, so l ≤ u and wl ≤ wu also reject NaN bounds.
+    if (!p.h.allFinite() || !(p.h.array() > 0.0).all() || !(p.wl.array() <= p.wu.array()).all()) return false;
+    const int m = p.rows;
+    if (!p.C.topRows(m).allFinite() || !(p.l.head(m).array() <= p.u.head(m).array()).all()) return false;
+    if (m > 0 && (p.stage.head(m).minCoeff() < 1 || p.stage.head(m).maxCoeff() > N)) return false;
     return true;
   }
 
