@@ -129,10 +129,17 @@ class Ellipsoid {
     return {q_ - e, q_ + e};
   }
 
-  /// Volume = unit-ball volume * sqrt(det Q) (0 for a degenerate ellipsoid).
+  /// Volume = unit-ball volume * sqrt(det Q) (0 for a degenerate ellipsoid). sqrt(det Q) is taken
+  /// as prod diag(L) of the Cholesky factor, or, for a singular Q, as the product of the square
+  /// roots of its eigenvalues clipped at 0: both are accurate relative to each semi-axis, whereas
+  /// the cofactor determinant of a flat, anisotropic Q carries an absolute error ~eps |Q|^N that
+  /// can exceed its true value by orders of magnitude.
   [[nodiscard]] double volume() const noexcept {
     const double unit = std::pow(std::numbers::pi, N / 2.0) / std::tgamma(N / 2.0 + 1.0);
-    return unit * std::sqrt(std::max(0.0, Q_.determinant()));
+    const Eigen::LLT<Matrix> llt(Q_);
+    if (llt.info() == Eigen::Success) return unit * llt.matrixLLT().diagonal().prod();
+    const Eigen::SelfAdjointEigenSolver<Matrix> eig(Q_, Eigen::EigenvaluesOnly);
+    return unit * eig.eigenvalues().cwiseMax(0.0).cwiseSqrt().prod();
   }
 
   /// Lower-triangular L with L L^T = Q (Cholesky). For a singular (or numerically indefinite) Q
