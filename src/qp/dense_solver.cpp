@@ -129,6 +129,12 @@ class DenseOracle final : public detail::RowOracle {
 
   void primal(const double* x_u, const int* W, const double* coef, int w, double* x) noexcept override {
     double* g = tmp_.data();
+    adjoint(W, coef, w, g);
+    h_inv(g);
+    for (int i = 0; i < n_; ++i) x[i] = x_u[i] - g[i];
+  }
+
+  void adjoint(const int* W, const double* coef, int w, double* g) noexcept override {
     for (int i = 0; i < n_; ++i) g[i] = 0.0;
     const int nb0 = me_ + m_;
     for (int i = 0; i < w; ++i) {
@@ -141,8 +147,6 @@ class DenseOracle final : public detail::RowOracle {
       else
         g[q - nb0] += c;
     }
-    h_inv(g);
-    for (int i = 0; i < n_; ++i) x[i] = x_u[i] - g[i];
   }
 
   double gradient_scale() noexcept override {

@@ -30,6 +30,7 @@ DualActiveSet::DualActiveSet(int n_capacity, int rows_capacity)
       mcol_(VecX::Zero(n_capacity + 1)),
       rhs_(VecX::Zero(n_capacity + 1)),
       z_(VecX::Zero(n_capacity + 1)),
+      g_(VecX::Zero(n_capacity)),
       tmp_rows_(Eigen::VectorXi::Zero(n_capacity + 1)),
       tmp_side_(Eigen::Matrix<std::int8_t, Eigen::Dynamic, 1>::Zero(n_capacity + 1)),
       L_(Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>::Zero(n_capacity + 1,
@@ -140,6 +141,29 @@ void DualActiveSet::compute_primal(RowOracle& oracle) noexcept {
 void DualActiveSet::fill_multipliers() noexcept {
   for (int r = 0; r < rows_; ++r) y_[r] = 0.0;
   for (int i = 0; i < w_; ++i) y_[W_[i]] = side_[i] * lambda_[i];
+}
+
+void DualActiveSet::repair_ray(RowOracle& oracle) noexcept {
+  // The ray of a nearly dependent row is exact only to about √singular_tolerance (its residual
+  // Σ ray_r a_r is H^{1/2} times the null vector of a matrix whose last pivot is tiny, not zero). The
+  // variable bounds are the last n rows: fold the residual into their multipliers where the bound
+  // on the side of the new sign is finite, which makes the ray exact up to round-off. The support
+  // changes by at most ‖residual‖·max|bound|, which the caller's check sees (farkas_check).
+  int w = 0;
+  for (int r = 0; r < rows_; ++r)
+    if (ray_[r] != 0.0 && w <= n_) {
+      tmp_rows_[w] = r;
+      coef_[w] = ray_[r];
+      ++w;
+    }
+  oracle.adjoint(tmp_rows_.data(), coef_.data(), w, g_.data());
+  const int b0 = rows_ - n_;
+  for (int k = 0; k < n_; ++k) {
+    const int r = b0 + k;
+    const double v = ray_[r] - g_[k];
+    const double needed = v > 0.0 ? up_[r] : lo_[r];
+    if (v == 0.0 || std::abs(needed) < kInfinity) ray_[r] = v;
+  }
 }
 
 void DualActiveSet::rebuild(RowOracle& oracle, const Settings& settings, bool keep_lambda) noexcept {
@@ -258,6 +282,7 @@ Status DualActiveSet::run(RowOracle& oracle, const Settings& settings, WarmStart
       // The dual iterate diverges (nearly dependent rows the pivot test accepted): the problem is
       // infeasible and the normalised multipliers are an approximate Farkas ray, Aᵀy = −(Hx+f)/‖λ‖.
       for (int i = 0; i < w_; ++i) ray_[W_[i]] = side_[i] * lambda_[i] / lam_max;
+      repair_ray(oracle);
       fill_multipliers();
       return Status::infeasible;
     }
@@ -306,6 +331,7 @@ Status DualActiveSet::run(RowOracle& oracle, const Settings& settings, WarmStart
         // No blocking row: the dual is unbounded, p is a Farkas ray (Aᵀ y = 0, bᵀ y < 0).
         for (int i = 0; i < w_; ++i) ray_[W_[i]] = side_[i] * p_[i];
         ray_[add] = add_side * 1.0;
+        repair_ray(oracle);
         fill_multipliers();
         return Status::infeasible;
       }

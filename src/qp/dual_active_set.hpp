@@ -27,6 +27,8 @@ class RowOracle {
   virtual double row_norm(int r) noexcept = 0;
   /// out_i = a_{W_i}ᵀ H⁻¹ a_r for i < w; *m_rr = a_rᵀ H⁻¹ a_r.
   virtual void m_column(int r, const int* W, int w, double* out, double* m_rr) noexcept = 0;
+  /// g = Σ_i coef_i a_{W_i} (n entries).
+  virtual void adjoint(const int* W, const double* coef, int w, double* g) noexcept = 0;
   /// x = x_u − H⁻¹ Σ_i coef_i a_{W_i}.
   virtual void primal(const double* x_u, const int* W, const double* coef, int w, double* x) noexcept = 0;
   /// max_i H_ii (scale of H), used to detect a diverging dual.
@@ -65,6 +67,7 @@ class DualActiveSet {
   void compute_primal(RowOracle& oracle) noexcept;
   void fill_multipliers() noexcept;
   void rebuild(RowOracle& oracle, const Settings& settings, bool keep_lambda) noexcept;
+  void repair_ray(RowOracle& oracle) noexcept;
 
   int n_cap_, r_cap_;
   int n_ = 0, rows_ = 0;
@@ -75,7 +78,7 @@ class DualActiveSet {
   Eigen::VectorXi W_;                                   // rows of the working set
   Eigen::Matrix<std::int8_t, Eigen::Dynamic, 1> side_;  // ±1 per working-set position
   Eigen::VectorXi pos_;                                 // position of row r in W, or −1
-  VecX lambda_, lambda_star_, p_, mcol_, rhs_, z_;
+  VecX lambda_, lambda_star_, p_, mcol_, rhs_, z_, g_;
   Eigen::VectorXi tmp_rows_;
   Eigen::Matrix<std::int8_t, Eigen::Dynamic, 1> tmp_side_;
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> L_;  // unit lower

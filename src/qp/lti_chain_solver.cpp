@@ -147,6 +147,11 @@ class ChainOracle final : public detail::RowOracle {
   }
 
   void primal(const double* x_u, const int* W, const double* coef, int w, double* x) noexcept override {
+    adjoint(W, coef, w, g_.data());
+    for (int k = 0; k < n_; ++k) x[k] = x_u[k] - g_[k] * hinv_[k];
+  }
+
+  void adjoint(const int* W, const double* coef, int w, double* g) noexcept override {
     // Aᵀ λ by one backward (adjoint) recursion over the stages.
     int top = 0;
     Inj_.leftCols(N_ + 1).setZero();
@@ -168,7 +173,8 @@ class ChainOracle final : public detail::RowOracle {
       q2_.noalias() = PhiT_ * q_;
       q_ = q2_;
     }
-    for (int k = 0; k < n_; ++k) x[k] = x_u[k] - g_[k] * hinv_[k];
+    if (g != g_.data())
+      for (int k = 0; k < n_; ++k) g[k] = g_[k];
   }
 
   double gradient_scale() noexcept override {

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <random>
 
 #include "alloc_counter.hpp"
@@ -141,6 +143,7 @@ TEST(LtiChainSolver, KeepWorkingSetWithChangedRowsEqualsCold) {
 TEST(LtiChainSolver, InfeasibleChainGivesVerifiedFarkasRay) {
   std::mt19937_64 rng(9);
   int infeasible = 0;
+  double worst_residual = 0.0;
   LtiChainSolver solver(40, 3, 6, 40 * 5 + 4);
   for (int trial = 0; trial < 200; ++trial) {
     const int N = uniform_int(rng, 2, 40);
@@ -158,12 +161,15 @@ TEST(LtiChainSolver, InfeasibleChainGivesVerifiedFarkasRay) {
     ++p.rows;
     ASSERT_EQ(solver.solve(p), Status::infeasible) << trial;
     const FarkasCheck c = farkas_check(to_dense(p), VecX(), solver.farkas_y(), solver.farkas_y_bounds());
-    // 1e-8, not the default 1e-9: one trial in 200 (N = 40) ends on a nearly dependent row whose
-    // least-squares null direction has residual 2.6e-9 (see docs/qp.md, "Infeasibility").
-    EXPECT_TRUE(c.proves_infeasible(1e-8)) << trial << " residual " << c.residual << " support " << c.support;
+    // Default tolerance 1e-9. (One trial in 200, N = 40, ends on a nearly dependent row whose null
+    // direction alone has residual 2.6e-9; the solver folds that residual into the bound multipliers,
+    // see docs/qp.md, "Infeasibility".)
+    EXPECT_TRUE(c.proves_infeasible()) << trial << " residual " << c.residual << " support " << c.support;
+    worst_residual = std::max(worst_residual, c.residual);
     ++infeasible;
   }
   EXPECT_EQ(infeasible, 200);
+  std::printf("worst Farkas residual over 200 infeasible chain QPs: %.3g\n", worst_residual);
 }
 
 TEST(LtiChainSolver, SolveAllocatesNothing) {
