@@ -184,6 +184,7 @@ struct Assistant::Impl {
   std::vector<Registered> registry;
   std::vector<char> present;      // per registry index, this cycle
   std::vector<char> was_present;  // previous cycle (to park only once)
+  std::vector<char> has_row;      // per registry index: shaped the region this cycle
   std::vector<int> cycle_index;   // per input obstacle: registry index or -1
 
   // per-cycle scratch
@@ -277,6 +278,7 @@ struct Assistant::Impl {
     registry.reserve(static_cast<std::size_t>(capacity));
     present.assign(static_cast<std::size_t>(capacity), 0);
     was_present.assign(static_cast<std::size_t>(capacity), 0);
+    has_row.assign(static_cast<std::size_t>(capacity), 0);
     cycle_index.assign(static_cast<std::size_t>(M), -1);
     E.assign(static_cast<std::size_t>(N) + 1, geometry::Ellipsoid3());
     predicted.assign(static_cast<std::size_t>(N) + 1, Vec3::Zero());
@@ -316,7 +318,13 @@ struct Assistant::Impl {
     return o.shape != nullptr && finite(o.offset_W) && finite(o.velocity_W) && o.Q_state.allFinite() &&
            o.Q_accel.allFinite() && o.shape->num_vertices() >= 1;
   }
-  int find(const Obstacle& o, bool moving) const noexcept {
+  /// Registry slot of `o`, trying `hint` (last cycle's slot of the same list position) first, so
+  /// that a list in a stable order costs O(1) per obstacle instead of a scan of the registry.
+  int find(const Obstacle& o, bool moving, int hint = -1) const noexcept {
+    if (hint >= 0 && static_cast<std::size_t>(hint) < registry.size()) {
+      const auto& r = registry[static_cast<std::size_t>(hint)];
+      if (r.shape == o.shape && r.user_id == o.id && r.moving == moving) return hint;
+    }
     for (std::size_t i = 0; i < registry.size(); ++i) {
       const auto& r = registry[i];
       if (r.shape == o.shape && r.user_id == o.id && r.moving == moving) return static_cast<int>(i);
@@ -354,6 +362,16 @@ struct Assistant::Impl {
         bo.reach.steps = N;
         return bo;
       }());
+      if (opt.brod_box_refinement) {
+        region::BoxReachLimits limits;
+        limits.a_lower = opt.acceleration.lower;
+        limits.a_upper = opt.acceleration.upper;
+        limits.v_lower = opt.velocity.lower;
+        limits.v_upper = opt.velocity.upper;
+        limits.Ts = Ts;
+        limits.steps = N;
+        brod->set_box_refinement(limits);
+      }
     }
     if (form.region == mpc::RegionKind::reach) {
       reach_region.reset();
@@ -571,7 +589,7 @@ struct Assistant::Impl {
       if (!obstacle_valid(o)) {
         r.notes |= kNoteObstacleInvalid;
       } else {
-        idx = find(o, is_moving(o));
+        idx = find(o, is_moving(o), cycle_index[static_cast<std::size_t>(i)]);
         if (idx < 0) {
           idx = register_obstacle(o);
           if (idx < 0)
@@ -667,10 +685,13 @@ struct Assistant::Impl {
     // copy the rows of present obstacles, tightened (6.44)/(7.27), into the QP data
     auto& d = qp.data();
     int total = 0;
+    std::fill(has_row.begin(), has_row.end(), 0);
     for (int k = 1; k <= N; ++k) {
       int count = 0;
       const int base = (k - 1) * M;
       for (const auto& h : regions.step(k).rows()) {
+        if (h.obstacle_id >= 0 && static_cast<std::size_t>(h.obstacle_id) < has_row.size())
+          has_row[static_cast<std::size_t>(h.obstacle_id)] = 1;
         if (registry.empty() || !present[static_cast<std::size_t>(h.obstacle_id)] || count >= M) continue;
         const double margin = tightening.row_margin(h.a, k);
         d.halfspace_A.row(base + count) = h.a.transpose();
@@ -690,16 +711,7 @@ struct Assistant::Impl {
     for (int i = 0; i < used; ++i) {
       const int idx = cycle_index[static_cast<std::size_t>(i)];
       if (idx < 0) continue;
-      bool has_row = false;
-      for (int k = 1; k <= N && !has_row; ++k) {
-        for (const auto& h : regions.step(k).rows()) {
-          if (h.obstacle_id == idx) {
-            has_row = true;
-            break;
-          }
-        }
-      }
-      if (has_row)
+      if (has_row[static_cast<std::size_t>(idx)])
         diag.active_obstacle_ids[static_cast<std::size_t>(diag.active_count++)] =
             obstacles[static_cast<std::size_t>(i)].id;
     }

@@ -264,6 +264,13 @@ struct Field {
     if (!(v >= 0.0)) fail("must be >= 0");
     return v;
   }
+  [[nodiscard]] bool as_bool() const {
+    if (!node.IsScalar()) fail("must be true or false, not " + kind_name(node));
+    const std::string& text = node.Scalar();
+    if (text == "true") return true;
+    if (text == "false") return false;
+    fail("must be true or false");
+  }
   [[nodiscard]] std::uint64_t as_uint64() const {
     if (!node.IsScalar()) fail("must be a non-negative integer, not " + kind_name(node));
     const std::string& text = node.Scalar();
@@ -452,9 +459,10 @@ void parse_vehicle(const Field& field, Scenario& s) {
 }
 
 void parse_assist(const Field& field, assist::Options& o) {
-  const MapField m(field, {"method", "rate", "horizon", "safety_distance", "disturbance", "state_uncertainty",
-                           "predictor", "predictor_time_constant", "deadline_us", "max_obstacles",
-                           "max_vertices_per_obstacle", "max_halfspaces_per_obstacle"});
+  const MapField m(
+      field, {"method", "rate", "horizon", "safety_distance", "disturbance", "state_uncertainty", "predictor",
+              "predictor_time_constant", "deadline_us", "max_obstacles", "max_vertices_per_obstacle",
+              "max_halfspaces_per_obstacle", "brod_box_refinement"});
   if (auto f = m.optional("method")) o.method = f->as_enum(kMethods);
   if (auto f = m.optional("rate")) o.rate = f->as_positive();
   if (auto f = m.optional("horizon")) o.horizon = f->as_positive();
@@ -468,6 +476,7 @@ void parse_assist(const Field& field, assist::Options& o) {
   if (auto f = m.optional("max_vertices_per_obstacle")) o.max_vertices_per_obstacle = f->as_int(4, 100000);
   if (auto f = m.optional("max_halfspaces_per_obstacle"))
     o.max_halfspaces_per_obstacle = f->as_int(4, 100000);
+  if (auto f = m.optional("brod_box_refinement")) o.brod_box_refinement = f->as_bool();
   if (std::lround(o.horizon * o.rate) < 1) {
     const Field where = m.optional("horizon").value_or(m.self());
     where.fail("horizon * rate must give at least one step (rate " + fmt_double(o.rate) + " Hz)");
@@ -904,6 +913,7 @@ std::string write_scenario(const Scenario& s) {
   out << "  max_obstacles: " << a.max_obstacles << "\n";
   out << "  max_vertices_per_obstacle: " << a.max_vertices_per_obstacle << "\n";
   out << "  max_halfspaces_per_obstacle: " << a.max_halfspaces_per_obstacle << "\n";
+  out << "  brod_box_refinement: " << (a.brod_box_refinement ? "true" : "false") << "\n";
   if (s.obstacles.empty()) {
     out << "obstacles: []\n";
   } else {

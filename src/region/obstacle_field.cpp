@@ -48,7 +48,23 @@ ObstacleField::ObstacleField(const ObstacleFieldOptions& options)
   entries_.reserve(static_cast<std::size_t>(options_.capacity));
 }
 
+void ObstacleField::refresh_sweep(Entry& e) noexcept {
+  e.sweep_lo = Vec3::Constant(std::numeric_limits<double>::infinity());
+  e.sweep_hi = -e.sweep_lo;
+  for (std::size_t s = 0; s < e.box_lo.size(); ++s) {
+    e.sweep_lo = e.sweep_lo.cwiseMin(e.box_lo[s] + e.centers[s]);
+    e.sweep_hi = e.sweep_hi.cwiseMax(e.box_hi[s] + e.centers[s]);
+  }
+}
+
 int ObstacleField::add_entry(Entry&& e) {
+  e.box_lo.resize(e.V_rel.size());
+  e.box_hi.resize(e.V_rel.size());
+  for (std::size_t s = 0; s < e.V_rel.size(); ++s) {
+    e.box_lo[s] = e.V_rel[s].rowwise().minCoeff();
+    e.box_hi[s] = e.V_rel[s].rowwise().maxCoeff();
+  }
+  refresh_sweep(e);
   for (std::size_t s = 0; s < e.A.size(); ++s) {
     max_rows_ = std::max(max_rows_, static_cast<int>(e.A[s].rows()));
     max_vertices_ = std::max(max_vertices_, static_cast<int>(e.V_rel[s].cols()));
@@ -109,6 +125,7 @@ bool ObstacleField::set_translation(int i, const Vec3& d_W) noexcept {
   Entry& e = entries_[static_cast<std::size_t>(i)];
   if (!e.moving) {
     e.centers[0] = d_W;
+    refresh_sweep(e);
     return true;
   }
   Vec6 x = Vec6::Zero();
@@ -121,6 +138,7 @@ bool ObstacleField::set_state(int i, const Vec6& x_c0, const Vec3& q_uc) noexcep
   Entry& e = entries_[static_cast<std::size_t>(i)];
   if (!e.moving) {
     e.centers[0] = x_c0.head<3>();
+    refresh_sweep(e);
     return true;
   }
   Vec6 q = x_c0;
@@ -129,6 +147,7 @@ bool ObstacleField::set_state(int i, const Vec6& x_c0, const Vec3& q_uc) noexcep
     q = A_d_ * q + B_d_ * q_uc;  // centre recursion (6.12) of the obstacle's reach set
     e.centers[k] = q.head<3>();
   }
+  refresh_sweep(e);
   return true;
 }
 
@@ -157,6 +176,24 @@ const geometry::VertexMatrix& ObstacleField::vertices_relative(int i, int k) con
 const Vec3& ObstacleField::translation(int i, int k) const noexcept {
   const Entry& e = entry(i);
   return e.centers[step_index(e, k)];
+}
+
+const Vec3& ObstacleField::box_lower_relative(int i, int k) const noexcept {
+  const Entry& e = entry(i);
+  return e.box_lo[step_index(e, k)];
+}
+
+const Vec3& ObstacleField::box_upper_relative(int i, int k) const noexcept {
+  const Entry& e = entry(i);
+  return e.box_hi[step_index(e, k)];
+}
+
+bool ObstacleField::box_overlaps(int i, int k, const Vec3& lo_W, const Vec3& hi_W) const noexcept {
+  const Entry& e = entry(i);
+  const std::size_t s = step_index(e, k);
+  const Vec3& d = e.centers[s];
+  return ((e.box_lo[s] + d).array() <= hi_W.array()).all() &&
+         ((e.box_hi[s] + d).array() >= lo_W.array()).all();
 }
 
 double ObstacleField::max_violation(int i, int k, const Vec3& p_W) const noexcept {

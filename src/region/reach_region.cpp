@@ -1,5 +1,6 @@
 #include "safeteleop/region/reach_region.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -9,6 +10,9 @@
 
 namespace safeteleop::region {
 namespace {
+
+// Padding of the broad-phase boxes [m]: covers the rounding between a set's H-form and its vertices.
+constexpr double kBoxPad = 1e-9;
 
 // L^-1 of a lower-triangular, invertible 3x3 factor (fixed size: no heap).
 Mat3 lower_inverse(const Mat3& L) noexcept {
@@ -94,6 +98,10 @@ ReachRegion::ReachRegion(const ObstacleField& field, int horizon, const ReachReg
   steps_.resize(static_cast<std::size_t>(horizon) + 1);
   E_scratch_.resize(static_cast<std::size_t>(horizon) + 1);
   target_scratch_.resize(static_cast<std::size_t>(horizon) + 1, Vec3::Zero());
+  const int capacity = field.options().capacity;
+  candidates_.reserve(static_cast<std::size_t>(capacity));
+  all_.resize(static_cast<std::size_t>(capacity));
+  for (int i = 0; i < capacity; ++i) all_[static_cast<std::size_t>(i)] = i;
 }
 
 SeparationOutcome ReachRegion::separate(const ObstacleField& field, int i, int k, const Vec3& q_W,
@@ -186,13 +194,23 @@ SeparationOutcome ReachRegion::separate(const ObstacleField& field, int i, int k
 
 Vec3 ReachRegion::target_point(const ObstacleField& field, int k, const geometry::Ellipsoid3& E_k,
                                const Vec3& predicted_W, bool* moved, int* inside_obstacle) const noexcept {
+  const auto n = static_cast<std::size_t>(std::min<int>(field.size(), static_cast<int>(all_.size())));
+  return target_among(field, std::span<const int>(all_.data(), n), k, E_k, predicted_W, moved,
+                      inside_obstacle);
+}
+
+Vec3 ReachRegion::target_among(const ObstacleField& field, std::span<const int> candidates, int k,
+                               const geometry::Ellipsoid3& E_k, const Vec3& predicted_W, bool* moved,
+                               int* inside_obstacle) const noexcept {
   const Mat3 Linv = lower_inverse(E_k.cholesky_factor());
   Vec3 t = predicted_W;
   bool any_moved = false;
+  const Vec3 pad = Vec3::Constant(kBoxPad);
   for (int pass = 0; pass < options_.target_passes; ++pass) {
     bool changed = false;
-    for (int i = 0; i < field.size(); ++i) {
-      if (field.max_violation(i, k, t) > 0.0) continue;  // outside U_i
+    for (const int i : candidates) {
+      if (!field.box_overlaps(i, k, t - pad, t + pad)) continue;  // outside U_i's box
+      if (field.max_violation(i, k, t) > 0.0) continue;           // outside U_i
       bool m = false;
       t = push_out(field, i, k, t, E_k.center(), Linv, options_.target_margin, m);
       changed = changed || m;
@@ -203,7 +221,7 @@ Vec3 ReachRegion::target_point(const ObstacleField& field, int k, const geometry
   if (moved != nullptr) *moved = any_moved;
   if (inside_obstacle != nullptr) {
     int count = 0;
-    for (int i = 0; i < field.size(); ++i) count += field.max_violation(i, k, t) <= 0.0 ? 1 : 0;
+    for (const int i : candidates) count += field.max_violation(i, k, t) <= 0.0 ? 1 : 0;
     *inside_obstacle = count;
   }
   return t;
@@ -221,11 +239,16 @@ RegionInfo ReachRegion::update_step(const ObstacleField& field, int k, const geo
   }
   const Mat3 L = E_k.cholesky_factor();
   bool moved = false;
-  const Vec3 t = target_point(field, k, E_k, predicted_W, &moved);
+  const Vec3 t = target_among(field, candidates_, k, E_k, predicted_W, &moved, nullptr);
   si.target_moved = moved;
   si.target_W = t;
+  // Box of E_k and the target (a moved target may sit just outside E_k).
+  const Vec3 e = E_k.semi_extents();
+  const Vec3 lo = (E_k.center() - e).cwiseMin(t) - Vec3::Constant(kBoxPad);
+  const Vec3 hi = (E_k.center() + e).cwiseMax(t) + Vec3::Constant(kBoxPad);
   Halfspace h;
-  for (int i = 0; i < field.size(); ++i) {
+  for (const int i : candidates_) {
+    if (!field.box_overlaps(i, k, lo, hi)) continue;  // exact: U_i misses E_k (kNoIntersection)
     bool fb = false;
     const SeparationOutcome o = separate(field, i, k, E_k.center(), L, t, h, &fb);
     info.solver_fallbacks += fb ? 1 : 0;
@@ -272,6 +295,23 @@ RegionInfo ReachRegion::update(const ObstacleField& field, std::span<const geome
       field.max_vertices() > vertex_capacity_) {
     info.status = RegionStatus::kInvalidInput;
     return info;
+  }
+  // Broad phase: the box of every E_k and target, then the obstacles whose swept box meets it.
+  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
+  Vec3 hi = -lo;
+  for (int k = 1; k <= N; ++k) {
+    const auto s = static_cast<std::size_t>(k);
+    const Vec3 e = E[s].semi_extents();
+    lo = lo.cwiseMin(E[s].center() - e).cwiseMin(predicted_W[s]);
+    hi = hi.cwiseMax(E[s].center() + e).cwiseMax(predicted_W[s]);
+  }
+  lo -= Vec3::Constant(kBoxPad);
+  hi += Vec3::Constant(kBoxPad);
+  candidates_.clear();
+  for (int i = 0; i < field.size() && candidates_.size() < candidates_.capacity(); ++i) {
+    if ((field.sweep_lower(i).array() <= hi.array()).all() &&
+        (field.sweep_upper(i).array() >= lo.array()).all())
+      candidates_.push_back(i);
   }
   for (int k = 1; k <= N; ++k) {
     const auto s = static_cast<std::size_t>(k);

@@ -176,6 +176,53 @@ void BrodSvmRegion::sync(const ObstacleField& field) noexcept {
     (void)selector_.set_obstacle_center(static_cast<std::size_t>(i), field.lowner_john(i).center());
 }
 
+namespace {
+
+// Largest position reachable at time t on one axis from velocity v0 with a <= a_hi (a_hi >= 0) and
+// v <= v_hi (v_hi >= v0): full acceleration until v_hi, then coasting.
+double reach_max(double v0, double a_hi, double v_hi, double t) noexcept {
+  if (a_hi <= 0.0) return v0 * t;
+  const double t1 = (v_hi - v0) / a_hi;
+  if (t <= t1) return v0 * t + 0.5 * a_hi * t * t;
+  return v0 * t1 + 0.5 * a_hi * t1 * t1 + v_hi * (t - t1);
+}
+
+}  // namespace
+
+bool box_reachable(const ObstacleField& field, int i, const Vec6& x, const BoxReachLimits& limits) noexcept {
+  if (i < 0 || i >= field.size() || !x.allFinite()) return true;  // conservative
+  const Vec3 p0 = x.head<3>();
+  const Vec3 v0 = x.tail<3>();
+  const Vec3 v_hi = limits.v_upper.cwiseMax(v0);
+  const Vec3 v_lo = limits.v_lower.cwiseMin(v0);
+  const Vec3 a_hi = limits.a_upper.cwiseMax(0.0);
+  const Vec3 a_lo = limits.a_lower.cwiseMin(0.0);
+  const Vec3 pad = v_hi.cwiseAbs().cwiseMax(v_lo.cwiseAbs()) * limits.Ts + Vec3::Constant(1e-9);
+  const geometry::HalfspaceMatrix& A = field.normals(i, 0);
+  const VecX& b = field.offsets_relative(i, 0);
+  const Vec3& d = field.translation(i, 0);
+  for (int k = 0; k <= limits.steps; ++k) {
+    const double t = k * limits.Ts;
+    Vec3 lo, hi;
+    for (int a = 0; a < 3; ++a) {
+      hi(a) = p0(a) + reach_max(v0(a), a_hi(a), v_hi(a), t);
+      lo(a) = p0(a) - reach_max(-v0(a), -a_lo(a), -v_lo(a), t);
+    }
+    lo -= pad;
+    hi += pad;
+    if (!field.box_overlaps(i, 0, lo, hi)) continue;
+    const Vec3 c = 0.5 * (lo + hi) - d;  // box centre in the obstacle frame
+    const Vec3 h = 0.5 * (hi - lo);
+    bool separated = false;
+    for (Eigen::Index j = 0; j < A.rows() && !separated; ++j) {
+      // min over the box of a_j^T x > b_j: the whole box is beyond facet j
+      separated = A.row(j).dot(c) - A.row(j).cwiseAbs().dot(h.transpose()) > b(j);
+    }
+    if (!separated) return true;
+  }
+  return false;
+}
+
 RegionInfo BrodSvmRegion::update(const ObstacleField& field, const Vec6& x, HalfspaceSet& out) noexcept {
   RegionInfo info;
   out.clear();
@@ -191,9 +238,15 @@ RegionInfo BrodSvmRegion::update(const ObstacleField& field, const Vec6& x, Half
   }
   const Vec3 p = x.head<3>();
   Halfspace h;
+  refined_out_ = 0;
   for (int i = 0; i < field.size(); ++i) {
     const auto s = static_cast<std::size_t>(i);
     if (first_step_[s] < 0 && moving_[s] == 0) continue;
+    if (refine_ && moving_[s] == 0 && !box_reachable(field, i, x, limits_)) {
+      first_step_[s] = -1;
+      ++refined_out_;
+      continue;
+    }
     ++info.dangerous;
     bool fb = false;
     const PlaneStatus ps = svm_halfspace(field, i, 0, p, h, &fb);

@@ -116,13 +116,21 @@ TEST(AssistClosedLoop, SideObstaclesSvmIntervenesReachDoesNot) {
   EXPECT_LT(reach.corrective_rms, 1e-3) << "reach";
 }
 
-// DISABLED (known failure, see docs/methods.md): with the current reach/brod backward sets the BROD
-// selection flags both side obstacles whenever the SVM planes matter, so brod's corrections equal svm's
-// (measured RMS 0.113 m/s² here, for side offsets 0.9-1.2 m and 1.0-1.4 m/s).
-TEST(AssistClosedLoop, DISABLED_SideObstaclesBrodDoesNotIntervene) {
+// BROD with the exact box refinement (default) does not intervene either; the thesis's ellipsoidal BROD
+// alone (brod_box_refinement = false) flags both side obstacles and corrects like svm.
+TEST(AssistClosedLoop, SideObstaclesBrodDoesNotIntervene) {
   const LoopMetrics brod = side_run(Method::brod);
   EXPECT_EQ(brod.collisions, 0);
   EXPECT_LT(brod.corrective_rms, 1e-3);
+  const Scene scene = side_obstacles();
+  Options o = chapter4_options(Method::brod);
+  o.brod_box_refinement = false;
+  Assistant a(o);
+  a.prepare(scene.obstacles);
+  auto cruise = [](double, const State&) { return Vec3::Zero(); };
+  const LoopMetrics thesis = testing::run_loop(a, scene, at(Vec3(-1.0, 0, 0), Vec3(1.0, 0, 0)), 5.0, cruise);
+  EXPECT_EQ(thesis.collisions, 0);
+  EXPECT_GT(thesis.corrective_rms, 1e-3) << "the ellipsoidal BROD alone intervenes here";
 }
 
 // Fig. 7.4: a blocking obstacle and the operator holding full forward acceleration.

@@ -121,7 +121,8 @@ Bounds reference_khachiyan(const Cloud<N>& pts, double tol, int max_iterations) 
     const double w_away = omega(i_away);
     if (u(i_away) < 1.0 && d - w_away > w - d) {  // away step: shrink the least useful weight
       const double alpha_max = u(i_away) / (1.0 - u(i_away));
-      const double alpha = w_away > 1.0 ? std::min(alpha_max, (d - w_away) / (d * (w_away - 1.0))) : alpha_max;
+      const double alpha =
+          w_away > 1.0 ? std::min(alpha_max, (d - w_away) / (d * (w_away - 1.0))) : alpha_max;
       u *= 1.0 + alpha;
       u(i_away) = alpha == alpha_max ? 0.0 : std::max(0.0, u(i_away) - alpha);
     } else {

@@ -1,7 +1,9 @@
 // SVM region (4.24), BROD selection, obstacle preparation, moving obstacles (Ch. 6), point clouds.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <vector>
 
@@ -213,6 +215,124 @@ TEST(BrodSvmRegion, SelectsOnlyTheObstacleInFront) {
   x(0) = std::nan("");
   EXPECT_EQ(brod.update(f, x, set).status, RegionStatus::kInvalidInput);
   EXPECT_EQ(set.size(), 0);
+}
+
+// box_reachable is sound: every sampled admissible trajectory (piecewise-constant inputs in the box,
+// velocity box respected at the samples, checked on a fine grid inside each sample interval by exact
+// point-to-polytope distance) that enters an undesirable set within the horizon has that obstacle
+// reported reachable. And it is useful: most obstacles it clears are ones the samples never reach.
+TEST(BoxReachable, EveryObstacleASampledTrajectoryEntersIsReported) {
+  std::mt19937_64 rng(9101);
+  std::uniform_real_distribution<double> u01(0.0, 1.0), pos(-2.0, 2.0);
+  BoxReachLimits lim;
+  lim.a_lower = Vec3(-2.0, -0.3, -1.0);
+  lim.a_upper = Vec3(2.0, 0.3, 1.5);
+  lim.v_lower = Vec3(-1.5, -0.3, -1.0);
+  lim.v_upper = Vec3(1.5, 0.3, 1.0);
+  lim.Ts = 1.0 / 30.0;
+  lim.steps = 30;
+  int entered = 0, cleared = 0;
+  for (int scene = 0; scene < 40; ++scene) {
+    ObstacleFieldOptions o;
+    o.vehicle_radius = 0.2;
+    o.safety_distance = 0.05;
+    ObstacleField f(o);
+    std::vector<geometry::Polytope> U;
+    for (int i = 0; i < 6; ++i) {
+      const geometry::Polytope shape = (i % 2 == 0) ? random_box(rng) : random_hull(rng);
+      f.add_static(i, shape);
+      // near the edge of what one bang-bang input reaches in 1 s, so that both outcomes occur
+      Vec3 edge;
+      for (int ax = 0; ax < 3; ++ax) edge(ax) = (u01(rng) < 0.5 ? lim.v_lower(ax) : lim.v_upper(ax)) * 0.8;
+      ASSERT_TRUE(f.set_translation(i, edge + 0.5 * Vec3(pos(rng), pos(rng), pos(rng))));
+      U.push_back(f.undesirable_polytope(i));
+    }
+    Vec6 x;
+    x << 0, 0, 0, lim.v_lower(0) + u01(rng) * (lim.v_upper(0) - lim.v_lower(0)),
+        lim.v_lower(1) + u01(rng) * (lim.v_upper(1) - lim.v_lower(1)),
+        lim.v_lower(2) + u01(rng) * (lim.v_upper(2) - lim.v_lower(2));
+    std::vector<char> reported(6);
+    for (int i = 0; i < 6; ++i) reported[static_cast<std::size_t>(i)] = box_reachable(f, i, x, lim) ? 1 : 0;
+    std::vector<char> hit(6, 0);
+    for (int traj = 0; traj < 150; ++traj) {
+      Vec3 p = x.head<3>(), v = x.tail<3>();
+      for (int k = 0; k < lim.steps; ++k) {
+        Vec3 a;
+        for (int ax = 0; ax < 3; ++ax) {
+          // bang-bang or uniform, then limited so that v[k+1] stays in the velocity box
+          const double r = u01(rng);
+          a(ax) = r < 0.35  ? lim.a_upper(ax)
+                  : r < 0.7 ? lim.a_lower(ax)
+                            : lim.a_lower(ax) + u01(rng) * (lim.a_upper(ax) - lim.a_lower(ax));
+          a(ax) = std::clamp(a(ax), (lim.v_lower(ax) - v(ax)) / lim.Ts, (lim.v_upper(ax) - v(ax)) / lim.Ts);
+        }
+        for (int sub = 1; sub <= 4; ++sub) {
+          const double tau = 0.25 * sub * lim.Ts;
+          const Vec3 q = p + tau * v + 0.5 * tau * tau * a;
+          for (int i = 0; i < 6; ++i) {
+            if (geometry::distance(U[static_cast<std::size_t>(i)], q).distance <= 0.0)
+              hit[static_cast<std::size_t>(i)] = 1;
+          }
+        }
+        p += lim.Ts * v + 0.5 * lim.Ts * lim.Ts * a;
+        v += lim.Ts * a;
+      }
+    }
+    for (int i = 0; i < 6; ++i) {
+      const auto s = static_cast<std::size_t>(i);
+      if (hit[s]) {
+        ++entered;
+        EXPECT_TRUE(reported[s]) << "scene " << scene << " obstacle " << i;
+      }
+      cleared += reported[s] ? 0 : 1;
+    }
+  }
+  std::printf("[box_reachable] 240 obstacles: %d entered by samples, %d cleared\n", entered, cleared);
+  EXPECT_GT(entered, 20);  // the samples do reach obstacles ...
+  EXPECT_GT(cleared, 20);  // ... and many obstacles are provably out of reach
+}
+
+// Fig. 4.4: side obstacles beside the path. BROD's ellipsoids flag them (the Loewner-John ellipsoid of
+// the inflated box reaches almost to the path); the refinement clears them, the front one stays.
+TEST(BrodSvmRegion, BoxRefinementClearsSideObstaclesKeepsTheOneInFront) {
+  ObstacleFieldOptions o;
+  o.vehicle_radius = 0.3;
+  o.safety_distance = 0.1;
+  ObstacleField f(o);
+  f.add_static(0, geometry::Polytope::box(Vec3(1.5, 0.9, -0.5), Vec3(2.5, 1.4, 0.5)));
+  f.add_static(1, geometry::Polytope::box(Vec3(1.5, -1.4, -0.5), Vec3(2.5, -0.9, 0.5)));
+  f.add_static(2, geometry::Polytope::box(Vec3(2.5, -0.5, -0.5), Vec3(3.0, 0.5, 0.5)));
+  const Vec3 a_half(2.0, 0.3, 2.0), v_half(1.5, 0.3, 1.5);
+  const geometry::Ellipsoid3 velocity(Vec3::Zero(), v_half.cwiseAbs2().asDiagonal() * 3.0);
+  const geometry::Ellipsoid3 input(Vec3::Zero(), a_half.cwiseAbs2().asDiagonal() * 3.0);
+  reach::BrodOptions bo;
+  bo.reach.direction_count = 200;
+  bo.reach.horizon = 1.5;
+  bo.reach.steps = 45;
+  Vec6 x;
+  x << 0.0, 0.0, 0.0, 1.0, 0.0, 0.0;  // the front face (inflated: x = 2.1) is 2.19 m of travel away
+  BrodSvmRegion thesis(f, velocity, input, bo);
+  HalfspaceSet set(3);
+  (void)thesis.update(f, x, set);
+  EXPECT_GE(thesis.first_steps()[0], 0) << "the ellipsoidal BROD flags the side obstacles";
+  EXPECT_GE(thesis.first_steps()[1], 0);
+  BrodSvmRegion refined(f, velocity, input, bo);
+  BoxReachLimits lim;
+  lim.a_lower = -a_half;
+  lim.a_upper = a_half;
+  lim.v_lower = -v_half;
+  lim.v_upper = v_half;
+  lim.Ts = 1.5 / 45.0;
+  lim.steps = 45;
+  refined.set_box_refinement(lim);
+  const RegionInfo info = refined.update(f, x, set);
+  EXPECT_EQ(info.status, RegionStatus::kOk);
+  EXPECT_EQ(refined.first_steps()[0], -1);
+  EXPECT_EQ(refined.first_steps()[1], -1);
+  EXPECT_GE(refined.first_steps()[2], 0);
+  EXPECT_EQ(refined.refined_out(), 2);
+  ASSERT_EQ(set.size(), 1);
+  EXPECT_EQ(set[0].obstacle_id, 2);
 }
 
 // Ch. 6: sampled obstacle trajectories (initial state in E(x_c0, Q_c0), accelerations in E(q_uc, Q_uc))

@@ -78,6 +78,9 @@ struct Options {
   geometry::Ellipsoid6 state_uncertainty{};
   Predictor predictor = Predictor::hold;
   double predictor_time_constant = 0.5;  ///< [s], for Predictor::decay
+  /// brod: clear obstacles BROD's ellipsoids flag but no admissible input can reach within the horizon
+  /// (exact per-axis box reachability, region::box_reachable; beyond the thesis). false = Ch. 4 as written.
+  bool brod_box_refinement = true;
   /// Deadline of one step() [µs]; when the QP overruns it the fallback ladder is used. 0 = half the period.
   double deadline_us = 0.0;
   // ---- capacities (allocation happens once, at construction) ----

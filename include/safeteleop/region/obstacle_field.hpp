@@ -96,6 +96,16 @@ class ObstacleField {
   /// Static: d_W; moving: the position centre q_p[k] of the obstacle's reach set [m].
   [[nodiscard]] const Vec3& translation(int i, int k) const noexcept;
 
+  /// Axis-aligned bounding box of U_rel(i, k) (tight: from its vertices), obstacle frame; the world
+  /// box is [lo + translation, hi + translation]. Used as an exact-disjointness prefilter.
+  [[nodiscard]] const Vec3& box_lower_relative(int i, int k) const noexcept;
+  [[nodiscard]] const Vec3& box_upper_relative(int i, int k) const noexcept;
+  /// True if the world box of U(i, k) and [lo_W, hi_W] overlap (touching counts as overlap).
+  [[nodiscard]] bool box_overlaps(int i, int k, const Vec3& lo_W, const Vec3& hi_W) const noexcept;
+  /// World box of U(i, k) united over k = 0..horizon() (static: the one box), refreshed by the setters.
+  [[nodiscard]] const Vec3& sweep_lower(int i) const noexcept { return entry(i).sweep_lo; }
+  [[nodiscard]] const Vec3& sweep_upper(int i) const noexcept { return entry(i).sweep_hi; }
+
   /// max_j (a_j^T p - b_j) of the world undesirable set (signed distance to the nearest facet plane).
   [[nodiscard]] double max_violation(int i, int k, const Vec3& p_W) const noexcept;
   [[nodiscard]] bool contains(int i, int k, const Vec3& p_W, double tol = 1e-9) const noexcept {
@@ -118,15 +128,18 @@ class ObstacleField {
     std::vector<geometry::HalfspaceMatrix> A;  // per step (1 for static)
     std::vector<VecX> b_rel;
     std::vector<geometry::VertexMatrix> V_rel;
-    std::vector<Mat3> Q_pp;       // moving: position shadow shapes per step
-    std::vector<Vec3> centers;    // translation per step (1 for static)
-    geometry::Ellipsoid3 lj_rel;  // Loewner-John ellipsoid of U_rel (step 0)
+    std::vector<Mat3> Q_pp;                                 // moving: position shadow shapes per step
+    std::vector<Vec3> centers;                              // translation per step (1 for static)
+    std::vector<Vec3> box_lo, box_hi;                       // per step: bounding box of V_rel
+    Vec3 sweep_lo = Vec3::Zero(), sweep_hi = Vec3::Zero();  // world box over all steps
+    geometry::Ellipsoid3 lj_rel;                            // Loewner-John ellipsoid of U_rel (step 0)
   };
   [[nodiscard]] const Entry& entry(int i) const noexcept { return entries_[static_cast<std::size_t>(i)]; }
   [[nodiscard]] static std::size_t step_index(const Entry& e, int k) noexcept {
     return e.moving ? static_cast<std::size_t>(k) : 0u;
   }
   int add_entry(Entry&& e);
+  static void refresh_sweep(Entry& e) noexcept;
 
   ObstacleFieldOptions options_;
   Mat6 A_d_;

@@ -26,6 +26,12 @@
 //         from the target (a_j^T t > b_j) with the least mapped distance |b_j - a_j^T q| / |L^T a_j|
 //         from the origin; row: -a_j^T x <= -b_j (the facet plane, flipped). Exact: excludes U.
 // The row's safe side contains the target and U lies on the unsafe side (every vertex, to rounding).
+//
+// Broad phase (beyond the thesis, exact: it only skips pairs that cannot meet): per update the
+// bounding box of E_1..E_N (semi-extents sqrt(Q_ii)) is formed and obstacles whose undesirable set,
+// swept over the horizon, lies outside it are skipped; per step, an obstacle whose box misses the
+// box of E_k is kNoIntersection without Algorithm 3, and the target rule only tests obstacles whose
+// box contains the target. This makes the cost grow with the obstacles NEAR the reach sets, not all.
 // Rows are written as a^T p <= b, |a| = 1 (halfspace_set.hpp), step = k, obstacle_id = field id.
 //
 // Setup allocates a workspace for field.max_vertices(); update() is noexcept and allocation-free.
@@ -109,6 +115,9 @@ class ReachRegion {
  private:
   RegionInfo update_step(const ObstacleField& field, int k, const geometry::Ellipsoid3& E_k,
                          const Vec3& predicted_W, HalfspaceSet& out) noexcept;
+  Vec3 target_among(const ObstacleField& field, std::span<const int> candidates, int k,
+                    const geometry::Ellipsoid3& E_k, const Vec3& predicted_W, bool* moved,
+                    int* inside_obstacle) const noexcept;
 
   ReachRegionOptions options_;
   int vertex_capacity_ = 0;
@@ -116,6 +125,8 @@ class ReachRegion {
   std::vector<ReachStepInfo> steps_;
   std::vector<geometry::Ellipsoid3> E_scratch_;
   std::vector<Vec3> target_scratch_;
+  std::vector<int> candidates_;  // obstacles whose swept box meets the reach sets' box (capacity)
+  std::vector<int> all_;         // 0..capacity-1 (public target_point)
 };
 
 }  // namespace safeteleop::region

@@ -74,6 +74,26 @@ RegionInfo svm_step_regions(const ObstacleField& field, const Vec3& p_W, StepReg
                             SvmAnchor anchor = SvmAnchor::kCurrent,
                             std::span<const Vec3> predicted_W = {}) noexcept;
 
+/// Box limits of the exact BROD refinement (BrodSvmRegion::set_box_refinement).
+struct BoxReachLimits {
+  Vec3 a_lower = Vec3::Constant(-1.0), a_upper = Vec3::Constant(1.0);  ///< input box [m/s²], contains 0
+  Vec3 v_lower = Vec3::Constant(-1.0), v_upper = Vec3::Constant(1.0);  ///< velocity box [m/s], contains 0
+  double Ts = 1.0 / 30.0;                                              ///< sample time [s], > 0
+  int steps = 45;                                                      ///< horizon N, >= 0
+};
+
+/// Exact per-axis reachability of a static undesirable set (beyond the thesis). Under a box input
+/// and a box velocity limit the axes of the double integrator decouple, so the positions reachable
+/// at time t form the box B(t) = prod_a [p_min,a(t), p_max,a(t)] with, per axis (a_hi >= 0):
+///   p_max(t) = v0 t + a_hi t^2 / 2                       for t <= t1 = (v_hi - v0) / a_hi,
+///            = v0 t1 + a_hi t1^2 / 2 + v_hi (t - t1)     after (full acceleration, then coasting),
+/// and p_min the mirror image (v_hi, v_lo widened to contain v0). Between the samples t_k = k Ts a
+/// trajectory moves at most max|v| Ts per axis, so B(t_k) padded by that covers the whole horizon.
+/// Returns true if some padded B(t_k), k = 0..steps, may meet U_i (box support test against every
+/// facet plane of U_i and its bounding box: conservative, never misses an intersection).
+[[nodiscard]] bool box_reachable(const ObstacleField& field, int i, const Vec6& x,
+                                 const BoxReachLimits& limits) noexcept;
+
 /// BROD selection (Ch. 4) + SVM planes for the dangerous obstacles only.
 /// Built once from a complete field (allocates: one BackwardReach per distinct obstacle shape).
 /// Moving obstacles are always treated as dangerous (their BROD would need a time-varying target).
@@ -84,6 +104,17 @@ class BrodSvmRegion {
   /// without Loewner-John ellipsoids).
   BrodSvmRegion(const ObstacleField& field, const geometry::Ellipsoid3& velocity_set,
                 const geometry::Ellipsoid3& input_set, const reach::BrodOptions& options = {});
+
+  /// Turns on the exact refinement: an obstacle BROD flags but box_reachable() proves unreachable
+  /// within the horizon is not dangerous. BROD's ellipsoids (Loewner-John of the inflated obstacle and
+  /// of the input box, sqrt(3) larger than the box along each axis) flag obstacles beside the path
+  /// that no admissible input can reach; the refinement removes exactly those (never a reachable one).
+  void set_box_refinement(const BoxReachLimits& limits) noexcept {
+    refine_ = true;
+    limits_ = limits;
+  }
+  /// Obstacles BROD flagged that the refinement cleared in the last update.
+  [[nodiscard]] int refined_out() const noexcept { return refined_out_; }
 
   /// Copies the current obstacle translations into the BROD targets (call after moving obstacles).
   void sync(const ObstacleField& field) noexcept;
@@ -98,6 +129,9 @@ class BrodSvmRegion {
   reach::BrodSelector selector_;
   std::vector<int> first_step_;
   std::vector<char> moving_;
+  bool refine_ = false;
+  BoxReachLimits limits_;
+  int refined_out_ = 0;
 };
 
 }  // namespace safeteleop::region
