@@ -4,9 +4,12 @@
 //
 // The sequence is generated once per configuration in closed loop (the reference LtiChainSolver's
 // u[0] is applied each cycle) and stored, so every variant below replays exactly the same 1000 QPs.
-// One benchmark iteration = one pass over the whole sequence; each solve is timed with the
-// monotonic clock and the counters report, over all solves of all iterations:
-//   median_us, p99_us, max_us   per-solve wall-clock time
+// One benchmark iteration = one pass over the whole sequence; each solve is timed on its own and
+// the counters report, over all solves of all iterations:
+//   p50_ns, p99_ns, max_ns      per-solve wall-clock time (support/iteration_percentiles.hpp)
+//   cpu_p50_us, cpu_p99_us      per-solve CPU time of this thread (CLOCK_THREAD_CPUTIME_ID): time
+//                               the thread was descheduled (the machine is shared) is not counted,
+//                               cache pollution by other processes is
 //   iterations_mean / _max      active-set changes per solve
 //   active_mean                 final working-set size
 //   violation_max               max violation of the (unit-norm) stage rows and of the input box,
@@ -19,6 +22,7 @@
 // (2, 4, 10, 20). Figures are taken on a shared 2-core machine: expect noise under load.
 
 #include <benchmark/benchmark.h>
+#include <time.h>
 
 #include <algorithm>
 #include <cmath>
@@ -26,11 +30,11 @@
 #include <memory>
 #include <vector>
 
-#include "safeteleop/core/clock.hpp"
 #include "safeteleop/mpc/benchmark_problem.hpp"
 #include "safeteleop/qp/dense_solver.hpp"
 #include "safeteleop/qp/kkt.hpp"
 #include "safeteleop/qp/lti_chain_solver.hpp"
+#include "support/iteration_percentiles.hpp"
 
 namespace {
 
@@ -112,12 +116,20 @@ const Sequence& only_f_changes(bool hard) {
   return *s;
 }
 
+double thread_cpu_us() noexcept {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return 1e6 * static_cast<double>(t.tv_sec) + 1e-3 * static_cast<double>(t.tv_nsec);
+}
+
 struct Stats {
-  std::vector<double> times_us;
+  st::bench::IterationPercentiles wall;
+  std::vector<double> cpu_us;
   double iterations_sum = 0.0, iterations_max = 0.0, active_sum = 0.0, violation_max = 0.0;
   int failures = 0;
-  void record(double us, const qp::Info& info, double viol) {
-    times_us.push_back(us);
+  Stats() { cpu_us.reserve(std::size_t{1} << 20); }
+  void record(double cpu, const qp::Info& info, double viol) {
+    if (cpu_us.size() < cpu_us.capacity()) cpu_us.push_back(cpu);
     iterations_sum += info.iterations;
     iterations_max = std::max(iterations_max, static_cast<double>(info.iterations));
     active_sum += info.active_constraints;
@@ -128,15 +140,14 @@ struct Stats {
     }
   }
   void report(benchmark::State& state) {
-    std::sort(times_us.begin(), times_us.end());
+    wall.report(state);
+    std::sort(cpu_us.begin(), cpu_us.end());
     const auto at = [&](double q) {
-      return times_us[std::min(times_us.size() - 1,
-                               static_cast<std::size_t>(q * static_cast<double>(times_us.size())))];
+      return cpu_us[static_cast<std::size_t>(q * static_cast<double>(cpu_us.size() - 1))];
     };
-    const double count = static_cast<double>(times_us.size());
-    state.counters["median_us"] = at(0.5);
-    state.counters["p99_us"] = at(0.99);
-    state.counters["max_us"] = times_us.back();
+    const double count = static_cast<double>(cpu_us.size());
+    state.counters["cpu_p50_us"] = at(0.5);
+    state.counters["cpu_p99_us"] = at(0.99);
     state.counters["iterations_mean"] = iterations_sum / count;
     state.counters["iterations_max"] = iterations_max;
     state.counters["active_mean"] = active_sum / count;
@@ -160,18 +171,20 @@ void run(benchmark::State& state, const Sequence& seq, Path path, qp::WarmStart 
   for (auto _ : state) {
     for (std::size_t i = 0; i < seq.problems.size(); ++i) {
       const qp::WarmStart w = i == 0 ? qp::WarmStart::cold : warm;
-      const std::int64_t t0 = st::monotonic_ns();
-      qp::Status status;
-      if (path == Path::chain) {
-        status = chain.solve(seq.problems[i], w);
-      } else {
-        status = dense_solver.solve(dense[i], w);
-      }
-      const std::int64_t t1 = st::monotonic_ns();
+      qp::Status status = qp::Status::not_solved;
+      const double c0 = thread_cpu_us();
+      stats.wall.time([&] {
+        if (path == Path::chain) {
+          status = chain.solve(seq.problems[i], w);
+        } else {
+          status = dense_solver.solve(dense[i], w);
+        }
+      });
+      const double c1 = thread_cpu_us();
       benchmark::DoNotOptimize(status);
       const qp::Info& info = path == Path::chain ? chain.info() : dense_solver.info();
       const double viol = violation(seq.problems[i], path == Path::chain ? chain.x() : dense_solver.x());
-      stats.record(static_cast<double>(t1 - t0) * 1e-3, info, viol);
+      stats.record(c1 - c0, info, viol);
     }
   }
   stats.report(state);
@@ -217,6 +230,31 @@ void BM_Hard_OnlyF_Dense_Keep(benchmark::State& s) {
   run(s, only_f_changes(true), Path::dense, qp::WarmStart::keep);
 }
 
+// For instruction counts (independent of machine load):
+//   valgrind --tool=callgrind --toggle-collect='*solve_pass*' bench_qp_mpc
+//     --benchmark_filter=BM_Pass_Hard_Warm
+// counts one pass = the 1000 solves only (the sequence is generated before, outside solve_pass).
+[[gnu::noinline]] int solve_pass(qp::LtiChainSolver& solver, const Sequence& seq, qp::WarmStart warm) {
+  int iterations = 0;
+  for (std::size_t i = 0; i < seq.problems.size(); ++i) {
+    (void)solver.solve(seq.problems[i], i == 0 ? qp::WarmStart::cold : warm);
+    iterations += solver.info().iterations;
+  }
+  return iterations;
+}
+void pass(benchmark::State& state, const Sequence& seq, qp::WarmStart warm) {
+  qp::LtiChainSolver chain(seq.horizon, 3, 6, seq.rows_capacity);
+  for (auto _ : state) benchmark::DoNotOptimize(solve_pass(chain, seq, warm));
+}
+void BM_Pass_Easy_Cold(benchmark::State& s) { pass(s, cached(50, 4, false), qp::WarmStart::cold); }
+void BM_Pass_Easy_Warm(benchmark::State& s) {
+  pass(s, cached(50, 4, false), qp::WarmStart::keep_working_set);
+}
+void BM_Pass_Hard_Cold(benchmark::State& s) { pass(s, cached(50, 10, true), qp::WarmStart::cold); }
+void BM_Pass_Hard_Warm(benchmark::State& s) {
+  pass(s, cached(50, 10, true), qp::WarmStart::keep_working_set);
+}
+
 // Growth: args = {N, half-spaces per step}; easy case (R = I, no terminal constraint).
 void BM_Growth_Easy_Chain_Cold(benchmark::State& s) {
   run(s, cached(static_cast<int>(s.range(0)), static_cast<int>(s.range(1)), false), Path::chain,
@@ -256,6 +294,10 @@ BENCHMARK(BM_Easy_OnlyF_Chain_Keep)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Hard_OnlyF_Chain_Cold)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Hard_OnlyF_Chain_Keep)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Hard_OnlyF_Dense_Keep)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Pass_Easy_Cold)->Iterations(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Pass_Easy_Warm)->Iterations(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Pass_Hard_Cold)->Iterations(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Pass_Hard_Warm)->Iterations(1)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Growth_Easy_Chain_Cold)->Apply(growth_args)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Growth_Easy_Chain_Warm)->Apply(growth_args)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Growth_Hard_Chain_Cold)->Apply(growth_args_hard)->Unit(benchmark::kMillisecond);

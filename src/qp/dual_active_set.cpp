@@ -167,15 +167,23 @@ void DualActiveSet::repair_ray(RowOracle& oracle) noexcept {
 }
 
 void DualActiveSet::rebuild(RowOracle& oracle, const Settings& settings, bool keep_lambda) noexcept {
-  // Re-add the previous working set one row at a time; dependent rows are dropped.
-  const int old_w = w_;
-  for (int i = 0; i < old_w; ++i) {
-    tmp_rows_[i] = W_[i];
-    tmp_side_[i] = side_[i];
-    coef_[i] = lambda_[i];
+  // Rows whose entries of M are unchanged (oracle.row_unchanged) keep their part of L D Lᵀ and their
+  // multiplier: the changed ones are removed (GGMS downdates, O(w²) each) and re-added one at a time
+  // after them; dependent rows are dropped. With every row changed this is a full refactorisation.
+  int old_w = 0;
+  for (int i = w_ - 1; i >= 0; --i) {
+    const int r = W_[i];
+    if (r < rows_ && oracle.row_unchanged(r)) continue;
+    tmp_rows_[old_w] = r;
+    tmp_side_[old_w] = side_[i];
+    coef_[old_w] = lambda_[i];
+    ++old_w;
+    remove(i);
+    if (r < rows_) pos_[r] = -1;
   }
-  for (int r = 0; r < rows_; ++r) pos_[r] = -1;
-  w_ = 0;
+  std::reverse(tmp_rows_.data(), tmp_rows_.data() + old_w);  // re-add in the original order
+  std::reverse(tmp_side_.data(), tmp_side_.data() + old_w);
+  std::reverse(coef_.data(), coef_.data() + old_w);
   for (int i = 0; i < old_w; ++i) {
     const int r = tmp_rows_[i];
     const int8_t s = tmp_side_[i];

@@ -31,6 +31,8 @@ class RowOracle {
   virtual void adjoint(const int* W, const double* coef, int w, double* g) noexcept = 0;
   /// x = x_u − H⁻¹ Σ_i coef_i a_{W_i}.
   virtual void primal(const double* x_u, const int* W, const double* coef, int w, double* x) noexcept = 0;
+  /// True if row r and H are exactly those of the previous solve (its entries of M are unchanged).
+  virtual bool row_unchanged(int /*r*/) noexcept { return false; }
   /// max_i H_ii (scale of H), used to detect a diverging dual.
   virtual double gradient_scale() noexcept = 0;
 };

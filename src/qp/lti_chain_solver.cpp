@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 #include "dual_active_set.hpp"
 #include "safeteleop/core/clock.hpp"
@@ -43,7 +44,10 @@ class ChainOracle final : public detail::RowOracle {
         hinv_(VecX::Zero(N_cap * nw)),
         w_(VecX::Zero(N_cap * nw)),
         g_(VecX::Zero(N_cap * nw)),
-        norms_(VecX::Zero(std::max(rows_cap, 1))) {}
+        norms_(VecX::Zero(std::max(rows_cap, 1))),
+        row_same_(Eigen::Matrix<std::uint8_t, Eigen::Dynamic, 1>::Zero(std::max(rows_cap, 1))) {
+    stage_.setConstant(-1);  // no row seen yet
+  }
 
   /// Copies the matrices unless `keep` (then only the vectors are read from p).
   void setup(const LtiChainProblem& p, bool keep) noexcept {
@@ -51,16 +55,30 @@ class ChainOracle final : public detail::RowOracle {
     N_ = p.horizon;
     rows_ = p.rows;
     n_ = N_ * nw_;
-    for (int k = 0; k < n_; ++k) hinv_[k] = 1.0 / p.h[k];
+    bool h_same = n_ == h_n_;
+    for (int k = 0; k < n_; ++k) {
+      const double hinv = 1.0 / p.h[k];
+      h_same = h_same && hinv == hinv_[k];
+      hinv_[k] = hinv;
+    }
+    h_n_ = n_;
     if (keep) return;
+    // Rows equal to the previous solve's (exact comparison) keep their norm and, when the metric
+    // (h, Φ, Γ) is unchanged too, their part of the working-set factorisation (row_unchanged()).
     for (int i = 0; i < rows_; ++i) {
+      const bool same = stage_[i] == p.stage[i] && Ct_.col(i) == p.C.row(i).transpose();
+      row_same_[i] = same ? 1 : 0;
+      if (same) continue;
       Ct_.col(i) = p.C.row(i).transpose();
       stage_[i] = p.stage[i];
       norms_[i] = -1.0;  // computed lazily from the Gramian
     }
     // Φ, Γ and N are the same every cycle of an MPC: the Gramians are recomputed only when they change
     // (exact comparison, so any change is seen).
-    if (gram_horizon_ >= N_ && Phi_ == p.Phi && Gamma_ == p.Gamma) return;
+    const bool dynamics_same = gram_horizon_ >= N_ && Phi_ == p.Phi && Gamma_ == p.Gamma;
+    metric_same_ = h_same && dynamics_same;
+    if (dynamics_same) return;
+    for (int i = 0; i < rows_; ++i) norms_[i] = -1.0;
     Phi_ = p.Phi;
     PhiT_ = Phi_.transpose();
     Gamma_ = p.Gamma;
@@ -177,6 +195,8 @@ class ChainOracle final : public detail::RowOracle {
       for (int k = 0; k < n_; ++k) g[k] = g_[k];
   }
 
+  bool row_unchanged(int r) noexcept override { return metric_same_ && (r >= rows_ || row_same_[r] != 0); }
+
   double gradient_scale() noexcept override {
     double s = 0.0;
     for (int k = 0; k < n_; ++k) s = std::max(s, p_->h[k]);
@@ -188,6 +208,8 @@ class ChainOracle final : public detail::RowOracle {
   int nw_, ny_;
   int N_ = 0, rows_ = 0, n_ = 0;
   int gram_horizon_ = 0;  // gram_ holds G_1 … G_{gram_horizon_} for Phi_, Gamma_
+  int h_n_ = -1;          // size of hinv_ of the previous setup
+  bool metric_same_ = false;
   MatYY Phi_, PhiT_;
   MatYW Gamma_;
   MatWY GammaT_;
@@ -197,6 +219,7 @@ class ChainOracle final : public detail::RowOracle {
   VecW aw_;
   Eigen::VectorXi stage_;
   VecX hinv_, w_, g_, norms_;
+  Eigen::Matrix<std::uint8_t, Eigen::Dynamic, 1> row_same_;  // row i equal to the previous solve's
 };
 
 double clamp_bound(double v) noexcept {

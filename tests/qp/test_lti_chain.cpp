@@ -140,6 +140,43 @@ TEST(LtiChainSolver, KeepWorkingSetWithChangedRowsEqualsCold) {
   }
 }
 
+// keep_working_set keeps the factorisation of working rows equal to the previous solve's: changing
+// only h (the metric), only some rows, or Φ must still give the cold answer.
+TEST(LtiChainSolver, KeepWorkingSetAfterMetricOrRowChangesEqualsCold) {
+  std::mt19937_64 rng(17);
+  const int N = 40;
+  LtiChainProblem p = random_chain_qp(rng, N, 6, true, true);
+  LtiChainSolver warm(N, 3, 6, p.rows), cold(N, 3, 6, p.rows);
+  ASSERT_EQ(warm.solve(p), Status::solved);
+  for (int cycle = 0; cycle < 120; ++cycle) {
+    const int kind = cycle % 4;
+    if (kind == 0) {  // metric: h scaled on a few stages
+      for (int k = 0; k < 3 * N; k += 7) p.h[k] *= testing::uniform(rng, 0.5, 2.0);
+    } else if (kind == 1) {  // a few rows replaced by rows of another random problem
+      const LtiChainProblem q = random_chain_qp(rng, N, 6, true, true);
+      for (int i = 0; i < p.rows; i += 5) {
+        p.C.row(i) = q.C.row(i);
+        p.u[i] = q.u[i];
+        p.l[i] = q.l[i];
+      }
+    } else if (kind == 2) {  // dynamics: a different sample time
+      const double ts = testing::uniform(rng, 0.025, 0.035);
+      p.Phi.block(0, 3, 3, 3) = ts * Eigen::Matrix3d::Identity();
+      p.Gamma.topRows(3) = 0.5 * ts * ts * Eigen::Matrix3d::Identity();
+      p.Gamma.bottomRows(3) = ts * Eigen::Matrix3d::Identity();
+    } else {  // only the linear term
+      for (int k = 0; k < 3 * N; ++k) p.f[k] += 0.2 * p.h[k] * testing::uniform(rng, -1, 1);
+    }
+    const Status sc = cold.solve(p, WarmStart::cold);
+    const Status sw = warm.solve(p, WarmStart::keep_working_set);
+    ASSERT_EQ(sc, sw) << cycle;
+    if (sc != Status::solved) continue;
+    EXPECT_LE((warm.x() - cold.x()).cwiseAbs().maxCoeff(), 1e-8 * (1.0 + cold.x().cwiseAbs().maxCoeff()))
+        << cycle << " kind " << kind;
+    expect_kkt(kkt_residuals(to_dense(p), VecX(warm.x()), VecX(), warm.y(), warm.y_bounds()), cycle);
+  }
+}
+
 TEST(LtiChainSolver, InfeasibleChainGivesVerifiedFarkasRay) {
   std::mt19937_64 rng(9);
   int infeasible = 0;
