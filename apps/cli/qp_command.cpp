@@ -26,6 +26,7 @@ struct SolveArgs {
 };
 
 struct MpcArgs {
+  std::string preset;  // "", "easy" or "hard"
   int horizon = 50;
   int halfspaces = 4;
   bool terminal = false;
@@ -72,16 +73,33 @@ int run_solve(const SolveArgs& args) {
 
 int run_mpc(const MpcArgs& args) {
   mpc::BenchmarkProblemOptions o;
+  if (args.preset == "easy") o = mpc::BenchmarkProblemOptions::easy();
+  if (args.preset == "hard") o = mpc::BenchmarkProblemOptions::hard();
   o.horizon = args.horizon;
-  o.halfspaces_per_step = args.halfspaces;
-  o.terminal_zero_velocity = args.terminal;
-  o.falling_weights = args.falling_weights;
+  if (args.preset.empty()) {
+    o.halfspaces_per_step = args.halfspaces;
+    o.terminal_zero_velocity = args.terminal;
+    o.falling_weights = args.falling_weights;
+  }
   o.seed = args.seed;
   o.cycles = args.cycle + 1;
   mpc::BenchmarkSequence sequence(o);
-  // No solver in the loop: the state is advanced with the clipped operator command (see
-  // benchmark_problem.hpp), so the file does not depend on any solver.
-  for (int c = 0; c < args.cycle; ++c) sequence.advance();
+  if (args.preset.empty()) {
+    // No solver in the loop: the state is advanced with the clipped operator command (see
+    // benchmark_problem.hpp), so the file does not depend on any solver.
+    for (int c = 0; c < args.cycle; ++c) sequence.advance();
+  } else {
+    // The benchmark's closed loop (bench_qp_mpc): each cycle solved by the LTI-chain solver, its plan
+    // applied (and, for the hard case, the next planes placed along it). Cycle K is the benchmark's.
+    qp::LtiChainSolver solver(o.horizon, 3, 6, static_cast<int>(sequence.chain().C.rows()));
+    for (int c = 0; c < args.cycle; ++c) {
+      if (solver.solve(sequence.chain()) == qp::Status::solved) {
+        sequence.advance_with_plan(solver.x());
+      } else {
+        sequence.advance();
+      }
+    }
+  }
   qp::DenseProblem dense;
   sequence.qp().to_dense(dense);
   io::write_qp_json(args.out, dense);
@@ -89,10 +107,11 @@ int run_mpc(const MpcArgs& args) {
                             {"cycle", args.cycle},
                             {"variables", dense.H.rows()},
                             {"rows", dense.A.rows()},
-                            {"horizon", args.horizon},
-                            {"halfspaces", args.halfspaces},
-                            {"terminal", args.terminal},
-                            {"falling_weights", args.falling_weights},
+                            {"case", args.preset.empty() ? "custom" : args.preset},
+                            {"horizon", o.horizon},
+                            {"halfspaces", o.halfspaces_per_step},
+                            {"terminal", o.terminal_zero_velocity},
+                            {"falling_weights", o.falling_weights},
                             {"seed", args.seed}};
   std::cout << summary.dump() << '\n';
   return kExitOk;
@@ -116,11 +135,20 @@ void add_qp_command(CLI::App& app, int& exit_code) {
   auto mpc_args = std::make_shared<MpcArgs>();
   CLI::App* mpc_app = qp_app->add_subcommand(
       "mpc", "Write one cycle of the benchmark MPC QP (mpc/benchmark_problem.hpp) as JSON");
+  CLI::Option* preset =
+      mpc_app
+          ->add_option("--case", mpc_args->preset,
+                       "benchmark case of bench_qp_mpc (easy: 4 half-spaces; hard: 10, v[N] = 0, weights "
+                       "1000 -> 1, pushing operator), in its closed loop with the LTI-chain solver")
+          ->check(CLI::IsMember({"easy", "hard"}));
   mpc_app->add_option("--horizon", mpc_args->horizon, "horizon N (Ts = 1/30 s)")->check(CLI::Range(1, 10000));
   mpc_app->add_option("--halfspaces", mpc_args->halfspaces, "position half-spaces per step")
-      ->check(CLI::Range(0, 100));
-  mpc_app->add_flag("--terminal", mpc_args->terminal, "terminal constraint v[N] = 0 (7.3c)");
-  mpc_app->add_flag("--falling-weights", mpc_args->falling_weights, "weights falling 1000 -> 1 (7.4)");
+      ->check(CLI::Range(0, 100))
+      ->excludes(preset);
+  mpc_app->add_flag("--terminal", mpc_args->terminal, "terminal constraint v[N] = 0 (7.3c)")
+      ->excludes(preset);
+  mpc_app->add_flag("--falling-weights", mpc_args->falling_weights, "weights falling 1000 -> 1 (7.4)")
+      ->excludes(preset);
   mpc_app->add_option("--seed", mpc_args->seed, "seed of the world and the operator");
   mpc_app->add_option("--cycle", mpc_args->cycle, "cycle of the sequence to write (0-based)")
       ->check(CLI::Range(0, 1000000));

@@ -1,7 +1,9 @@
 # ctest driver for the `safeteleop qp` CLI (run with cmake -P).
 #   -DCLI=<safeteleop executable> -DCASE=easy|hard|bad -DWORK=<scratch dir>
-# easy/hard: `qp mpc` writes a benchmark MPC QP, `qp solve` solves it; the printed JSON must say
-# status "solved", have 150 entries in x and KKT residuals below 1e-8.
+# easy/hard: `qp mpc --case` writes a cycle of the benchmark MPC QP (bench_qp_mpc's closed loop),
+# `qp solve` solves it; the printed JSON must say status "solved", have 150 entries in x and KKT
+# residuals below 1e-8; the hard case must have at least 30 active constraints.
+# custom: the same with explicit flags (no solver in the generator's loop).
 # bad: malformed files must exit with code 2 and a one-line message naming the field.
 cmake_minimum_required(VERSION 3.25)
 file(MAKE_DIRECTORY ${WORK})
@@ -12,12 +14,12 @@ function(expect_less name value limit)
   endif()
 endfunction()
 
-if(CASE STREQUAL "easy" OR CASE STREQUAL "hard")
+if(CASE STREQUAL "easy" OR CASE STREQUAL "hard" OR CASE STREQUAL "custom")
   set(problem ${WORK}/problem.json)
-  if(CASE STREQUAL "easy")
-    set(flags --halfspaces 4)
-  else()
+  if(CASE STREQUAL "custom")
     set(flags --halfspaces 10 --terminal --falling-weights)
+  else()
+    set(flags --case ${CASE})
   endif()
   execute_process(COMMAND ${CLI} qp mpc --horizon 50 ${flags} --seed 3 --cycle 40 --out ${problem}
                   RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
@@ -45,7 +47,11 @@ if(CASE STREQUAL "easy" OR CASE STREQUAL "hard")
   endforeach()
   string(JSON median GET "${result}" solve_us median)
   string(JSON iterations GET "${result}" iterations)
-  message(STATUS "${CASE}: rows ${rows}, iterations ${iterations}, median solve ${median} us")
+  string(JSON active GET "${result}" active_constraints)
+  if(CASE STREQUAL "hard" AND active LESS 30)
+    message(FATAL_ERROR "hard case: only ${active} active constraints")
+  endif()
+  message(STATUS "${CASE}: rows ${rows}, iterations ${iterations}, active ${active}, median solve ${median} us")
 elseif(CASE STREQUAL "bad")
   # file contents -> expected text in the error message
   set(names ragged nonsym string missing)
