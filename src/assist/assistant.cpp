@@ -190,6 +190,8 @@ struct Assistant::Impl {
   // per-cycle scratch
   std::vector<geometry::Ellipsoid3> E;
   std::vector<Vec3> predicted;
+  std::vector<Vec3> box_lo, box_hi;  // per step: positions reachable under input + velocity boxes
+  region::BoxReachLimits reach_limits;
   std::vector<Vec3> u_h;
   std::vector<Vec3> sim_p, sim_v;
 
@@ -282,6 +284,14 @@ struct Assistant::Impl {
     cycle_index.assign(static_cast<std::size_t>(M), -1);
     E.assign(static_cast<std::size_t>(N) + 1, geometry::Ellipsoid3());
     predicted.assign(static_cast<std::size_t>(N) + 1, Vec3::Zero());
+    box_lo.assign(static_cast<std::size_t>(N) + 1, Vec3::Zero());
+    box_hi.assign(static_cast<std::size_t>(N) + 1, Vec3::Zero());
+    reach_limits.a_lower = opt.acceleration.lower;
+    reach_limits.a_upper = opt.acceleration.upper;
+    reach_limits.v_lower = opt.velocity.lower;
+    reach_limits.v_upper = opt.velocity.upper;
+    reach_limits.Ts = Ts;
+    reach_limits.steps = N;
     u_h.assign(static_cast<std::size_t>(N), Vec3::Zero());
     sim_p.assign(static_cast<std::size_t>(N) + 1, Vec3::Zero());
     sim_v.assign(static_cast<std::size_t>(N) + 1, Vec3::Zero());
@@ -624,14 +634,18 @@ struct Assistant::Impl {
     }
     diag.nominal_state = x_plan;
 
-    // predicted positions under the operator command (targets of 5.3.3)
+    // predicted positions under the operator command (targets of 5.3.3), with the velocity held in
+    // its box (the input is cut where it would leave it: the plan cannot go faster either). Without
+    // this a held command predicts speeds beyond the box, and targets the vehicle cannot reach give
+    // face planes (5.9) that make the QP infeasible (e.g. a target past an obstacle pair at step k).
     {
       Vec3 p = x_plan.head<3>(), v = x_plan.tail<3>();
       predicted[0] = p;
       for (int k = 0; k < N; ++k) {
-        const Vec3& u = u_h[static_cast<std::size_t>(k)];
-        p = p + Ts * v + 0.5 * Ts * Ts * u;
-        v = v + Ts * u;
+        const Vec3 v_lo = opt.velocity.lower.cwiseMin(v), v_hi = opt.velocity.upper.cwiseMax(v);
+        const Vec3 v_next = (v + Ts * u_h[static_cast<std::size_t>(k)]).cwiseMax(v_lo).cwiseMin(v_hi);
+        p = p + 0.5 * Ts * (v + v_next);  // exact for the constant input (v_next - v) / Ts
+        v = v_next;
         predicted[static_cast<std::size_t>(k) + 1] = p;
       }
     }
@@ -670,7 +684,11 @@ struct Assistant::Impl {
           break;
         }
         case mpc::RegionKind::reach:
-          info = reach_region->update(field, E, predicted, regions);  // Algorithms 3-4 per step
+          for (int k = 0; k <= N; ++k) {  // positions reachable under both boxes (target rule)
+            region::reachable_box(x_plan, reach_limits, k * Ts, box_lo[static_cast<std::size_t>(k)],
+                                  box_hi[static_cast<std::size_t>(k)]);
+          }
+          info = reach_region->update(field, E, predicted, box_lo, box_hi, regions);  // Algorithms 3-4
           break;
         case mpc::RegionKind::none:
           break;

@@ -25,14 +25,16 @@ Mat3 lower_inverse(const Mat3& L) noexcept {
 // facet plane of least depth pushed out by `margin`, preferring facets whose projection lies in E_k
 // (unit ball after y = Linv (x - q)). Returns t unchanged if t is outside U by at least 0.
 Vec3 push_out(const ObstacleField& field, int i, int k, const Vec3& t, const Vec3& q, const Mat3& Linv,
-              double margin, bool& moved) noexcept {
+              const Vec3* box_lo, const Vec3* box_hi, double margin, bool& moved) noexcept {
   const geometry::HalfspaceMatrix& A = field.normals(i, k);
   const VecX& b = field.offsets_relative(i, k);
   const Vec3 y = t - field.translation(i, k);
   double best_in = std::numeric_limits<double>::infinity();
   double best_any = std::numeric_limits<double>::infinity();
+  double best_box = std::numeric_limits<double>::infinity();
   Vec3 c_in = t;
   Vec3 c_any = t;
+  Vec3 c_box = t;
   for (Eigen::Index j = 0; j < A.rows(); ++j) {
     const double depth = b(j) - A.row(j).dot(y);  // >= 0 for every row when t is inside
     const double move = std::max(depth, 0.0) + margin;
@@ -41,12 +43,19 @@ Vec3 push_out(const ObstacleField& field, int i, int k, const Vec3& t, const Vec
       best_any = move;
       c_any = c;
     }
-    if (move < best_in && (Linv * (c - q)).squaredNorm() <= 1.0) {
+    const bool in_E = (Linv * (c - q)).squaredNorm() <= 1.0;
+    if (move < best_in && in_E) {
       best_in = move;
       c_in = c;
     }
+    if (box_lo != nullptr && move < best_box && in_E && (c.array() >= box_lo->array()).all() &&
+        (c.array() <= box_hi->array()).all()) {
+      best_box = move;
+      c_box = c;
+    }
   }
   moved = true;
+  if (std::isfinite(best_box)) return c_box;
   return std::isfinite(best_in) ? c_in : c_any;
 }
 
@@ -195,13 +204,13 @@ SeparationOutcome ReachRegion::separate(const ObstacleField& field, int i, int k
 Vec3 ReachRegion::target_point(const ObstacleField& field, int k, const geometry::Ellipsoid3& E_k,
                                const Vec3& predicted_W, bool* moved, int* inside_obstacle) const noexcept {
   const auto n = static_cast<std::size_t>(std::min<int>(field.size(), static_cast<int>(all_.size())));
-  return target_among(field, std::span<const int>(all_.data(), n), k, E_k, predicted_W, moved,
-                      inside_obstacle);
+  return target_among(field, std::span<const int>(all_.data(), n), k, E_k, predicted_W, nullptr, nullptr,
+                      moved, inside_obstacle);
 }
 
 Vec3 ReachRegion::target_among(const ObstacleField& field, std::span<const int> candidates, int k,
-                               const geometry::Ellipsoid3& E_k, const Vec3& predicted_W, bool* moved,
-                               int* inside_obstacle) const noexcept {
+                               const geometry::Ellipsoid3& E_k, const Vec3& predicted_W, const Vec3* box_lo,
+                               const Vec3* box_hi, bool* moved, int* inside_obstacle) const noexcept {
   const Mat3 Linv = lower_inverse(E_k.cholesky_factor());
   Vec3 t = predicted_W;
   bool any_moved = false;
@@ -212,7 +221,7 @@ Vec3 ReachRegion::target_among(const ObstacleField& field, std::span<const int> 
       if (!field.box_overlaps(i, k, t - pad, t + pad)) continue;  // outside U_i's box
       if (field.max_violation(i, k, t) > 0.0) continue;           // outside U_i
       bool m = false;
-      t = push_out(field, i, k, t, E_k.center(), Linv, options_.target_margin, m);
+      t = push_out(field, i, k, t, E_k.center(), Linv, box_lo, box_hi, options_.target_margin, m);
       changed = changed || m;
     }
     any_moved = any_moved || changed;
@@ -228,7 +237,8 @@ Vec3 ReachRegion::target_among(const ObstacleField& field, std::span<const int> 
 }
 
 RegionInfo ReachRegion::update_step(const ObstacleField& field, int k, const geometry::Ellipsoid3& E_k,
-                                    const Vec3& predicted_W, HalfspaceSet& out) noexcept {
+                                    const Vec3& predicted_W, const Vec3* box_lo, const Vec3* box_hi,
+                                    HalfspaceSet& out) noexcept {
   RegionInfo info;
   ReachStepInfo& si = steps_[static_cast<std::size_t>(k)];
   si = ReachStepInfo{};
@@ -239,7 +249,7 @@ RegionInfo ReachRegion::update_step(const ObstacleField& field, int k, const geo
   }
   const Mat3 L = E_k.cholesky_factor();
   bool moved = false;
-  const Vec3 t = target_among(field, candidates_, k, E_k, predicted_W, &moved, nullptr);
+  const Vec3 t = target_among(field, candidates_, k, E_k, predicted_W, box_lo, box_hi, &moved, nullptr);
   si.target_moved = moved;
   si.target_W = t;
   // Box of E_k and the target (a moved target may sit just outside E_k).
@@ -285,9 +295,17 @@ RegionInfo ReachRegion::update_step(const ObstacleField& field, int k, const geo
 
 RegionInfo ReachRegion::update(const ObstacleField& field, std::span<const geometry::Ellipsoid3> E,
                                std::span<const Vec3> predicted_W, StepRegions& out) noexcept {
+  return update(field, E, predicted_W, {}, {}, out);
+}
+
+RegionInfo ReachRegion::update(const ObstacleField& field, std::span<const geometry::Ellipsoid3> E,
+                               std::span<const Vec3> predicted_W, std::span<const Vec3> box_lo,
+                               std::span<const Vec3> box_hi, StepRegions& out) noexcept {
   RegionInfo info;
   out.clear();
   const int N = horizon();
+  const bool boxes =
+      box_lo.size() > static_cast<std::size_t>(N) && box_hi.size() > static_cast<std::size_t>(N);
   bool any_moving = false;
   for (int i = 0; i < field.size(); ++i) any_moving = any_moving || field.is_moving(i);
   if (out.horizon() != N || E.size() < static_cast<std::size_t>(N) + 1 ||
@@ -315,7 +333,8 @@ RegionInfo ReachRegion::update(const ObstacleField& field, std::span<const geome
   }
   for (int k = 1; k <= N; ++k) {
     const auto s = static_cast<std::size_t>(k);
-    const RegionInfo r = update_step(field, k, E[s], predicted_W[s], out.step(k));
+    const RegionInfo r = update_step(field, k, E[s], predicted_W[s], boxes ? &box_lo[s] : nullptr,
+                                     boxes ? &box_hi[s] : nullptr, out.step(k));
     info.rows += r.rows;
     info.inside_obstacle += r.inside_obstacle;
     info.dangerous += r.dangerous;

@@ -189,25 +189,31 @@ double reach_max(double v0, double a_hi, double v_hi, double t) noexcept {
 
 }  // namespace
 
-bool box_reachable(const ObstacleField& field, int i, const Vec6& x, const BoxReachLimits& limits) noexcept {
-  if (i < 0 || i >= field.size() || !x.allFinite()) return true;  // conservative
+void reachable_box(const Vec6& x, const BoxReachLimits& limits, double t, Vec3& lo, Vec3& hi) noexcept {
   const Vec3 p0 = x.head<3>();
   const Vec3 v0 = x.tail<3>();
   const Vec3 v_hi = limits.v_upper.cwiseMax(v0);
   const Vec3 v_lo = limits.v_lower.cwiseMin(v0);
   const Vec3 a_hi = limits.a_upper.cwiseMax(0.0);
   const Vec3 a_lo = limits.a_lower.cwiseMin(0.0);
+  for (int a = 0; a < 3; ++a) {
+    hi(a) = p0(a) + reach_max(v0(a), a_hi(a), v_hi(a), t);
+    lo(a) = p0(a) - reach_max(-v0(a), -a_lo(a), -v_lo(a), t);
+  }
+}
+
+bool box_reachable(const ObstacleField& field, int i, const Vec6& x, const BoxReachLimits& limits) noexcept {
+  if (i < 0 || i >= field.size() || !x.allFinite()) return true;  // conservative
+  const Vec3 v0 = x.tail<3>();
+  const Vec3 v_hi = limits.v_upper.cwiseMax(v0);
+  const Vec3 v_lo = limits.v_lower.cwiseMin(v0);
   const Vec3 pad = v_hi.cwiseAbs().cwiseMax(v_lo.cwiseAbs()) * limits.Ts + Vec3::Constant(1e-9);
   const geometry::HalfspaceMatrix& A = field.normals(i, 0);
   const VecX& b = field.offsets_relative(i, 0);
   const Vec3& d = field.translation(i, 0);
   for (int k = 0; k <= limits.steps; ++k) {
-    const double t = k * limits.Ts;
     Vec3 lo, hi;
-    for (int a = 0; a < 3; ++a) {
-      hi(a) = p0(a) + reach_max(v0(a), a_hi(a), v_hi(a), t);
-      lo(a) = p0(a) - reach_max(-v0(a), -a_lo(a), -v_lo(a), t);
-    }
+    reachable_box(x, limits, k * limits.Ts, lo, hi);
     lo -= pad;
     hi += pad;
     if (!field.box_overlaps(i, 0, lo, hi)) continue;

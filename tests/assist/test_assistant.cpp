@@ -162,9 +162,10 @@ TEST(AssistClosedLoop, BlockingObstacleTerminalAndGuardedStopBeforeIt) {
 
 // Fig. 5.6: two pairs of obstacles, the second pair moved to block the straight way. The operator
 // aims at a goal behind them; the reach region guides the vehicle through the openings.
-// DISABLED (known failure, see the w2 report): in this scene the reach QP is infeasible from rest at
-// the origin (braking every cycle) — under investigation with the region/ owner.
-TEST(AssistClosedLoop, DISABLED_TwoPairsBlockedReachGuidesThroughOpening) {
+// (Needs the velocity-limited operator prediction and the reachable-box preference of the target rule:
+// with the thesis's rule alone the targets are pushed past the first pair, where the vehicle cannot be
+// in time, and the face planes (5.9) make the QP infeasible from rest: braking, no progress.)
+TEST(AssistClosedLoop, TwoPairsBlockedReachGuidesThroughOpening) {
   Scene scene;
   scene.add_box(Vec3(1.0, 0.6, -0.5), Vec3(1.5, 1.5, 0.5));
   scene.add_box(Vec3(1.0, -1.5, -0.5), Vec3(1.5, -0.6, 0.5));

@@ -103,6 +103,13 @@ class ReachRegion {
   /// out.horizon() must equal horizon(). out is cleared first.
   RegionInfo update(const ObstacleField& field, std::span<const geometry::Ellipsoid3> E,
                     std::span<const Vec3> predicted_W, StepRegions& out) noexcept;
+  /// Same, and the target rule prefers moved targets inside the box [box_lo[k], box_hi[k]] of the
+  /// positions the vehicle can reach at step k under its input AND velocity boxes (region::reachable_box;
+  /// beyond the thesis: E_k ignores the velocity box, and a target pushed past an obstacle the vehicle
+  /// cannot pass in time gives a face plane (5.9) that makes the QP infeasible). Spans of size >= N + 1.
+  RegionInfo update(const ObstacleField& field, std::span<const geometry::Ellipsoid3> E,
+                    std::span<const Vec3> predicted_W, std::span<const Vec3> box_lo,
+                    std::span<const Vec3> box_hi, StepRegions& out) noexcept;
   /// Same with E_k = reach.position_ellipsoid(sets, k) and the targets = their centres.
   RegionInfo update(const ObstacleField& field, const reach::ForwardReach& reach,
                     const reach::ForwardReachSets& sets, StepRegions& out) noexcept;
@@ -114,10 +121,11 @@ class ReachRegion {
 
  private:
   RegionInfo update_step(const ObstacleField& field, int k, const geometry::Ellipsoid3& E_k,
-                         const Vec3& predicted_W, HalfspaceSet& out) noexcept;
+                         const Vec3& predicted_W, const Vec3* box_lo, const Vec3* box_hi,
+                         HalfspaceSet& out) noexcept;
   Vec3 target_among(const ObstacleField& field, std::span<const int> candidates, int k,
-                    const geometry::Ellipsoid3& E_k, const Vec3& predicted_W, bool* moved,
-                    int* inside_obstacle) const noexcept;
+                    const geometry::Ellipsoid3& E_k, const Vec3& predicted_W, const Vec3* box_lo,
+                    const Vec3* box_hi, bool* moved, int* inside_obstacle) const noexcept;
 
   ReachRegionOptions options_;
   int vertex_capacity_ = 0;

@@ -93,6 +93,8 @@ struct BoxReachLimits {
 /// facet plane of U_i and its bounding box: conservative, never misses an intersection).
 [[nodiscard]] bool box_reachable(const ObstacleField& field, int i, const Vec6& x,
                                  const BoxReachLimits& limits) noexcept;
+/// The box B(t) above (unpadded): every position reachable at time t from x = [p; v].
+void reachable_box(const Vec6& x, const BoxReachLimits& limits, double t, Vec3& lo, Vec3& hi) noexcept;
 
 /// BROD selection (Ch. 4) + SVM planes for the dangerous obstacles only.
 /// Built once from a complete field (allocates: one BackwardReach per distinct obstacle shape).
