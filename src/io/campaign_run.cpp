@@ -207,6 +207,8 @@ RunRecord run_campaign_case(const GeneratedScenario& g, assist::Method method, c
     }
     const double c = (row.a_assisted - row.a_operator).norm();
     ++r.free_cycles;
+    if (c > 1e-9) ++r.free_intervening;
+    ++r.free_status[static_cast<std::size_t>(row.status) % 6];
     r.free_sq_sum += c * c;
     r.free_max = std::max(r.free_max, c);
   }
@@ -265,6 +267,8 @@ nlohmann::json record_to_json(const RunRecord& r) {
   j["free_cycles"] = r.free_cycles;
   j["free_sq_sum"] = r.free_sq_sum;
   j["free_max"] = r.free_max;
+  j["free_intervening"] = r.free_intervening;
+  j["free_status"] = r.free_status;
   j["all_free"] = r.all_free;
   j["deadline_us"] = r.deadline_us;
   j["over_deadline"] = r.over_deadline;
@@ -305,6 +309,8 @@ RunRecord record_from_json(const nlohmann::json& j) {
   r.free_cycles = get<int>(j, "free_cycles");
   r.free_sq_sum = get<double>(j, "free_sq_sum");
   r.free_max = get<double>(j, "free_max");
+  r.free_intervening = get<int>(j, "free_intervening");
+  r.free_status = get<std::array<int, 6>>(j, "free_status");
   r.all_free = get<bool>(j, "all_free");
   r.deadline_us = get<double>(j, "deadline_us");
   r.over_deadline = get<int>(j, "over_deadline");
@@ -390,6 +396,8 @@ CampaignGroup make_group(const std::string& method, const std::string& family,
     g.free_cycles += r->free_cycles;
     sq += r->free_sq_sum;
     g.free_max = std::max(g.free_max, r->free_max);
+    g.free_intervening += r->free_intervening;
+    for (std::size_t i = 0; i < 6; ++i) g.free_status[i] += r->free_status[i];
     if (r->all_free) {
       ++g.all_free_runs;
       all_free_sq += r->intervention_rms * r->intervention_rms;
@@ -489,6 +497,14 @@ nlohmann::json table_to_json(const CampaignTable& t) {
                       {"free_cycles", g.free_cycles},
                       {"free_intervention_rms", g.free_rms},
                       {"free_intervention_max", g.free_max},
+                      {"free_intervening_cycles", g.free_intervening},
+                      {"free_cycles_by_status",
+                       {{"inactive", g.free_status[0]},
+                        {"correcting", g.free_status[1]},
+                        {"fallback_previous_plan", g.free_status[2]},
+                        {"fallback_previous_region", g.free_status[3]},
+                        {"braking", g.free_status[4]},
+                        {"invalid_input", g.free_status[5]}}},
                       {"all_free_runs", g.all_free_runs},
                       {"all_free_intervention_rms", g.all_free_rms},
                       {"mean_intervention_rms", g.mean_intervention_rms},
@@ -536,7 +552,8 @@ std::string table_markdown(const CampaignTable& t) {
       method = g.method;
       md << "\n### " << method << "\n\n"
          << "| family | runs | collisions | min clearance [m] | p1 / p50 [m] | runs w/ fallback | fallback / "
-            "infeasible cycles | free cycles | free RMS [m/s²] | free max [m/s²] | p99 / max cycle [µs] | "
+            "infeasible cycles | free cycles (intervening) | free RMS [m/s²] | free max [m/s²] | p99 / max "
+            "cycle [µs] | "
             "over "
             "deadline |\n"
          << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";

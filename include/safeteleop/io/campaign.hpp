@@ -33,6 +33,7 @@
 // Units: SI. Failure modes: bad options throw InvalidArgument naming the field; a run that throws is
 // recorded with `error` set (never silently dropped).
 
+#include <array>
 #include <cstdint>
 #include <map>
 #include <optional>
@@ -164,8 +165,12 @@ struct RunRecord {
   int infeasible_steps = 0;
   int vehicle_failures = 0;
   int free_cycles = 0;
-  double free_sq_sum = 0.0;        ///< Σ |a − a_h|² over free cycles [m²/s⁴]
-  double free_max = 0.0;           ///< max |a − a_h| over free cycles [m/s²]
+  double free_sq_sum = 0.0;  ///< Σ |a − a_h|² over free cycles [m²/s⁴]
+  double free_max = 0.0;     ///< max |a − a_h| over free cycles [m/s²]
+  int free_intervening = 0;  ///< free cycles with |a − a_h| > 1e-9 m/s²
+  /// Free cycles by assist::Status (inactive, correcting, fallback_previous_plan, fallback_previous_region,
+  /// braking, invalid_input): why the assistant acted when nothing was reachable.
+  std::array<int, 6> free_status{};
   bool all_free = false;           ///< every cycle of the run was free
   double deadline_us = 0.0;        ///< the effective per-cycle deadline
   int over_deadline = 0;           ///< cycles with cycle_us > deadline_us
@@ -208,6 +213,8 @@ struct CampaignGroup {
   std::int64_t free_cycles = 0;
   double free_rms = 0.0;  ///< sqrt(Σ free_sq_sum / Σ free_cycles)
   double free_max = 0.0;
+  std::int64_t free_intervening = 0;
+  std::array<std::int64_t, 6> free_status{};
   std::int64_t all_free_runs = 0;
   double all_free_rms = 0.0;  ///< intervention_rms over runs where every cycle was free (RMS of RMS)
   double cycle_p99 = 0.0;     ///< from the merged histogram (bin upper edge) [µs]
