@@ -662,6 +662,19 @@ struct Assistant::Impl {
       }
       diag.reach_valid = true;
     }
+    if (form.reach_box_filter) {
+      // positions reachable at step k under both boxes (region::reachable_box), + the tube/deviation
+      for (int k = 0; k <= N; ++k) {
+        const auto s = static_cast<std::size_t>(k);
+        region::reachable_box(x_plan, reach_limits, k * Ts, box_lo[s], box_hi[s]);
+        if (tightening.active) {
+          const Vec3 pad = tightening.position_center[s].cwiseAbs() +
+                           tightening.position_shape[s].diagonal().cwiseMax(0.0).cwiseSqrt();
+          box_lo[s] -= pad;
+          box_hi[s] += pad;
+        }
+      }
+    }
     const std::int64_t t3 = monotonic_ns();
     diag.times.reach_us = 1e-3 * static_cast<double>(t3 - t2);
     // A field-dependent part missing (its rebuild failed) falls back to the conservative SVM region.
@@ -672,7 +685,10 @@ struct Assistant::Impl {
     } else if (!registry.empty()) {
       switch (form.region) {
         case mpc::RegionKind::svm:
-          info = region::svm_step_regions(field, x_plan.head<3>(), regions);  // (4.24) every step
+          info = form.reach_box_filter
+                     ? region::svm_step_regions(field, x_plan.head<3>(), regions, region::SvmAnchor::kCurrent,
+                                                {}, box_lo, box_hi)
+                     : region::svm_step_regions(field, x_plan.head<3>(), regions);  // (4.24) every step
           break;
         case mpc::RegionKind::brod: {
           brod->sync(field);
@@ -684,11 +700,8 @@ struct Assistant::Impl {
           break;
         }
         case mpc::RegionKind::reach:
-          for (int k = 0; k <= N; ++k) {  // positions reachable under both boxes (target rule)
-            region::reachable_box(x_plan, reach_limits, k * Ts, box_lo[static_cast<std::size_t>(k)],
-                                  box_hi[static_cast<std::size_t>(k)]);
-          }
-          info = reach_region->update(field, E, predicted, box_lo, box_hi, regions);  // Algorithms 3-4
+          info = form.reach_box_filter ? reach_region->update(field, E, predicted, box_lo, box_hi, regions)
+                                       : reach_region->update(field, E, predicted, regions);  // Alg. 3-4
           break;
         case mpc::RegionKind::none:
           break;

@@ -259,6 +259,8 @@ RegionInfo ReachRegion::update_step(const ObstacleField& field, int k, const geo
   Halfspace h;
   for (const int i : candidates_) {
     if (!field.box_overlaps(i, k, lo, hi)) continue;  // exact: U_i misses E_k (kNoIntersection)
+    // exact: the vehicle cannot be in U_i at step k under its input and velocity boxes
+    if (box_lo != nullptr && !undesirable_meets_box(field, i, k, *box_lo, *box_hi)) continue;
     bool fb = false;
     const SeparationOutcome o = separate(field, i, k, E_k.center(), L, t, h, &fb);
     info.solver_fallbacks += fb ? 1 : 0;

@@ -123,7 +123,8 @@ RegionInfo svm_region(const ObstacleField& field, const Vec3& p_W, HalfspaceSet&
 }
 
 RegionInfo svm_step_regions(const ObstacleField& field, const Vec3& p_W, StepRegions& out, SvmAnchor anchor,
-                            std::span<const Vec3> predicted_W) noexcept {
+                            std::span<const Vec3> predicted_W, std::span<const Vec3> box_lo,
+                            std::span<const Vec3> box_hi) noexcept {
   RegionInfo info;
   out.clear();
   const int N = out.horizon();
@@ -144,11 +145,19 @@ RegionInfo svm_step_regions(const ObstacleField& field, const Vec3& p_W, StepReg
       }
     }
   }
+  const bool boxes =
+      box_lo.size() > static_cast<std::size_t>(N) && box_hi.size() > static_cast<std::size_t>(N);
   Halfspace h;
   for (int i = 0; i < field.size(); ++i) {
     const bool constant = !field.is_moving(i) && anchor == SvmAnchor::kCurrent;
     PlaneStatus ps = PlaneStatus::kOk;
     for (int k = 1; k <= N; ++k) {
+      const int k_field = field.is_moving(i) ? k : 0;
+      if (boxes && !undesirable_meets_box(field, i, k_field, box_lo[static_cast<std::size_t>(k)],
+                                          box_hi[static_cast<std::size_t>(k)])) {
+        if (constant && k == 1) ps = svm_halfspace(field, i, 0, p_W, h, nullptr);  // reused by later steps
+        continue;  // exact: no admissible plan is in U_i at step k
+      }
       if (!constant || k == 1) {
         const Vec3& p = anchor == SvmAnchor::kCurrent ? p_W : predicted_W[static_cast<std::size_t>(k)];
         bool fb = false;
@@ -208,25 +217,28 @@ bool box_reachable(const ObstacleField& field, int i, const Vec6& x, const BoxRe
   const Vec3 v_hi = limits.v_upper.cwiseMax(v0);
   const Vec3 v_lo = limits.v_lower.cwiseMin(v0);
   const Vec3 pad = v_hi.cwiseAbs().cwiseMax(v_lo.cwiseAbs()) * limits.Ts + Vec3::Constant(1e-9);
-  const geometry::HalfspaceMatrix& A = field.normals(i, 0);
-  const VecX& b = field.offsets_relative(i, 0);
-  const Vec3& d = field.translation(i, 0);
   for (int k = 0; k <= limits.steps; ++k) {
     Vec3 lo, hi;
     reachable_box(x, limits, k * limits.Ts, lo, hi);
     lo -= pad;
     hi += pad;
-    if (!field.box_overlaps(i, 0, lo, hi)) continue;
-    const Vec3 c = 0.5 * (lo + hi) - d;  // box centre in the obstacle frame
-    const Vec3 h = 0.5 * (hi - lo);
-    bool separated = false;
-    for (Eigen::Index j = 0; j < A.rows() && !separated; ++j) {
-      // min over the box of a_j^T x > b_j: the whole box is beyond facet j
-      separated = A.row(j).dot(c) - A.row(j).cwiseAbs().dot(h.transpose()) > b(j);
-    }
-    if (!separated) return true;
+    if (undesirable_meets_box(field, i, 0, lo, hi)) return true;
   }
   return false;
+}
+
+bool undesirable_meets_box(const ObstacleField& field, int i, int k, const Vec3& lo_W,
+                           const Vec3& hi_W) noexcept {
+  if (!field.box_overlaps(i, k, lo_W, hi_W)) return false;
+  const geometry::HalfspaceMatrix& A = field.normals(i, k);
+  const VecX& b = field.offsets_relative(i, k);
+  const Vec3 c = 0.5 * (lo_W + hi_W) - field.translation(i, k);  // box centre in the obstacle frame
+  const Vec3 h = 0.5 * (hi_W - lo_W);
+  for (Eigen::Index j = 0; j < A.rows(); ++j) {
+    // min over the box of a_j^T x > b_j: the whole box is beyond facet j
+    if (A.row(j).dot(c) - A.row(j).cwiseAbs().dot(h.transpose()) > b(j)) return false;
+  }
+  return true;
 }
 
 RegionInfo BrodSvmRegion::update(const ObstacleField& field, const Vec6& x, HalfspaceSet& out) noexcept {

@@ -118,6 +118,19 @@ TEST(AssistClosedLoop, SideObstaclesSvmIntervenesReachDoesNot) {
 
 // BROD with the exact box refinement (default) does not intervene either; the thesis's ellipsoidal BROD
 // alone (brod_box_refinement = false) flags both side obstacles and corrects like svm.
+// The Ch. 6-7 methods with the exact reachable-box filter (Formulation::reach_box_filter): the side
+// obstacles cannot be reached under the lateral limits (0.3 m/s², 0.3 m/s: 0.3 m in 1.5 s < 0.5 m), so
+// no row is written and nothing is corrected — without the filter terminal/tube corrected with RMS
+// 0.119 m/s² here (v[N] = 0 imposed because SVM rows were present).
+TEST(AssistClosedLoop, SideObstaclesChapter7MethodsDoNotIntervene) {
+  for (Method m : {Method::guarded, Method::terminal, Method::tube, Method::robust}) {
+    const LoopMetrics lm = side_run(m);
+    EXPECT_EQ(lm.collisions, 0) << to_string(m);
+    EXPECT_EQ(lm.non_finite, 0) << to_string(m);
+    EXPECT_LT(lm.corrective_rms, 1e-3) << to_string(m);
+  }
+}
+
 TEST(AssistClosedLoop, SideObstaclesBrodDoesNotIntervene) {
   const LoopMetrics brod = side_run(Method::brod);
   EXPECT_EQ(brod.collisions, 0);

@@ -11,6 +11,9 @@
 //   tube      SVM planes at the nominal state   mRPI tube (7.27), u = ū − K e  v[N] = 0  1000 I → I (7.31)
 //   guarded   forward reach at the nominal      mRPI tube (when W ≠ {0})   v[N] = 0  1000 I → I
 //
+// reach, robust, terminal, tube and guarded also drop rows of obstacles that no admissible plan can
+// reach at that step (`reach_box_filter`, exact; beyond the thesis).
+//
 // `reuse_previous_region`: when the QP of this cycle is infeasible, re-solve with the previous cycle's
 // constraints (end of 7.2.3). Every formulation keeps the fallback ladder of the Assistant.
 // Plain data, no allocation; see docs/methods.md for the measurements behind `guarded`.
@@ -39,6 +42,10 @@ struct Formulation {
   double weight_first = 1.0;            ///< R[0] = weight_first I
   double weight_last = 1.0;             ///< R[N-1] = weight_last I, linear in between (7.4)
   bool reuse_previous_region = true;    ///< second rung of the fallback ladder (end of 7.2.3)
+  /// Beyond the thesis: no row at step k for an obstacle the vehicle cannot be in at step k under its
+  /// input and velocity boxes (exact, region::reachable_box; plus the robustness margin), and reach
+  /// targets kept inside those positions. Off for svm and brod (the Ch. 4 baselines as written).
+  bool reach_box_filter = false;
 
   [[nodiscard]] static Formulation none() noexcept { return {}; }
   [[nodiscard]] static Formulation svm() noexcept {
@@ -48,19 +55,19 @@ struct Formulation {
     return {RegionKind::brod, Robustness::none, false, 1.0, 1.0, true};
   }
   [[nodiscard]] static Formulation reach() noexcept {
-    return {RegionKind::reach, Robustness::none, false, 1.0, 1.0, true};
+    return {RegionKind::reach, Robustness::none, false, 1.0, 1.0, true, true};
   }
   [[nodiscard]] static Formulation robust() noexcept {
-    return {RegionKind::reach, Robustness::deviation, false, 1.0, 1.0, true};
+    return {RegionKind::reach, Robustness::deviation, false, 1.0, 1.0, true, true};
   }
   [[nodiscard]] static Formulation terminal() noexcept {
-    return {RegionKind::svm, Robustness::none, true, 1000.0, 1.0, true};  // (7.3), (7.4)
+    return {RegionKind::svm, Robustness::none, true, 1000.0, 1.0, true, true};  // (7.3), (7.4)
   }
   [[nodiscard]] static Formulation tube() noexcept {
-    return {RegionKind::svm, Robustness::tube, true, 1000.0, 1.0, true};  // (7.31)
+    return {RegionKind::svm, Robustness::tube, true, 1000.0, 1.0, true, true};  // (7.31)
   }
   [[nodiscard]] static Formulation guarded() noexcept {
-    return {RegionKind::reach, Robustness::tube, true, 1000.0, 1.0, true};
+    return {RegionKind::reach, Robustness::tube, true, 1000.0, 1.0, true, true};
   }
 };
 

@@ -103,10 +103,12 @@ class ReachRegion {
   /// out.horizon() must equal horizon(). out is cleared first.
   RegionInfo update(const ObstacleField& field, std::span<const geometry::Ellipsoid3> E,
                     std::span<const Vec3> predicted_W, StepRegions& out) noexcept;
-  /// Same, and the target rule prefers moved targets inside the box [box_lo[k], box_hi[k]] of the
-  /// positions the vehicle can reach at step k under its input AND velocity boxes (region::reachable_box;
-  /// beyond the thesis: E_k ignores the velocity box, and a target pushed past an obstacle the vehicle
-  /// cannot pass in time gives a face plane (5.9) that makes the QP infeasible). Spans of size >= N + 1.
+  /// Same with the box [box_lo[k], box_hi[k]] of the positions the vehicle (plus any robustness
+  /// margin) can reach at step k under its input AND velocity boxes (region::reachable_box; beyond the
+  /// thesis, whose E_k ignores the velocity box): obstacles whose U(i, k) misses that box get no row at
+  /// step k (exact: no admissible plan can be there), and the target rule prefers moved targets inside
+  /// it (a target pushed past an obstacle the vehicle cannot pass in time gives a face plane (5.9)
+  /// that makes the QP infeasible). Spans of size >= N + 1.
   RegionInfo update(const ObstacleField& field, std::span<const geometry::Ellipsoid3> E,
                     std::span<const Vec3> predicted_W, std::span<const Vec3> box_lo,
                     std::span<const Vec3> box_hi, StepRegions& out) noexcept;

@@ -70,9 +70,13 @@ enum class SvmAnchor {
 /// The SVM region written for every step k = 1..N of `out` (moving obstacles: U[k]). predicted_W
 /// (size >= N + 1, index k) is read only for kPredicted. out.horizon() must be <= field.horizon() if
 /// the field holds moving obstacles. out is cleared.
+/// With box_lo/box_hi (size >= N + 1; the positions reachable at step k under the input and velocity
+/// boxes, region::reachable_box, plus any robustness margin) an obstacle whose U(i, k) misses the box
+/// of step k gets no row at step k: exact (no admissible plan can be there), and it keeps the Ch. 7
+/// methods from braking for obstacles that cannot be reached (beyond the thesis).
 RegionInfo svm_step_regions(const ObstacleField& field, const Vec3& p_W, StepRegions& out,
-                            SvmAnchor anchor = SvmAnchor::kCurrent,
-                            std::span<const Vec3> predicted_W = {}) noexcept;
+                            SvmAnchor anchor = SvmAnchor::kCurrent, std::span<const Vec3> predicted_W = {},
+                            std::span<const Vec3> box_lo = {}, std::span<const Vec3> box_hi = {}) noexcept;
 
 /// Box limits of the exact BROD refinement (BrodSvmRegion::set_box_refinement).
 struct BoxReachLimits {
@@ -93,6 +97,10 @@ struct BoxReachLimits {
 /// facet plane of U_i and its bounding box: conservative, never misses an intersection).
 [[nodiscard]] bool box_reachable(const ObstacleField& field, int i, const Vec6& x,
                                  const BoxReachLimits& limits) noexcept;
+/// May U(i, k) meet the box [lo_W, hi_W]? Bounding-box overlap and the box's support against every
+/// facet plane (conservative: false only if they are disjoint).
+[[nodiscard]] bool undesirable_meets_box(const ObstacleField& field, int i, int k, const Vec3& lo_W,
+                                         const Vec3& hi_W) noexcept;
 /// The box B(t) above (unpadded): every position reachable at time t from x = [p; v].
 void reachable_box(const Vec6& x, const BoxReachLimits& limits, double t, Vec3& lo, Vec3& hi) noexcept;
 
