@@ -17,12 +17,29 @@
 namespace safeteleop::qp {
 namespace {
 
+// The sequence of bench_qp_mpc. Also checks, solver-independently, the generator's claims: every
+// 4th cycle's reference plan is a feasible point (primal residual on the dense form), and the
+// vehicle is never inside an obstacle.
 std::vector<LtiChainProblem> closed_loop(const mpc::BenchmarkProblemOptions& o) {
   mpc::BenchmarkSequence seq(o);
   LtiChainSolver solver(o.horizon, 3, 6, static_cast<int>(seq.chain().C.rows()));
   std::vector<LtiChainProblem> out;
   while (!seq.done()) {
     out.push_back(seq.chain());
+    if (seq.cycle() % 4 == 0) {
+      const DenseProblem d = to_dense(seq.chain());
+      VecX ref(3 * o.horizon);
+      for (int k = 0; k < o.horizon; ++k) ref.segment<3>(3 * k) = seq.reference_plan().col(k);
+      const VecX zeros_rows = VecX::Zero(d.A.rows());
+      const VecX zeros_n = VecX::Zero(ref.size());
+      EXPECT_LE(kkt_residuals(d, ref, VecX(), zeros_rows, zeros_n).primal, 1e-9)
+          << "reference plan infeasible, cycle " << seq.cycle();
+    }
+    for (const mpc::BoxObstacle& b : seq.obstacles()) {
+      const Vec3& p = seq.state().p_W;
+      EXPECT_FALSE((p.array() > b.lower.array()).all() && (p.array() < b.upper.array()).all())
+          << "vehicle inside an obstacle, cycle " << seq.cycle();
+    }
     if (solver.solve(seq.chain()) != Status::solved) {
       ADD_FAILURE() << "cycle " << seq.cycle() << " not solved";
       seq.advance();
