@@ -22,7 +22,9 @@ enum class Status : std::uint8_t {
 enum class WarmStart : std::uint8_t {
   cold,              ///< empty working set
   keep_working_set,  ///< start from the previous working set, refactorised for the new data (any data may
-                     ///< change)
+                     ///< change). LtiChainSolver: working rows exactly equal to the previous solve's (and
+                     ///< h, Φ, Γ unchanged) keep their factorisation and multipliers; changed ones are
+                     ///< re-added
   keep,              ///< keep working set AND factorisation. Precondition: only f, l, u, b_eq, lb, ub
                      ///< (LtiChain: f, wl, wu, l, u, y0) changed since the previous solve of this solver.
 };
