@@ -14,6 +14,7 @@ namespace safeteleop::cli {
 void add_run_command(CLI::App& app, int& exit_code);       // cmd_run.cpp
 void add_compare_command(CLI::App& app, int& exit_code);   // cmd_compare.cpp
 void add_campaign_command(CLI::App& app, int& exit_code);  // cmd_campaign.cpp
+void add_serve_command(CLI::App& app, int& exit_code);     // apps/serve/cmd_serve.cpp
 }  // namespace safeteleop::cli
 
 int main(int argc, char** argv) {
@@ -26,6 +27,7 @@ int main(int argc, char** argv) {
   cli::add_run_command(app, exit_code);
   cli::add_compare_command(app, exit_code);
   cli::add_campaign_command(app, exit_code);
+  cli::add_serve_command(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -1,0 +1,320 @@
+// The server in-process on a free port, with real sockets: files and traversal attempts over raw HTTP,
+// Host / method / header-size checks, the WebSocket stream (hello, state at the assistant rate),
+// malformed and oversized messages, abrupt disconnects, a client that never reads, several clients,
+// input that flies the vehicle, commands.
+#include <sys/socket.h>
+#include <sys/time.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <boost/asio/connect.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/read.hpp>
+#include <boost/asio/write.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/websocket.hpp>
+#include <nlohmann/json.hpp>
+
+#include "server.hpp"
+
+namespace safeteleop::serve {
+namespace {
+
+namespace fs = std::filesystem;
+namespace net = boost::asio;
+namespace beast = boost::beast;
+namespace websocket = beast::websocket;
+using tcp = net::ip::tcp;
+using nlohmann::json;
+
+void receive_timeout(tcp::socket& socket, int seconds) {
+  timeval tv{seconds, 0};
+  ::setsockopt(socket.native_handle(), SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+}
+
+/// Sends `request` verbatim, returns everything the server answers until it closes.
+std::string http_raw(unsigned short port, const std::string& request) {
+  net::io_context ioc;
+  tcp::socket socket(ioc);
+  socket.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
+  receive_timeout(socket, 10);
+  net::write(socket, net::buffer(request));
+  std::string out;
+  boost::system::error_code ec;
+  char buffer[4096];
+  for (;;) {
+    const std::size_t n = socket.read_some(net::buffer(buffer), ec);
+    if (ec) break;
+    out.append(buffer, n);
+  }
+  return out;
+}
+
+std::string get(unsigned short port, const std::string& target, const std::string& host = "127.0.0.1") {
+  return http_raw(port, "GET " + target + " HTTP/1.1\r\nHost: " + host + "\r\nConnection: close\r\n\r\n");
+}
+
+int status_of(const std::string& response) {
+  return response.size() > 12 ? std::stoi(response.substr(9, 3)) : 0;
+}
+
+struct WsClient {
+  net::io_context ioc;
+  websocket::stream<tcp::socket> ws{ioc};
+  explicit WsClient(unsigned short port, int receive_buffer = 0) {
+    if (receive_buffer > 0) {
+      ws.next_layer().open(tcp::v4());
+      ws.next_layer().set_option(net::socket_base::receive_buffer_size(receive_buffer));
+    }
+    ws.next_layer().connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
+    receive_timeout(ws.next_layer(), 10);
+    ws.handshake("127.0.0.1:" + std::to_string(port), "/ws");
+  }
+  json read() {
+    beast::flat_buffer b;
+    ws.read(b);
+    return json::parse(beast::buffers_to_string(b.data()));
+  }
+  /// The next message of `type` (skipping others).
+  json next(const std::string& type, int max_messages = 400) {
+    for (int i = 0; i < max_messages; ++i) {
+      json m = read();
+      if (m["type"] == type) return m;
+    }
+    ADD_FAILURE() << "no '" << type << "' message";
+    return {};
+  }
+  void send(const std::string& text) {
+    ws.text(true);
+    ws.write(net::buffer(text));
+  }
+};
+
+class ServerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    base_ = fs::temp_directory_path() / ("safeteleop-server-" + std::to_string(::getpid()));
+    fs::remove_all(base_);
+    fs::create_directories(base_ / "web");
+    std::ofstream(base_ / "web" / "index.html") << "<!doctype html>index";
+    std::ofstream(base_ / "secret.txt") << "TOP-SECRET";
+    fs::create_symlink(base_ / "secret.txt", base_ / "web" / "leak.txt");
+    ServerOptions options;
+    options.port = 0;
+    options.web_root = base_ / "web";
+    LiveOptions live;
+    live.scenario_path = std::string(SAFETELEOP_SOURCE_DIR) + "/scenarios/default.yaml";
+    live.out_dir = (base_ / "runs").string();
+    server_ = std::make_unique<Server>(options, live);
+    port_ = server_->port();
+    thread_ = std::thread([this] { server_->run(); });
+  }
+  void TearDown() override {
+    server_->stop();
+    thread_.join();
+    server_.reset();
+    fs::remove_all(base_);
+  }
+
+  fs::path base_;
+  std::unique_ptr<Server> server_;
+  unsigned short port_ = 0;
+  std::thread thread_;
+};
+
+TEST_F(ServerTest, ServesTheWebRootAndNothingOutsideIt) {
+  const std::string index = get(port_, "/");
+  EXPECT_EQ(status_of(index), 200);
+  EXPECT_NE(index.find("index"), std::string::npos);
+  EXPECT_NE(index.find("Content-Type: text/html"), std::string::npos);
+  for (const std::string target :
+       {"/../secret.txt", "/..%2fsecret.txt", "/%2e%2e/secret.txt", "/%2E%2e/secret.txt", "/leak.txt",
+        "/web/../../secret.txt", "/.%2e/.%2e/secret.txt"}) {
+    const std::string r = get(port_, target);
+    EXPECT_TRUE(status_of(r) == 403 || status_of(r) == 400) << target << " -> " << r.substr(0, 40);
+    EXPECT_EQ(r.find("TOP-SECRET"), std::string::npos) << target;
+  }
+  const std::string absolute = get(port_, (base_ / "secret.txt").string());
+  EXPECT_EQ(status_of(absolute), 404);
+  EXPECT_EQ(absolute.find("TOP-SECRET"), std::string::npos);
+  EXPECT_EQ(status_of(get(port_, "/etc/passwd")), 404);
+  EXPECT_EQ(status_of(get(port_, "/a%00b")), 400);
+  EXPECT_EQ(status_of(get(port_, "/%zz")), 400);
+  EXPECT_GE(server_->stats().http_rejected, 10u);
+}
+
+TEST_F(ServerTest, RejectsOtherMethodsHostsAndOversizedRequests) {
+  EXPECT_EQ(
+      status_of(http_raw(
+          port_, "POST / HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Length: 0\r\nConnection: close\r\n\r\n")),
+      405);
+  EXPECT_EQ(status_of(http_raw(port_, "GET / HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Length: 5\r\n\r\nhello")),
+            400);
+  EXPECT_EQ(status_of(get(port_, "/", "evil.example:8080")), 403);  // DNS rebinding
+  const std::string huge =
+      "GET / HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Pad: " + std::string(20000, 'a') + "\r\n\r\n";
+  EXPECT_EQ(status_of(http_raw(port_, huge)), 431);
+  EXPECT_EQ(status_of(http_raw(port_, "NONSENSE\r\n\r\n")), 400);
+  // A cross-site page may not open the WebSocket.
+  const std::string cross =
+      "GET /ws HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: "
+      "Upgrade\r\nSec-WebSocket-Key: "
+      "dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\nOrigin: http://evil.example\r\n\r\n";
+  EXPECT_EQ(status_of(http_raw(port_, cross)), 403);
+  // The server still serves.
+  EXPECT_EQ(status_of(get(port_, "/")), 200);
+}
+
+TEST_F(ServerTest, LogAndSummaryInTheFormatOfRun) {
+  WsClient c(port_);
+  (void)c.next("state");
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const std::string log = get(port_, "/api/log.csv");
+  EXPECT_EQ(status_of(log), 200);
+  EXPECT_NE(log.find("\r\n\r\nt,px,py,pz,vx,vy,vz,ahx,ahy,ahz,ax,ay,az,status,cycle_us,clearance,clearance_"
+                     "min,active\n"),
+            std::string::npos);
+  const std::string summary = get(port_, "/api/summary.json");
+  const json s = json::parse(summary.substr(summary.find("\r\n\r\n") + 4));
+  EXPECT_EQ(s["scenario"], "default");
+  EXPECT_GT(s["steps"].get<int>(), 3);
+}
+
+TEST_F(ServerTest, StreamsStateAtTheAssistantRate) {
+  WsClient c(port_);
+  const json welcome = c.read();
+  EXPECT_EQ(welcome["type"], "welcome");
+  const json hello = c.next("hello");
+  EXPECT_EQ(hello["scenario"]["file"], "default");
+  EXPECT_EQ(hello["obstacles"].size(), 3u);
+  const json first = c.next("state");
+  json last;
+  for (int i = 0; i < 30; ++i) last = c.next("state");
+  const double dt = last["t"].get<double>() - first["t"].get<double>();
+  EXPECT_NEAR(dt, 30.0 / 30.0, 0.05);  // 30 frames = 30 cycles of 1/30 s
+  for (const char* key : {"p", "v", "a_operator", "a_assisted", "a_corrective", "status", "hud_status",
+                          "clearance", "speed", "cycle_us", "planes", "plan", "reach", "rpi"}) {
+    EXPECT_TRUE(last.contains(key)) << key;
+  }
+}
+
+TEST_F(ServerTest, MalformedMessagesAreAnsweredAndTheConnectionStays) {
+  WsClient c(port_);
+  (void)c.next("state");
+  for (const std::string bad : {"{", "[]", R"({"type":"input","h":[9,0,0],"seq":1})", R"({"type":"warp"})",
+                                R"({"type":"load","scenario":"../../etc/passwd"})"}) {
+    c.send(bad);
+    const json e = c.next("error");
+    EXPECT_FALSE(e["reason"].get<std::string>().empty()) << bad;
+  }
+  c.ws.binary(true);
+  c.ws.write(net::buffer(std::string("\x01\x02", 2)));
+  EXPECT_EQ(c.next("error")["reason"], "binary frame (text JSON expected)");
+  c.send(R"({"type":"load","scenario":"no-such-scenario"})");
+  EXPECT_NE(c.next("error")["reason"].get<std::string>().find("no shipped scenario"), std::string::npos);
+  (void)c.next("state");  // still streaming
+  EXPECT_GE(server_->stats().messages_rejected, 6u);
+}
+
+TEST_F(ServerTest, OversizedMessageClosesOnlyThatConnection) {
+  WsClient big(port_), other(port_);
+  (void)big.next("state");
+  (void)other.next("state");
+  big.send(R"({"type":"reset","pad":")" + std::string(100000, 'x') + "\"}");
+  bool closed = false;
+  try {
+    for (int i = 0; i < 400; ++i) (void)big.read();
+  } catch (const boost::system::system_error& e) {
+    closed = true;
+    EXPECT_EQ(big.ws.reason().code, websocket::close_code::too_big) << e.what();
+  }
+  EXPECT_TRUE(closed);
+  const double t0 = other.next("state")["t"].get<double>();
+  const double t1 = [&] {
+    json s;
+    for (int i = 0; i < 10; ++i) s = other.next("state");
+    return s["t"].get<double>();
+  }();
+  EXPECT_GT(t1, t0);
+  EXPECT_GE(server_->stats().messages_rejected, 1u);
+}
+
+TEST_F(ServerTest, SurvivesAbruptDisconnectsAndClientsThatNeverRead) {
+  {
+    WsClient gone(port_);
+    (void)gone.next("state");
+    gone.ws.next_layer().close();  // no close handshake
+  }
+  WsClient slow(port_, 4096);  // connected, never reads again
+  WsClient watcher(port_);
+  const auto wall0 = std::chrono::steady_clock::now();
+  const double t0 = watcher.next("state")["t"].get<double>();
+  json s;
+  for (int i = 0; i < 60; ++i) s = watcher.next("state");
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  const double sim = s["t"].get<double>() - t0;
+  EXPECT_NEAR(sim, 2.0, 0.1);   // 60 cycles
+  EXPECT_NEAR(wall, sim, 0.5);  // in real time, not held up by the slow client
+  const ServerStats stats = server_->stats();
+  EXPECT_GE(stats.ws_closed, 1u);
+  EXPECT_EQ(stats.ws_open, 2u);
+  std::cerr << "frames dropped for the slow client so far: " << stats.frames_dropped << '\n';
+}
+
+TEST_F(ServerTest, InputFliesTheVehicleAndAGoneClientLetsGo) {
+  WsClient pilot(port_), watcher(port_);
+  const json start = watcher.next("state");
+  const double z0 = start["p"][2].get<double>();
+  for (int i = 0; i < 10; ++i) {
+    pilot.send(R"({"type":"input","h":[0,0,1],"seq":)" + std::to_string(i + 1) + "}");
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  // The watcher's frames are queued in order: read on to the first frame flown with the last input.
+  json s;
+  for (int i = 0; i < 400; ++i) {
+    s = watcher.next("state");
+    if (s["input_seq"] == 10) break;
+  }
+  EXPECT_EQ(s["input_seq"], 10);
+  EXPECT_GT(s["p"][2].get<double>(), z0 + 0.1);
+  EXPECT_GT(s["a_operator"][2].get<double>(), 0.0);
+  pilot.ws.next_layer().close();  // the pilot vanishes with the stick held
+  bool let_go = false;
+  for (int i = 0; i < 400 && !let_go; ++i) {
+    s = watcher.next("state");
+    let_go = s["handle"][2].get<double>() == 0.0;  // its input no longer counts
+  }
+  EXPECT_TRUE(let_go);
+  EXPECT_LT(s["a_operator"][2].get<double>(), 0.0);  // velocity mapping: back to rest
+}
+
+TEST_F(ServerTest, CommandsSwitchMethodPauseLoadAndSave) {
+  WsClient c(port_);
+  (void)c.next("state");
+  c.send(R"({"type":"method","method":"svm"})");
+  EXPECT_EQ(c.next("hello")["method"], "svm");
+  EXPECT_EQ(c.next("state")["method"], "svm");
+  c.send(R"({"type":"pause","paused":true})");
+  (void)c.next("hello");
+  const double t_paused = c.next("state")["t"].get<double>();
+  EXPECT_EQ(c.next("state")["t"].get<double>(), t_paused);
+  c.send(R"({"type":"pause","paused":false})");
+  c.send(R"({"type":"save"})");
+  const json saved = c.next("saved");
+  const fs::path dir = saved["dir"].get<std::string>();
+  EXPECT_TRUE(fs::exists(dir / "log.csv"));
+  EXPECT_TRUE(fs::exists(dir / "summary.json"));
+  c.send(R"({"type":"load","scenario":"ch4-fig4.4-side-obstacles"})");
+  EXPECT_EQ(c.next("hello")["scenario"]["file"], "ch4-fig4.4-side-obstacles");
+  c.send(R"({"type":"reset"})");
+  (void)c.next("hello");
+  EXPECT_LT(c.next("state")["t"].get<double>(), 0.2);
+}
+
+}  // namespace
+}  // namespace safeteleop::serve
