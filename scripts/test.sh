@@ -19,6 +19,7 @@ echo "== sanitizer build (ASan + UBSan, -Werror)"
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DSAFETELEOP_SANITIZE=ON -DSAFETELEOP_WERROR=ON \
   -DCMAKE_INSTALL_PREFIX="$build/install"
+"$root/scripts/web-deps.sh" "$build"  # npm: three + playwright-core for the page and its e2e test (docs/serve.md)
 cmake --build "$build" -j "$jobs"
 
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1
