@@ -273,8 +273,12 @@ struct Assistant::Impl {
       fo.N = N;
       const reach::DeviationSets dev(fo, opt.disturbance, opt.state_uncertainty);  // (6.8)-(6.13)
       tightening = mpc::deviation_tightening(dev);
+      if (opt.tightening == mpc::TighteningKind::exact)
+        mpc::make_exact_deviation(tightening, Ts, opt.disturbance, opt.state_uncertainty);
     } else if (form.robustness == mpc::Robustness::tube) {
       tube.emplace(mpc::make_tube(opt.tube_gain, opt.disturbance, Ts, N));  // (7.12)-(7.28)
+      if (opt.tightening == mpc::TighteningKind::exact && tube->tightening.active)
+        mpc::make_exact_tube(tube->tightening, opt.tube_gain, Ts, opt.disturbance);
       tightening = tube->tightening;
     }
     registry.reserve(static_cast<std::size_t>(capacity));

@@ -43,6 +43,10 @@ constexpr std::array<NameEntry<assist::Predictor>, 2> kPredictors{{
     {"hold", assist::Predictor::hold},
     {"decay", assist::Predictor::decay},
 }};
+constexpr std::array<NameEntry<mpc::TighteningKind>, 2> kTightenings{{
+    {"ellipsoidal", mpc::TighteningKind::ellipsoidal},
+    {"exact", mpc::TighteningKind::exact},
+}};
 constexpr std::array<NameEntry<sim::VehicleModel>, 3> kVehicles{{
     {"double_integrator", sim::VehicleModel::kDoubleIntegrator},
     {"omnicopter", sim::VehicleModel::kOmnicopter},
@@ -462,7 +466,7 @@ void parse_assist(const Field& field, assist::Options& o) {
   const MapField m(
       field, {"method", "rate", "horizon", "safety_distance", "disturbance", "state_uncertainty", "predictor",
               "predictor_time_constant", "deadline_us", "max_obstacles", "max_vertices_per_obstacle",
-              "max_halfspaces_per_obstacle", "brod_box_refinement"});
+              "max_halfspaces_per_obstacle", "brod_box_refinement", "tightening"});
   if (auto f = m.optional("method")) o.method = f->as_enum(kMethods);
   if (auto f = m.optional("rate")) o.rate = f->as_positive();
   if (auto f = m.optional("horizon")) o.horizon = f->as_positive();
@@ -477,6 +481,7 @@ void parse_assist(const Field& field, assist::Options& o) {
   if (auto f = m.optional("max_halfspaces_per_obstacle"))
     o.max_halfspaces_per_obstacle = f->as_int(4, 100000);
   if (auto f = m.optional("brod_box_refinement")) o.brod_box_refinement = f->as_bool();
+  if (auto f = m.optional("tightening")) o.tightening = f->as_enum(kTightenings);
   if (std::lround(o.horizon * o.rate) < 1) {
     const Field where = m.optional("horizon").value_or(m.self());
     where.fail("horizon * rate must give at least one step (rate " + fmt_double(o.rate) + " Hz)");
@@ -914,6 +919,7 @@ std::string write_scenario(const Scenario& s) {
   out << "  max_vertices_per_obstacle: " << a.max_vertices_per_obstacle << "\n";
   out << "  max_halfspaces_per_obstacle: " << a.max_halfspaces_per_obstacle << "\n";
   out << "  brod_box_refinement: " << (a.brod_box_refinement ? "true" : "false") << "\n";
+  out << "  tightening: " << name_of(kTightenings, a.tightening) << "\n";
   if (s.obstacles.empty()) {
     out << "obstacles: []\n";
   } else {

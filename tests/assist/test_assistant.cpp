@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <utility>
 
 #include "alloc_counter.hpp"
 #include "closed_loop.hpp"
@@ -200,8 +201,13 @@ TEST(AssistClosedLoop, WorstCaseDisturbanceRobustAndTubeKeepZeroCollisions) {
   const Vec3 w_semi(0.3, 0.3, 0.3);
   auto full_forward = [](double, const State&) { return Vec3(2.0, 0, 0); };
   std::mt19937_64 rng(42);
-  for (Method m : {Method::robust, Method::tube}) {
+  for (const auto& [m, kind] : {std::pair{Method::robust, mpc::TighteningKind::ellipsoidal},
+                                std::pair{Method::tube, mpc::TighteningKind::ellipsoidal},
+                                std::pair{Method::robust, mpc::TighteningKind::exact},
+                                std::pair{Method::tube, mpc::TighteningKind::exact},
+                                std::pair{Method::guarded, mpc::TighteningKind::exact}}) {
     Options o = base_options(m);
+    o.tightening = kind;
     o.acceleration = Box3{Vec3::Constant(-3.0), Vec3::Constant(3.0)};  // Ch. 7: |u| <= 3
     o.disturbance =
         geometry::Ellipsoid3(Vec3::Zero(), w_semi.cwiseProduct(w_semi).asDiagonal().toDenseMatrix());
@@ -214,7 +220,8 @@ TEST(AssistClosedLoop, WorstCaseDisturbanceRobustAndTubeKeepZeroCollisions) {
       return Vec3(w_semi.x() * std::cos(phi), w_semi.y() * std::sin(phi), 0.0);
     };
     const LoopMetrics lm = testing::run_loop(a, scene, at(Vec3::Zero()), 8.0, full_forward, worst);
-    EXPECT_EQ(lm.collisions, 0) << to_string(m) << " clearance " << lm.min_clearance;
+    EXPECT_EQ(lm.collisions, 0) << to_string(m) << " " << mpc::to_string(kind) << " clearance "
+                                << lm.min_clearance;
     EXPECT_EQ(lm.non_finite, 0);
   }
 }

@@ -70,6 +70,7 @@ Scenario random_scenario(Rng& rng, int index) {
   o.max_vertices_per_obstacle = 32 + static_cast<int>(rng() % 10);
   o.max_halfspaces_per_obstacle = 32 + static_cast<int>(rng() % 10);
   o.brod_box_refinement = rng() % 2 == 0;
+  o.tightening = rng() % 2 == 0 ? mpc::TighteningKind::exact : mpc::TighteningKind::ellipsoidal;
   const int n_obstacles = static_cast<int>(rng() % 5);
   for (int k = 0; k < n_obstacles; ++k) {
     ObstacleSpec ob;

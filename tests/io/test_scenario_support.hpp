@@ -106,6 +106,7 @@ inline void expect_equal(const Scenario& a, const Scenario& b) {
   EXPECT_EQ(oa.max_vertices_per_obstacle, ob.max_vertices_per_obstacle);
   EXPECT_EQ(oa.max_halfspaces_per_obstacle, ob.max_halfspaces_per_obstacle);
   EXPECT_EQ(oa.brod_box_refinement, ob.brod_box_refinement);
+  EXPECT_EQ(oa.tightening, ob.tightening);
   EXPECT_EQ(a.obstacles.size(), b.obstacles.size());
   for (std::size_t i = 0; i < std::min(a.obstacles.size(), b.obstacles.size()); ++i) {
     SCOPED_TRACE("obstacle " + std::to_string(i));

@@ -32,6 +32,7 @@
 #include "safeteleop/core/types.hpp"
 #include "safeteleop/geometry/ellipsoid.hpp"
 #include "safeteleop/geometry/polytope.hpp"
+#include "safeteleop/mpc/tightening_exact.hpp"
 
 namespace safeteleop::assist {
 
@@ -78,6 +79,10 @@ struct Options {
   geometry::Ellipsoid6 state_uncertainty{};
   Predictor predictor = Predictor::hold;
   double predictor_time_constant = 0.5;  ///< [s], for Predictor::decay
+  /// robust / tube / guarded: margins from outer ellipsoids ((6.44), (7.27), the thesis) or the exact
+  /// support functions of the deviation / mRPI sets (mpc/tightening_exact.hpp; needs the tube gain
+  /// K = [k_p I, k_v I]); both sound, exact is less conservative (bench/mpc_tightening.cpp).
+  mpc::TighteningKind tightening = mpc::TighteningKind::ellipsoidal;
   /// brod: clear obstacles BROD's ellipsoids flag but no admissible input can reach within the horizon
   /// (exact per-axis box reachability, region::box_reachable; beyond the thesis). false = Ch. 4 as written.
   bool brod_box_refinement = true;

@@ -19,6 +19,8 @@
 // Velocity margins use the largest step (the condensed QP has one velocity box for all steps):
 // conservative. A box that would be emptied by its margin is collapsed to its midpoint (never l > u).
 
+#include <algorithm>
+#include <cmath>
 #include <vector>
 
 #include "safeteleop/core/types.hpp"
@@ -37,12 +39,29 @@ struct Tightening {
   Vec3 velocity_margin = Vec3::Zero();  ///< m_v [m/s]
   Vec3 input_margin = Vec3::Zero();     ///< m_u [m/s²]
 
+  // Exact support-function margins (mpc/tightening_exact.hpp); when `exact`, row_margin is
+  //   w_abs[k] sqrt(a' Q_w a) + w_signed[k] a' q_w  +  h_X0([a; x0_velocity_gain[k] a])  (if has_x0).
+  bool exact = false;
+  std::vector<double> w_abs, w_signed, x0_velocity_gain;  ///< per step k = 0..N
+  Mat3 Q_w = Mat3::Zero();
+  Vec3 q_w = Vec3::Zero();
+  bool has_x0 = false;
+  Mat6 Q_x0 = Mat6::Zero();
+  Vec6 q_x0 = Vec6::Zero();
+
   [[nodiscard]] int horizon() const noexcept { return static_cast<int>(position_center.size()) - 1; }
   /// m_k(a) for a row of step k (0 when inactive). Precondition 0 ≤ k ≤ horizon().
   [[nodiscard]] double row_margin(const Vec3& a, int k) const noexcept {
     if (!active) return 0.0;
     const auto i = static_cast<std::size_t>(k);
-    return ellipsoid_row_margin(a, position_center[i], position_shape[i]);
+    if (!exact) return ellipsoid_row_margin(a, position_center[i], position_shape[i]);
+    double m = w_abs[i] * std::sqrt(std::max(0.0, a.dot(Q_w * a))) + w_signed[i] * a.dot(q_w);
+    if (has_x0) {
+      Vec6 g;
+      g << a, x0_velocity_gain[i] * a;
+      m += g.dot(q_x0) + std::sqrt(std::max(0.0, g.dot(Q_x0 * g)));
+    }
+    return m;
   }
 };
 
