@@ -33,6 +33,11 @@ if(SAFETELEOP_BUILD_TESTS)
   gtest_discover_tests(safeteleop_serve_tests DISCOVERY_MODE PRE_TEST PROPERTIES LABELS "unit;serve"
                        DISCOVERY_TIMEOUT 60)
 
+  add_test(NAME serve.bad_input
+           COMMAND ${CMAKE_COMMAND} -DCLI=$<TARGET_FILE:safeteleop_cli> -DSRC=${PROJECT_SOURCE_DIR}
+                   -DWORK=${CMAKE_CURRENT_BINARY_DIR}/serve_bad_input -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/check_serve_cli.cmake)
+  set_tests_properties(serve.bad_input PROPERTIES LABELS "unit;serve")
+
   # End-to-end: headless Debian chromium driven by playwright-core (node), against a real server.
   find_program(SAFETELEOP_NODE node)
   if(SAFETELEOP_NODE)

@@ -425,6 +425,8 @@ void Server::Impl::do_accept() {
     } else {
       error_code ignored;
       socket.set_option(tcp::no_delay(true), ignored);  // small frames go out at once
+      if (options.socket_send_buffer > 0)
+        socket.set_option(net::socket_base::send_buffer_size(options.socket_send_buffer), ignored);
       std::make_shared<HttpSession>(std::move(socket), *this)->run();
     }
     if (acceptor.is_open()) do_accept();

@@ -35,6 +35,7 @@ struct ServerOptions {
   std::size_t max_message_bytes = kMaxClientMessageBytes;
   bool handle_signals = false;  ///< SIGINT / SIGTERM stop run() (the CLI)
   bool log_requests = false;    ///< one stderr line per HTTP request
+  int socket_send_buffer = 0;   ///< SO_SNDBUF of accepted sockets [bytes]; 0 = the system's (tests: small)
 };
 
 struct ServerStats {

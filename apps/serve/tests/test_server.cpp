@@ -107,6 +107,7 @@ class ServerTest : public ::testing::Test {
     ServerOptions options;
     options.port = 0;
     options.web_root = base_ / "web";
+    options.socket_send_buffer = 8192;  // so that a client that does not read fills it within a second
     LiveOptions live;
     live.scenario_path = std::string(SAFETELEOP_SOURCE_DIR) + "/scenarios/default.yaml";
     live.out_dir = (base_ / "runs").string();
@@ -225,10 +226,14 @@ TEST_F(ServerTest, OversizedMessageClosesOnlyThatConnection) {
   WsClient big(port_), other(port_);
   (void)big.next("state");
   (void)other.next("state");
-  big.send(R"({"type":"reset","pad":")" + std::string(100000, 'x') + "\"}");
   bool closed = false;
   try {
-    for (int i = 0; i < 400; ++i) (void)big.read();
+    big.send(R"({"type":"reset","pad":")" + std::string(100000, 'x') + "\"}");
+  } catch (const boost::system::system_error&) {
+    closed = true;  // the server closed while the client was still writing (EPIPE / reset)
+  }
+  try {
+    for (int i = 0; i < 400 && !closed; ++i) (void)big.read();
   } catch (const boost::system::system_error& e) {
     closed = true;
     EXPECT_EQ(big.ws.reason().code, websocket::close_code::too_big) << e.what();
@@ -263,7 +268,9 @@ TEST_F(ServerTest, SurvivesAbruptDisconnectsAndClientsThatNeverRead) {
   const ServerStats stats = server_->stats();
   EXPECT_GE(stats.ws_closed, 1u);
   EXPECT_EQ(stats.ws_open, 2u);
-  std::cerr << "frames dropped for the slow client so far: " << stats.frames_dropped << '\n';
+  // The slow client's socket is full: its queue is capped, the oldest frames were dropped.
+  EXPECT_GT(stats.frames_dropped, 0u);
+  std::cerr << "frames dropped for the slow client: " << stats.frames_dropped << '\n';
 }
 
 TEST_F(ServerTest, InputFliesTheVehicleAndAGoneClientLetsGo) {
