@@ -202,6 +202,7 @@ struct Assistant::Impl {
   VecX prev_b;
   Eigen::VectorXi prev_count;
   bool prev_region_valid = false;
+  int prev_region_age = 0;  // cycles since save_region() (1 = saved in the previous cycle)
   Eigen::Matrix<double, 3, Eigen::Dynamic> shifted_u;
   Vec3 prev_v_lower, prev_v_upper, prev_u_lower, prev_u_upper;
   bool prev_terminal = false;
@@ -445,6 +446,7 @@ struct Assistant::Impl {
     prev_b = d.halfspace_b;
     prev_count = d.halfspace_count;
     prev_region_valid = d.halfspace_count.sum() > 0;
+    prev_region_age = 0;
     prev_u_lower = d.input_lower;
     prev_u_upper = d.input_upper;
     prev_v_lower = d.velocity_lower;
@@ -551,6 +553,7 @@ struct Assistant::Impl {
   // ---------------------------------------------------------------- the cycle
   Result cycle(const State& state, const Vec3& a_operator, std::span<const Obstacle> obstacles) {
     const std::int64_t t0 = monotonic_ns();
+    if (prev_region_age < 1000000) ++prev_region_age;  // 7b: the saved region gets one cycle older
     ++diag.counters.cycles;
     diag.times = StageTimes{};
     diag.qp_status = qp::Status::not_solved;
@@ -822,11 +825,22 @@ struct Assistant::Impl {
         return finish(r, a_operator, t0);
       }
     }
-    // 7b. the previous cycle's constraints (end of 7.2.3)
-    if (prev_region_valid && form.reuse_previous_region) {
-      d.halfspace_A = prev_A;
-      d.halfspace_b = prev_b;
-      d.halfspace_count = prev_count;
+    // 7b. the previous cycle's constraints (end of 7.2.3), only when they ARE the previous cycle's
+    //     (age 1) and shifted by one step in time: previous step k+1 -> this step k (the positions
+    //     reachable at this step k lie in those reachable at the previous step k+1; the last step
+    //     keeps the previous step N). Reused for longer they are stale: a vehicle kept cruising on
+    //     an old region into an obstacle it did not cover (campaign seed 2026, run 236).
+    if (prev_region_valid && prev_region_age == 1 && form.reuse_previous_region) {
+      for (int k = 1; k <= N; ++k) {
+        const int from = std::min(k + 1, N);
+        const int base = (k - 1) * M, from_base = (from - 1) * M;
+        const int count = prev_count(from - 1);
+        for (int j = 0; j < count; ++j) {
+          d.halfspace_A.row(base + j) = prev_A.row(from_base + j);
+          d.halfspace_b(base + j) = prev_b(from_base + j);
+        }
+        d.halfspace_count(k - 1) = count;
+      }
       for (int k = 0; k < N; ++k) diag.halfspace_count[static_cast<std::size_t>(k)] = 0;
       if (solve_current(x_plan, r.notes, shifted_u, violation, t0)) {
         record_plan(shifted_u, violation);
