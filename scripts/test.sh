@@ -33,6 +33,8 @@ for b in "$build"/bench/bench_*; do
   "$b" --benchmark_min_time=0.001 --benchmark_repetitions=1 >/dev/null
 done
 
+"$root/scripts/fuzz.sh" "${SAFETELEOP_FUZZ_SECONDS:-30}"  # == libFuzzer, separate clang build (docs/safety.md)
+
 echo "== install + consumer"
 cmake --install "$build" >/dev/null
 cmake -S "$root/consumer" -B "$build/consumer" -G Ninja -DCMAKE_PREFIX_PATH="$build/install" \
