@@ -24,7 +24,7 @@ vehicle: { model: double_integrator, radius: 0.3, initial: { position: [0, 0, 0.
 limits:
   acceleration: { lower: [-2, -0.5, -2], upper: [2, 0.5, 2] }
   velocity: { lower: [-1.5, -0.5, -1.5], upper: [1.5, 0.5, 1.5] }
-assist: { method: reach, rate: 30, horizon: 1.5, safety_distance: 0.1 }
+assist: { method: guarded, rate: 30, horizon: 1.5, safety_distance: 0.1 }
 obstacles:
   - { name: wall, box: { min: [2.0, -2.0, 0.0], max: [2.4, 2.0, 1.5] } }
   - name: drifter
@@ -106,8 +106,9 @@ TEST(Flight, EndlessFlightGoesBeyondTheDurationAndIsStoppedAtTheWall) {
   o.endless = true;
   o.record_physics_positions = false;
   Flight flight(wall(), o);
-  // A person holding the stick forward for 8 s (> the 3 s duration): the reach assistant stops the
-  // vehicle in front of the wall.
+  // A person holding the stick forward for 8 s (> the 3 s duration): the default assistant stops the
+  // vehicle in front of the wall. (`reach` would guide it over the 1.5 m wall: its target rule moves the
+  // targets to the reachable top facet; the default `guarded` stops, v[N] = 0.)
   bool corrected = false;
   for (int k = 0; k < 240; ++k) {
     const LogRow& row = flight.step_cycle(Vec3(1.5, 0.0, 0.0));
