@@ -278,7 +278,8 @@ struct Assistant::Impl {
         mpc::make_exact_deviation(tightening, Ts, opt.disturbance, opt.state_uncertainty);
     } else if (form.robustness == mpc::Robustness::tube) {
       tube.emplace(mpc::make_tube(opt.tube_gain, opt.disturbance, Ts, N));  // (7.12)-(7.28)
-      if (opt.tightening == mpc::TighteningKind::exact && tube->tightening.active)
+      if (opt.tightening == mpc::TighteningKind::exact && tube->tightening.active &&
+          mpc::is_per_axis_gain(opt.tube_gain))
         mpc::make_exact_tube(tube->tightening, opt.tube_gain, Ts, opt.disturbance);
       tightening = tube->tightening;
     }

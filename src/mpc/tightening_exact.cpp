@@ -42,14 +42,17 @@ void make_exact_deviation(Tightening& t, double Ts, const geometry::Ellipsoid3& 
   }
 }
 
+bool is_per_axis_gain(const reach::FeedbackGain& K) noexcept {
+  reach::FeedbackGain per_axis = reach::FeedbackGain::Zero();
+  per_axis.leftCols<3>() = K(0, 0) * Mat3::Identity();
+  per_axis.rightCols<3>() = K(0, 3) * Mat3::Identity();
+  return (K - per_axis).cwiseAbs().maxCoeff() <= 1e-12 * (1.0 + K.cwiseAbs().maxCoeff());
+}
+
 void make_exact_tube(Tightening& t, const reach::FeedbackGain& K, double Ts, const geometry::Ellipsoid3& W) {
   require(std::isfinite(Ts) && Ts > 0.0, "Ts", "must be finite and > 0", Ts);
   const double k_p = K(0, 0), k_v = K(0, 3);
-  reach::FeedbackGain per_axis = reach::FeedbackGain::Zero();
-  per_axis.leftCols<3>() = k_p * Mat3::Identity();
-  per_axis.rightCols<3>() = k_v * Mat3::Identity();
-  require((K - per_axis).cwiseAbs().maxCoeff() <= 1e-12 * (1.0 + K.cwiseAbs().maxCoeff()), "tube.K",
-          "exact tightening needs K = [k_p I, k_v I]", K(0, 1));
+  require(is_per_axis_gain(K), "tube.K", "exact tightening needs K = [k_p I, k_v I]", K(0, 1));
   Eigen::Matrix2d phi;
   const Eigen::Vector2d b(0.5 * Ts * Ts, Ts);
   phi << 1.0, Ts, 0.0, 1.0;

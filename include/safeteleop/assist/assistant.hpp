@@ -80,9 +80,11 @@ struct Options {
   Predictor predictor = Predictor::hold;
   double predictor_time_constant = 0.5;  ///< [s], for Predictor::decay
   /// robust / tube / guarded: margins from outer ellipsoids ((6.44), (7.27), the thesis) or the exact
-  /// support functions of the deviation / mRPI sets (mpc/tightening_exact.hpp; needs the tube gain
-  /// K = [k_p I, k_v I]); both sound, exact is less conservative (bench/mpc_tightening.cpp).
-  mpc::TighteningKind tightening = mpc::TighteningKind::ellipsoidal;
+  /// support functions of the deviation / mRPI sets (mpc/tightening_exact.hpp); both sound, exact is
+  /// 1.4-1.6x less conservative (bench/mpc_tightening.cpp) and makes tube/guarded feasible in the
+  /// thesis's Ch. 6-7 scenes where the ellipsoidal margins leave no room (docs/experiments.md).
+  /// Exact needs the tube gain K = [k_p I, k_v I]; for any other K the tube uses the ellipsoidal ones.
+  mpc::TighteningKind tightening = mpc::TighteningKind::exact;
   /// brod: clear obstacles BROD's ellipsoids flag but no admissible input can reach within the horizon
   /// (exact per-axis box reachability, region::box_reachable; beyond the thesis). false = Ch. 4 as written.
   bool brod_box_refinement = true;

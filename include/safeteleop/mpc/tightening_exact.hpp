@@ -39,6 +39,9 @@ enum class TighteningKind : std::uint8_t { ellipsoidal, exact };
 void make_exact_deviation(Tightening& t, double Ts, const geometry::Ellipsoid3& W,
                           const geometry::Ellipsoid6& X0);
 
+/// True if K = [k_p I, k_v I] (to 1e-12 relative): the structure make_exact_tube needs.
+[[nodiscard]] bool is_per_axis_gain(const reach::FeedbackGain& K) noexcept;
+
 /// Makes `t` (the tube's tightening) exact for the error dynamics e+ = (A - B K) e + B w. Throws
 /// InvalidArgument naming "tube.K" unless K = [k_p I, k_v I] with rho(phi) < 1.
 void make_exact_tube(Tightening& t, const reach::FeedbackGain& K, double Ts, const geometry::Ellipsoid3& W);
