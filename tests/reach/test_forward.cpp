@@ -19,6 +19,7 @@
 #include "alloc_counter.hpp"
 #include "safeteleop/core/double_integrator.hpp"
 #include "safeteleop/core/error.hpp"
+#include "safeteleop/geometry/polytope.hpp"
 #include "safeteleop/reach/forward.hpp"
 
 namespace safeteleop::reach {
@@ -134,6 +135,11 @@ class ForwardContainment : public ::testing::TestWithParam<Config> {};
 // the input ellipsoid at every step, one constant extreme point (bang), random interior points, mixed.
 // For the continuous form, half of the trajectories switch the input 4 times per sample interval (an
 // admissible continuous-time input the ZOH model cannot produce).
+// vol(E_position) / vol(hull of the samples) at k = N, measured (seed 1234): discrete point 3.40,
+// discrete ellipsoid 2.44, continuous point 1.56, continuous ellipsoid 1.77. The bound sits above the
+// worst; the John bound for a symmetric set in R^3 would allow 3^(3/2) = 5.2.
+constexpr double kMaxVolumeRatio = 4.0;
+
 TEST_P(ForwardContainment, EverySampledStateIsInsideItsStepEllipsoid) {
   const Config cfg = GetParam();
   ForwardReachOptions opt;
@@ -163,6 +169,7 @@ TEST_P(ForwardContainment, EverySampledStateIsInsideItsStepEllipsoid) {
   std::vector<Vec6> dirs;
   for (int i = 0; i < 200; ++i) dirs.push_back(random_unit<6>(rng));
   std::vector<double> sample_max(report_steps.size() * dirs.size(), 0.0);
+  std::vector<Vec3> hull_points;  // positions at step N of every 20th trajectory (volume vs sampled hull)
   double worst = 0.0, worst_position = 0.0;
   for (int t = 0; t < trajectories; ++t) {
     const int kind = t % 4;
@@ -185,6 +192,8 @@ TEST_P(ForwardContainment, EverySampledStateIsInsideItsStepEllipsoid) {
         x = DoubleIntegrator::step(x, u, opt.Ts / pieces);
       }
       const int step = k + 1;
+      if (step == opt.N && t % 20 <= 1)
+        hull_points.push_back(x.head<3>());  // random and constant-bang inputs
       worst = std::max(worst, inside[static_cast<std::size_t>(step)].measure(x));
       worst_position =
           std::max(worst_position, inside_position[static_cast<std::size_t>(step)].measure(x.head<3>()));
@@ -199,6 +208,25 @@ TEST_P(ForwardContainment, EverySampledStateIsInsideItsStepEllipsoid) {
   }
   EXPECT_LE(worst, 1.0 + 1e-9) << cfg.name;
   EXPECT_LE(worst_position, 1.0 + 1e-9) << cfg.name;
+
+  // Not loose, by volume: the position ellipsoid of step N against the convex hull of 10000 sampled
+  // positions (every 20th random-extreme and every 20th constant-bang trajectory, which reach the set's
+  // boundary; inside the true reach set, so the hull under-estimates it), vol(hull) / vol(E) by
+  // 20000 uniform points of E tested against the hull's H-form.
+  {
+    const geometry::Polytope hull = geometry::Polytope::from_vertices(std::span<const Vec3>(hull_points));
+    const auto pe = reach.position_ellipsoid(sets, opt.N);
+    const Mat3 L = psd_factor<3>(pe.shape());
+    int in_hull = 0;
+    const int n_mc = 20000;
+    for (int i = 0; i < n_mc; ++i)
+      in_hull += hull.contains(sample_in<3>(pe.center(), L, false, rng), 0.0) ? 1 : 0;
+    const double ratio = static_cast<double>(n_mc) / std::max(1, in_hull);  // vol(E) / vol(hull)
+    std::cout << "[forward " << cfg.name << "] k=" << opt.N << " vol(E_position) / vol(sampled hull) "
+              << ratio << " (" << hull_points.size() << " hull points)\n";
+    EXPECT_GE(ratio, 1.0) << cfg.name;  // the hull lies inside E (containment above)
+    EXPECT_LE(ratio, kMaxVolumeRatio) << cfg.name;
+  }
 
   // Report tightness: ellipsoid support vs (a) the max over samples, (b) the exact support of the set.
   for (std::size_t r = 0; r < report_steps.size(); ++r) {
