@@ -97,6 +97,11 @@ try {
   const corrected = await waitFor(page, () => (window.safeteleop.statusCounts.correcting || 0) > 0 &&
     window.safeteleop.maxCorrective > 0.5 && window.safeteleop.frame.p[0] > 2.5, undefined, 20000);
   await sleep(2000); // keep pushing against the wall
+  // Stopped = no net progress towards the wall over 1 s of pushing (an instantaneous speed is not enough:
+  // under a sanitizer build the server overruns its deadline now and then, and the fallbacks make the
+  // vehicle chatter at ~0.05 m/s in place in front of the wall).
+  const x_before = await page.evaluate(() => window.safeteleop.frame.p[0]);
+  await sleep(1000);
   const flown = await page.evaluate(() => ({ p: window.safeteleop.frame.p, minClearance: window.safeteleop.minClearance,
     maxCorrective: window.safeteleop.maxCorrective, counts: window.safeteleop.statusCounts,
     banner: !document.getElementById('banner').hidden, status: window.safeteleop.frame.hud_status,
@@ -106,8 +111,9 @@ try {
   check('holding W flies the vehicle down the corridor to the wall', flown.p[0] - p0[0] > 2.5, `x ${p0[0].toFixed(2)} → ${flown.p[0].toFixed(2)} m`);
   check('the assistant\'s status became "correcting" with a corrective command', corrected,
     `max |a_c| ${flown.maxCorrective.toFixed(2)} m/s², statuses ${JSON.stringify(flown.counts)}`);
-  check('the vehicle is stopped before the wall (x < 4 − R, speed ~ 0)', flown.p[0] < 3.7 && flown.speed < 0.05,
-    `x = ${flown.p[0].toFixed(3)} m, speed ${flown.speed.toFixed(3)} m/s, draw ${flown.renderMs.toFixed(1)} ms`);
+  check('the vehicle is stopped before the wall (x < 4 − R, < 2 cm of progress in 1 s of pushing)',
+    flown.p[0] < 3.7 && Math.abs(flown.p[0] - x_before) < 0.02,
+    `x = ${x_before.toFixed(3)} → ${flown.p[0].toFixed(3)} m, speed ${flown.speed.toFixed(3)} m/s, draw ${flown.renderMs.toFixed(1)} ms`);
   check('clearance stayed positive (page)', flown.minClearance > 0, `min clearance ${flown.minClearance.toFixed(3)} m`);
   check('the correcting cue is on while pushing into the wall', flown.banner && flown.status !== 'inactive');
   const summary = await (await fetch(base + 'api/summary.json')).json();
