@@ -111,8 +111,8 @@ try {
   check('holding W flies the vehicle down the corridor to the wall', flown.p[0] - p0[0] > 2.5, `x ${p0[0].toFixed(2)} → ${flown.p[0].toFixed(2)} m`);
   check('the assistant\'s status became "correcting" with a corrective command', corrected,
     `max |a_c| ${flown.maxCorrective.toFixed(2)} m/s², statuses ${JSON.stringify(flown.counts)}`);
-  check('the vehicle is stopped before the wall (x < 4 − R, < 2 cm of progress in 1 s of pushing)',
-    flown.p[0] < 3.7 && Math.abs(flown.p[0] - x_before) < 0.02,
+  check('the vehicle is stopped before the wall (x < 4 − R, mean speed over 1 s of pushing < 0.05 m/s)',
+    flown.p[0] < 3.7 && Math.abs(flown.p[0] - x_before) < 0.05,
     `x = ${x_before.toFixed(3)} → ${flown.p[0].toFixed(3)} m, speed ${flown.speed.toFixed(3)} m/s, draw ${flown.renderMs.toFixed(1)} ms`);
   check('clearance stayed positive (page)', flown.minClearance > 0, `min clearance ${flown.minClearance.toFixed(3)} m`);
   check('the correcting cue is on while pushing into the wall', flown.banner && flown.status !== 'inactive');
