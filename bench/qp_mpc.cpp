@@ -158,7 +158,8 @@ struct Stats {
 
 enum class Path { chain, dense };
 
-void run(benchmark::State& state, const Sequence& seq, Path path, qp::WarmStart warm) {
+void run(benchmark::State& state, const Sequence& seq, Path path, qp::WarmStart warm,
+         bool batch_violated_bounds = qp::Settings{}.batch_violated_bounds) {
   Stats stats;
   const int n = 3 * seq.horizon;
   std::vector<qp::DenseProblem> dense;
@@ -166,8 +167,10 @@ void run(benchmark::State& state, const Sequence& seq, Path path, qp::WarmStart 
     dense.reserve(seq.problems.size());
     for (const auto& p : seq.problems) dense.push_back(qp::to_dense(p));
   }
-  qp::LtiChainSolver chain(seq.horizon, 3, 6, seq.rows_capacity);
-  qp::DenseSolver dense_solver(n, 0, seq.rows_capacity);
+  qp::Settings settings;
+  settings.batch_violated_bounds = batch_violated_bounds;
+  qp::LtiChainSolver chain(seq.horizon, 3, 6, seq.rows_capacity, settings);
+  qp::DenseSolver dense_solver(n, 0, seq.rows_capacity, settings);
   for (auto _ : state) {
     for (std::size_t i = 0; i < seq.problems.size(); ++i) {
       const qp::WarmStart w = i == 0 ? qp::WarmStart::cold : warm;
@@ -213,6 +216,32 @@ void BM_Hard_Dense_Cold(benchmark::State& s) {
 }
 void BM_Hard_Dense_Warm(benchmark::State& s) {
   run(s, cached(50, 10, true), Path::dense, qp::WarmStart::keep_working_set);
+}
+// One row added per iteration (batch_violated_bounds = false, the previous method), for the comparison
+// on the same binary.
+void BM_Easy_Chain_Cold_OneRow(benchmark::State& s) {
+  run(s, cached(50, 4, false), Path::chain, qp::WarmStart::cold, false);
+}
+void BM_Easy_Chain_Warm_OneRow(benchmark::State& s) {
+  run(s, cached(50, 4, false), Path::chain, qp::WarmStart::keep_working_set, false);
+}
+void BM_Easy_Dense_Cold_OneRow(benchmark::State& s) {
+  run(s, cached(50, 4, false), Path::dense, qp::WarmStart::cold, false);
+}
+void BM_Easy_Dense_Warm_OneRow(benchmark::State& s) {
+  run(s, cached(50, 4, false), Path::dense, qp::WarmStart::keep_working_set, false);
+}
+void BM_Hard_Chain_Cold_OneRow(benchmark::State& s) {
+  run(s, cached(50, 10, true), Path::chain, qp::WarmStart::cold, false);
+}
+void BM_Hard_Chain_Warm_OneRow(benchmark::State& s) {
+  run(s, cached(50, 10, true), Path::chain, qp::WarmStart::keep_working_set, false);
+}
+void BM_Hard_Dense_Cold_OneRow(benchmark::State& s) {
+  run(s, cached(50, 10, true), Path::dense, qp::WarmStart::cold, false);
+}
+void BM_Hard_Dense_Warm_OneRow(benchmark::State& s) {
+  run(s, cached(50, 10, true), Path::dense, qp::WarmStart::keep_working_set, false);
 }
 void BM_Easy_OnlyF_Chain_Keep(benchmark::State& s) {
   run(s, only_f_changes(false), Path::chain, qp::WarmStart::keep);
@@ -289,6 +318,14 @@ BENCHMARK(BM_Hard_Chain_Cold)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Hard_Chain_Warm)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Hard_Dense_Cold)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Hard_Dense_Warm)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Easy_Chain_Cold_OneRow)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Easy_Chain_Warm_OneRow)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Easy_Dense_Cold_OneRow)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Easy_Dense_Warm_OneRow)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Hard_Chain_Cold_OneRow)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Hard_Chain_Warm_OneRow)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Hard_Dense_Cold_OneRow)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Hard_Dense_Warm_OneRow)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Easy_OnlyF_Chain_Cold)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Easy_OnlyF_Chain_Keep)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Hard_OnlyF_Chain_Cold)->Unit(benchmark::kMillisecond);

@@ -35,7 +35,9 @@ DualActiveSet::DualActiveSet(int n_capacity, int rows_capacity)
       tmp_side_(Eigen::Matrix<std::int8_t, Eigen::Dynamic, 1>::Zero(n_capacity + 1)),
       L_(Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>::Zero(n_capacity + 1,
                                                                                       n_capacity + 1)),
-      D_(VecX::Zero(n_capacity + 1)) {}
+      D_(VecX::Zero(n_capacity + 1)),
+      batch_(Eigen::VectorXi::Zero(n_capacity)),
+      extra_(Eigen::Matrix<std::uint8_t, Eigen::Dynamic, 1>::Zero(rows_capacity)) {}
 
 void DualActiveSet::set_sizes(int n, int rows) noexcept {
   n_ = n;
@@ -230,6 +232,10 @@ Status DualActiveSet::run(RowOracle& oracle, const Settings& settings, WarmStart
   }
 
   const double tol_p = settings.primal_tolerance;
+  const bool batch_bounds = settings.batch_violated_bounds;
+  const int first_bound = rows_ - n_;  // variable bounds are the last n rows (both oracles)
+  for (int r = 0; r < rows_; ++r) extra_[r] = 0;
+  batch_size_ = 0;
   for (;;) {
     if (iterations_ >= settings.max_iterations) {
       compute_primal(oracle);
@@ -251,7 +257,9 @@ Status DualActiveSet::run(RowOracle& oracle, const Settings& settings, WarmStart
       if (is_free(W_[i]) || lambda_star_[i] >= -neg_tol) continue;
       const double denom = lambda_[i] - lambda_star_[i];
       const double a = denom > 0.0 ? lambda_[i] / denom : 0.0;
-      if (a < alpha) {
+      // Among equal ratios (a = 0 for rows of the batch, still at λ = 0) a batch row leaves first: then
+      // the row that started the iteration stays, and the dual objective increases as with one row.
+      if (a < alpha || (a == alpha && block >= 0 && extra_[W_[i]] != 0 && extra_[W_[block]] == 0)) {
         alpha = a;
         block = i;
       }
@@ -269,6 +277,8 @@ Status DualActiveSet::run(RowOracle& oracle, const Settings& settings, WarmStart
       ++iterations_;
       continue;
     }
+    for (int b = 0; b < batch_size_; ++b) extra_[batch_[b] >= 0 ? batch_[b] : -1 - batch_[b]] = 0;
+    batch_size_ = 0;
     double lam_max = 0.0;
     for (int i = 0; i < w_; ++i) {
       lambda_[i] = lambda_star_[i];
@@ -313,6 +323,8 @@ Status DualActiveSet::run(RowOracle& oracle, const Settings& settings, WarmStart
         add = r;
         add_side = over >= under ? int8_t{1} : int8_t{-1};
       }
+      if (batch_bounds && r >= first_bound && viol > tol_p)
+        batch_[batch_size_++] = over >= under ? r : -1 - r;
     }
     if (add < 0) {
       fill_multipliers();
@@ -353,6 +365,20 @@ Status DualActiveSet::run(RowOracle& oracle, const Settings& settings, WarmStart
         compute_primal(oracle);
         fill_multipliers();
         return Status::max_iterations;
+      }
+    }
+    // When the added row is a variable bound, the other violated bounds join with λ = 0 (the dual
+    // iterate is unchanged); dependent ones are skipped, the next scan sees them again if still violated.
+    if (add < first_bound) batch_size_ = 0;
+    for (int b = 0; b < batch_size_; ++b) {
+      const int r = batch_[b] >= 0 ? batch_[b] : -1 - batch_[b];
+      if (r == add || w_ >= n_ || iterations_ >= settings.max_iterations) continue;
+      const int8_t s = batch_[b] >= 0 ? int8_t{1} : int8_t{-1};
+      oracle.m_column(r, W_.data(), w_, mcol_.data(), rhs_.data());
+      for (int j = 0; j < w_; ++j) mcol_[j] *= side_[j] * s;
+      if (try_append(r, s, 0.0, settings.singular_tolerance)) {
+        extra_[r] = 1;
+        ++iterations_;
       }
     }
   }

@@ -85,6 +85,9 @@ class DualActiveSet {
   Eigen::Matrix<std::int8_t, Eigen::Dynamic, 1> tmp_side_;
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> L_;  // unit lower
   VecX D_;
+  Eigen::VectorXi batch_;  // violated variable bounds of this iteration (−1 − r: lower side)
+  Eigen::Matrix<std::uint8_t, Eigen::Dynamic, 1> extra_;  // 1: row added with the batch, not yet confirmed
+  int batch_size_ = 0;
   double divergence_ = 0.0;
 };
 

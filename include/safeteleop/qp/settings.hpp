@@ -36,6 +36,11 @@ struct Settings {
   double primal_tolerance = 1e-10;  ///< allowed violation of a row normalised to ‖a_i‖ = 1 (units of x)
   double dual_tolerance = 1e-12;  ///< multipliers above -dual_tolerance·max(1,‖λ‖∞) count as non-negative
   double singular_tolerance = 1e-11;  ///< relative LDLᵀ pivot below which an added row is linearly dependent
+  /// When the most violated row is a variable bound, also add every other violated bound (λ = 0,
+  /// dependent ones skipped); those the next KKT solves give a negative multiplier leave again, O(|W|²)
+  /// each. Saves one simulation and one scan of every row per bound when a plan is pushed onto its
+  /// input box over many stages. false: one row per iteration (the textbook method). Same answer.
+  bool batch_violated_bounds = true;
   void validate() const;
 };
 
