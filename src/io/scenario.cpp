@@ -592,7 +592,7 @@ void parse_disturbance(const Field& field, DisturbanceSpec& d) {
 void parse_gains(const Field& field, PursuitGains& g) {
   const MapField m(field, {"hmi_gain", "near_gain", "near_preview", "far_gain", "far_lag", "far_preview",
                            "error_gain", "lead_time", "lag_time", "nms_frequency", "nms_damping", "noise_std",
-                           "noise_bandwidth", "max_lead"});
+                           "noise_bandwidth", "max_lead", "integral_gain", "integral_limit"});
   const auto positive = [&](std::string_view key, std::optional<double>& out) {
     if (auto f = m.optional(key)) out = f->as_positive();
   };
@@ -613,6 +613,8 @@ void parse_gains(const Field& field, PursuitGains& g) {
   nonnegative("noise_std", g.noise_std);
   positive("noise_bandwidth", g.noise_bandwidth);
   positive("max_lead", g.max_lead);
+  nonnegative("integral_gain", g.integral_gain);
+  positive("integral_limit", g.integral_limit);
 }
 
 void parse_operator(const Field& field, OperatorSpec& op) {
@@ -978,7 +980,7 @@ std::string write_scenario(const Scenario& s) {
       out << "  path: " << fmt_points(op.path) << "\n";
       out << "  speed: " << fmt_double(op.speed) << "\n";
       const PursuitGains& g = op.gains;
-      const std::array<std::pair<const char*, const std::optional<double>*>, 14> gains{{
+      const std::array<std::pair<const char*, const std::optional<double>*>, 16> gains{{
           {"hmi_gain", &g.hmi_gain},
           {"near_gain", &g.near_gain},
           {"near_preview", &g.near_preview},
@@ -993,6 +995,8 @@ std::string write_scenario(const Scenario& s) {
           {"noise_std", &g.noise_std},
           {"noise_bandwidth", &g.noise_bandwidth},
           {"max_lead", &g.max_lead},
+          {"integral_gain", &g.integral_gain},
+          {"integral_limit", &g.integral_limit},
       }};
       std::string list;
       for (const auto& [key, value] : gains) {

@@ -101,6 +101,8 @@ std::unique_ptr<operators::Operator> make_operator(const OperatorSpec& spec, con
       set(o.noise_std, g.noise_std);
       set(o.noise_bandwidth, g.noise_bandwidth);
       set(o.max_lead, g.max_lead);
+      set(o.integral_gain, g.integral_gain);
+      set(o.integral_limit, g.integral_limit);
       return std::make_unique<operators::PursuitOperator>(o, limits);
     }
   }

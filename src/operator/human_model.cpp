@@ -93,6 +93,8 @@ void PursuitOptions::validate() const {
   positive("pursuit.noise_bandwidth", noise_bandwidth);
   positive("pursuit.max_lead", max_lead);
   positive("pursuit.reference_acceleration", reference_acceleration);
+  nonnegative("pursuit.integral_gain", integral_gain);
+  positive("pursuit.integral_limit", integral_limit);
   for (std::size_t i = 0; i < path.size(); ++i)
     require_finite("pursuit.path[" + std::to_string(i) + "]", path[i]);
   require(nms_frequency * sample_time < 1.0, "pursuit.sample_time", "must be < 1 / nms_frequency",
@@ -166,6 +168,7 @@ Vec3 PursuitOperator::do_command(double /*t*/, const State& observed) noexcept {
     equaliser_.start(p0 + far_filter_.y_prev - p);
     rng_.seed(o.seed);
     noise_.setZero();
+    integral_.setZero();
     nms_x_.row(0) = (observed.v_W / o.hmi_gain).transpose();  // handle at the position of v_0
     nms_x_.row(1).setZero();
     nms_u_prev_ = nms_x_.row(0).transpose();
@@ -176,12 +179,17 @@ Vec3 PursuitOperator::do_command(double /*t*/, const State& observed) noexcept {
   const Vec3 error = p0 + far_filtered - p;
   const Vec3 u_e = equaliser_.step(error);       // (3.11) G_e
   const Vec3 u_n = o.near_gain * near_velocity;  // (3.10) G_n = k_n s on the known path
+  if (o.integral_gain > 0.0) {  // adaptation u_i = k_i \int e dt (forward Euler), clamped (anti-windup)
+    const double step = o.integral_gain * o.sample_time;
+    for (int i = 0; i < 3; ++i)
+      integral_(i) = std::clamp(integral_(i) + step * error(i), -o.integral_limit, o.integral_limit);
+  }
   if (o.noise_std > 0.0) {
     std::normal_distribution<double> normal(0.0, 1.0);
     const double k = o.noise_std * std::sqrt(1.0 - noise_phi_ * noise_phi_);
     for (int i = 0; i < 3; ++i) noise_(i) = noise_phi_ * noise_(i) + k * normal(rng_);
   }
-  const Vec3 u = u_e + u_n + noise_;
+  const Vec3 u = u_e + integral_ + u_n + noise_;
   const Vec3 u_avg = 0.5 * (u + nms_u_prev_);
   nms_x_ = nms_A_ * nms_x_ + nms_B_ * u_avg.transpose();  // (3.11) G_nms
   nms_u_prev_ = u;

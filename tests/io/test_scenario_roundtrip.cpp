@@ -148,7 +148,7 @@ Scenario random_scenario(Rng& rng, int index) {
       for (std::optional<double>* gain :
            {&g.hmi_gain, &g.near_gain, &g.near_preview, &g.far_gain, &g.far_lag, &g.far_preview,
             &g.error_gain, &g.lead_time, &g.lag_time, &g.nms_frequency, &g.nms_damping, &g.noise_std,
-            &g.noise_bandwidth, &g.max_lead}) {
+            &g.noise_bandwidth, &g.max_lead, &g.integral_gain, &g.integral_limit}) {
         if (rng() % 2) *gain = uniform(rng, 0.01, 10.0);
       }
       break;

@@ -164,6 +164,8 @@ inline void expect_equal(const Scenario& a, const Scenario& b) {
   EXPECT_EQ(ga.noise_std, gb.noise_std);
   EXPECT_EQ(ga.noise_bandwidth, gb.noise_bandwidth);
   EXPECT_EQ(ga.max_lead, gb.max_lead);
+  EXPECT_EQ(ga.integral_gain, gb.integral_gain);
+  EXPECT_EQ(ga.integral_limit, gb.integral_limit);
   EXPECT_EQ(a.pilot.seed, b.pilot.seed);
   EXPECT_TRUE(same(a.sensor_noise.center, b.sensor_noise.center));
   EXPECT_TRUE(same(a.sensor_noise.shape, b.sensor_noise.shape));

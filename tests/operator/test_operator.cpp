@@ -267,6 +267,62 @@ TEST(PursuitOperator, FollowsAPolylineWithRemnantNoiseFromAnOffsetStart) {
   EXPECT_LT((r.final_state.p_W - o.path.back()).norm(), 0.1);
 }
 
+/// The assistant's stand-in: from t_hold_start to t_hold_end it overrides the operator and brakes the
+/// vehicle to rest (as at an obstacle), afterwards it passes the operator's command through.
+FlightResult fly_held_back(op::Operator& pilot, const op::Path& path, double t_hold_start, double t_hold_end,
+                           double duration) {
+  FlightResult r;
+  const double dt = 1e-3;
+  st::Vec6 x = st::State{path.point(0.0), st::Vec3::Zero()}.stacked();
+  for (int k = 0; k < static_cast<int>(duration / dt); ++k) {
+    const double t = k * dt;
+    const st::Vec3 a_operator = pilot.command(t, st::State::from_stacked(x));
+    const bool held = t >= t_hold_start && t < t_hold_end;
+    const st::Vec3 a = held ? st::Vec3((-2.0 * x.tail<3>()).cwiseMax(-2.0).cwiseMin(2.0)) : a_operator;
+    x = st::DoubleIntegrator::step(x, a, dt);
+    if (path.project(x.head<3>()) >= path.length() - 1e-9)
+      r.max_overshoot = std::max(r.max_overshoot, path.distance(x.head<3>()));
+    if (pilot.reached_goal() && r.time_to_goal < 0.0) r.time_to_goal = t;
+  }
+  r.final_state = st::State::from_stacked(x);
+  return r;
+}
+
+// The thesis's operator loop through G_m = k_m s is type 1: velocity the assistant took away stays
+// lost (the handle is where it was), so after being held back the model stalls short of its goal.
+// The adaptation k_i (human re-centring, docs/operator.md) removes the stall and leaves free flight
+// as documented above.
+TEST(PursuitOperator, AdaptationResumesTheFlightAfterTheAssistantHeldTheVehicleBack) {
+  op::PursuitOptions o;
+  o.path = {st::Vec3(0, 0, 1), st::Vec3(4, 0, 1)};
+  const auto limits = op::AccelerationLimits::symmetric(st::Vec3(2.0, 0.5, 2.0));
+  {
+    op::PursuitOperator thesis_model(o, limits);
+    const FlightResult r = fly_held_back(thesis_model, thesis_model.path(), 1.5, 3.5, 15.0);
+    EXPECT_FALSE(thesis_model.reached_goal());
+    EXPECT_GT((r.final_state.p_W - o.path.back()).norm(), 1.0);  // stalled
+    EXPECT_LT(r.final_state.v_W.norm(), 0.05);
+  }
+  o.integral_gain = 0.1;
+  o.integral_limit = 2.0;
+  {
+    op::PursuitOperator adapting(o, limits);
+    const FlightResult r = fly_held_back(adapting, adapting.path(), 1.5, 3.5, 15.0);
+    EXPECT_TRUE(adapting.reached_goal());
+    EXPECT_LT((r.final_state.p_W - o.path.back()).norm(), 0.1);
+    EXPECT_LT(r.max_overshoot, 0.3);
+  }
+  {
+    op::PursuitOperator adapting(o, limits);
+    const FlightResult r = fly(adapting, adapting.path(), st::State{st::Vec3(0, 0, 1), st::Vec3::Zero()}, 12.0);
+    EXPECT_TRUE(adapting.reached_goal());
+    EXPECT_LT(r.time_to_goal, 7.0);
+    EXPECT_LT(r.max_cross_track, 0.01);
+    EXPECT_LT(r.max_overshoot, 0.15);
+    EXPECT_LT(r.max_speed, 1.5 * o.speed);
+  }
+}
+
 TEST(PursuitOperator, DeterministicForASeedAndAllocationFree) {
   op::PursuitOptions o;
   o.path = {st::Vec3(0, 0, 1), st::Vec3(4, 0, 1)};
@@ -313,6 +369,20 @@ TEST(PursuitOperator, BadParametersThrowNamingTheField) {
         op::PursuitOperator p(o);
       },
       "pursuit.speed");
+  expect_invalid(
+      [&] {
+        auto o = good;
+        o.integral_gain = -0.1;
+        op::PursuitOperator p(o);
+      },
+      "pursuit.integral_gain");
+  expect_invalid(
+      [&] {
+        auto o = good;
+        o.integral_limit = 0.0;
+        op::PursuitOperator p(o);
+      },
+      "pursuit.integral_limit");
   expect_invalid(
       [&] {
         auto o = good;

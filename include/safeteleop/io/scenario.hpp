@@ -106,6 +106,8 @@ struct PursuitGains {
   std::optional<double> noise_std;        ///< remnant standard deviation, >= 0
   std::optional<double> noise_bandwidth;  ///< omega_n [rad/s], > 0
   std::optional<double> max_lead;         ///< [m], how far the reference may run ahead, > 0
+  std::optional<double> integral_gain;    ///< k_i [1/s], adaptation (re-centring), >= 0
+  std::optional<double> integral_limit;   ///< [m of handle], anti-windup of the adaptation, > 0
 };
 
 struct OperatorSpec {

@@ -6,9 +6,10 @@
 //   far viewpoint   r_f = G_f [p_d(s_d + V_r tau_f) - p_0],   G_f = k_f / (1 + T_f s)        (3.10)
 //   tracking error  e   = p_0 + r_f - p                     (p: observed vehicle position)
 //   equalisation    u_e = G_e e,   G_e = k_e (1 + T_1 s) / (1 + T_2 s)                   (3.11)
+//   adaptation      u_i = k_i \int e dt, |u_i| <= u_i,max per axis (beyond the thesis, default off)
 //   near viewpoint  u_n = G_n p_d(s_d + V_r tau_n) = k_n dp_d/dt  (exact: the path is known) (3.10)
 //   remnant         n   = coloured noise (first-order Gauss-Markov, std sigma_n, bandwidth w_n)
-//   neuromuscular   h   = G_nms (u_e + u_n + n),  G_nms = w^2 / (s^2 + 2 zeta w s + w^2)   (3.11)
+//   neuromuscular   h   = G_nms (u_e + u_i + u_n + n),  G_nms = w^2 / (s^2 + 2 zeta w s + w^2)   (3.11)
 //   HMI mapping     a_operator = G_m h = k_m dh/dt                                           (3.14)
 // p_0 is the first waypoint (so k_f != 1 scales the path about its start, not about the origin).
 // The reference progress s_d moves along the path with a reference speed V_r that ramps at
@@ -18,6 +19,13 @@
 // the assistant holds back). The preview points use V_r: p_d(s_d + V_r tau).
 // Crossover model: G_m G_p = k_m / s, so with T_1 = T_2 the open loop is k_e k_m / s, crossover
 // w_c = k_e k_m (2.5 rad/s by default), k_n = 1 / k_m is the unit feed-forward of the path velocity.
+//
+// Adaptation (integral_gain k_i > 0): with G_m = k_m s the handle position sets the velocity
+// (v = k_m h + the integral of the assistant's corrections), so the thesis's pure-gain loop is type 1:
+// once the assistant has taken velocity away (held the vehicle back at an obstacle), the model keeps the
+// handle where it was and the vehicle stalls short of the path with a constant error. A human pushes the
+// handle further; the integral term models that slow re-centring (type 2, no stall), limited to
+// integral_limit of handle per axis (anti-windup: the handle's travel). docs/operator.md.
 //
 // Discretisation at the sample time T (one command() call per T): G_f, G_e bilinear (Tustin);
 // G_nms bilinear on its state [h, dh/dt] (dh/dt is a state, so G_m is exact); noise exact.
@@ -74,6 +82,8 @@ struct PursuitOptions {
   std::uint64_t seed = 0;
   double max_lead = 1.0;                ///< m, how far the reference may run ahead of the vehicle
   double reference_acceleration = 0.5;  ///< a_r, m/s^2, speed ramp of the reference
+  double integral_gain = 0.0;           ///< k_i, 1/s (adaptation; 0 = the thesis's model)
+  double integral_limit = 0.2;  ///< u_i,max, m of handle per axis (k_m u_i,max = 2 m/s of velocity intent)
 
   /// Throws InvalidArgument naming "pursuit.<field>".
   void validate() const;
@@ -117,6 +127,7 @@ class PursuitOperator final : public Operator {
   Mat<2, 3> nms_x_;  // state per axis (columns)
   Vec3 nms_u_prev_ = Vec3::Zero();
   Vec3 noise_ = Vec3::Zero();
+  Vec3 integral_ = Vec3::Zero();  // u_i, m of handle
   double noise_phi_ = 0.0;
   double s_d_ = 0.0;
   double v_ref_ = 0.0;
