@@ -194,6 +194,8 @@ struct Assistant::Impl {
   region::BoxReachLimits reach_limits;
   std::vector<Vec3> u_h;
   std::vector<Vec3> sim_p, sim_v;
+  std::vector<Vec3> keep_p;         // per step: position of the plan the region must keep feasible
+  std::vector<double> keep_margin;  // per step: bound of the tightening margin over unit directions
 
   // previous cycle
   Eigen::Matrix<double, 3, Eigen::Dynamic> prev_u;
@@ -301,6 +303,10 @@ struct Assistant::Impl {
     u_h.assign(static_cast<std::size_t>(N), Vec3::Zero());
     sim_p.assign(static_cast<std::size_t>(N) + 1, Vec3::Zero());
     sim_v.assign(static_cast<std::size_t>(N) + 1, Vec3::Zero());
+    keep_p.assign(static_cast<std::size_t>(N) + 1, Vec3::Zero());
+    keep_margin.assign(static_cast<std::size_t>(N) + 1, 0.0);
+    for (int k = 0; k <= N && tightening.active; ++k)
+      keep_margin[static_cast<std::size_t>(k)] = margin_bound(tightening, k);
     prev_u.setZero(3, N);
     shifted_u.setZero(3, N);
     prev_A.setZero(static_cast<Eigen::Index>(N) * M, 3);
@@ -392,6 +398,32 @@ struct Assistant::Impl {
     if (form.region == mpc::RegionKind::reach) {
       reach_region.reset();
       reach_region.emplace(field, N);
+    }
+  }
+
+  /// Upper bound of tightening.row_margin(a, k) over unit a: |a' q| ≤ |q|, √(a' Q a) ≤ √tr Q (6.44).
+  static double margin_bound(const mpc::Tightening& t, int k) {
+    const auto i = static_cast<std::size_t>(k);
+    if (!t.exact) return t.position_center[i].norm() + std::sqrt(std::max(0.0, t.position_shape[i].trace()));
+    double m = t.w_abs[i] * std::sqrt(std::max(0.0, t.Q_w.trace())) + std::abs(t.w_signed[i]) * t.q_w.norm();
+    if (t.has_x0) {
+      const double g = std::sqrt(1.0 + t.x0_velocity_gain[i] * t.x0_velocity_gain[i]);  // |[a; c a]|
+      m += g * (t.q_x0.norm() + std::sqrt(std::max(0.0, t.Q_x0.trace())));
+    }
+    return m;
+  }
+
+  /// Positions keep_p[0..N] of the plan the region must keep feasible (Formulation::keep_plan_in_region):
+  /// the previous plan shifted by one step with zero appended (Ch. 7 Prop. 1), otherwise maximum
+  /// braking inside the input box (3.28).
+  void kept_plan_positions(const Vec6& x0) noexcept {
+    Vec3 p = x0.head<3>(), v = x0.tail<3>();
+    keep_p[0] = p;
+    for (int k = 0; k < N; ++k) {
+      const Vec3 uk = prev_plan_valid ? (k + 1 < N ? Vec3(prev_u.col(k + 1)) : Vec3::Zero()) : braking(v);
+      p = p + Ts * v + 0.5 * Ts * Ts * uk;
+      v = v + Ts * uk;
+      keep_p[static_cast<std::size_t>(k) + 1] = p;
     }
   }
 
@@ -708,8 +740,13 @@ struct Assistant::Impl {
           break;
         }
         case mpc::RegionKind::reach:
-          info = form.reach_box_filter ? reach_region->update(field, E, predicted, box_lo, box_hi, regions)
-                                       : reach_region->update(field, E, predicted, regions);  // Alg. 3-4
+          if (form.keep_plan_in_region) {
+            kept_plan_positions(x_plan);
+            info = reach_region->update(field, E, predicted, box_lo, box_hi, regions, keep_p, keep_margin);
+          } else {
+            info = form.reach_box_filter ? reach_region->update(field, E, predicted, box_lo, box_hi, regions)
+                                         : reach_region->update(field, E, predicted, regions);  // Alg. 3-4
+          }
           break;
         case mpc::RegionKind::none:
           break;

@@ -238,7 +238,7 @@ Vec3 ReachRegion::target_among(const ObstacleField& field, std::span<const int> 
 
 RegionInfo ReachRegion::update_step(const ObstacleField& field, int k, const geometry::Ellipsoid3& E_k,
                                     const Vec3& predicted_W, const Vec3* box_lo, const Vec3* box_hi,
-                                    HalfspaceSet& out) noexcept {
+                                    const Vec3* keep_W, double keep_margin, HalfspaceSet& out) noexcept {
   RegionInfo info;
   ReachStepInfo& si = steps_[static_cast<std::size_t>(k)];
   si = ReachStepInfo{};
@@ -264,6 +264,33 @@ RegionInfo ReachRegion::update_step(const ObstacleField& field, int k, const geo
     bool fb = false;
     const SeparationOutcome o = separate(field, i, k, E_k.center(), L, t, h, &fb);
     info.solver_fallbacks += fb ? 1 : 0;
+    const bool is_row = o == SeparationOutcome::kOptimalPlane || o == SeparationOutcome::kFacePlane ||
+                        o == SeparationOutcome::kTargetInside;
+    if (is_row && keep_W != nullptr && h.b - h.a.dot(*keep_W) < keep_margin) {
+      // Kept plan: re-separate with the kept position as the target (Algorithm 4; pushed out of U(i, k)
+      // by the target rule when the measured state put it just inside), keep the row that leaves the
+      // kept position more slack. Both rows exclude U(i, k).
+      Vec3 keep_target = *keep_W;
+      if (field.max_violation(i, k, keep_target) <= 0.0) {
+        bool m = false;
+        keep_target = push_out(field, i, k, keep_target, E_k.center(), lower_inverse(L), box_lo, box_hi,
+                               options_.target_margin, m);
+      }
+      Halfspace kept;
+      bool fb_keep = false;
+      const SeparationOutcome o_keep = separate(field, i, k, E_k.center(), L, keep_target, kept, &fb_keep);
+      info.solver_fallbacks += fb_keep ? 1 : 0;
+      if ((o_keep == SeparationOutcome::kOptimalPlane || o_keep == SeparationOutcome::kFacePlane) &&
+          kept.b - kept.a.dot(*keep_W) > h.b - h.a.dot(*keep_W)) {
+        h = kept;
+        ++si.kept_rows;
+        const bool face = o_keep == SeparationOutcome::kFacePlane;
+        ++si.intersecting;
+        ++(face ? si.face_planes : si.optimal_planes);
+        (void)detail::push_row(out, h, false, info);
+        continue;
+      }
+    }
     switch (o) {
       case SeparationOutcome::kNoIntersection:
         break;
@@ -302,12 +329,15 @@ RegionInfo ReachRegion::update(const ObstacleField& field, std::span<const geome
 
 RegionInfo ReachRegion::update(const ObstacleField& field, std::span<const geometry::Ellipsoid3> E,
                                std::span<const Vec3> predicted_W, std::span<const Vec3> box_lo,
-                               std::span<const Vec3> box_hi, StepRegions& out) noexcept {
+                               std::span<const Vec3> box_hi, StepRegions& out, std::span<const Vec3> keep_W,
+                               std::span<const double> keep_margin) noexcept {
   RegionInfo info;
   out.clear();
   const int N = horizon();
   const bool boxes =
       box_lo.size() > static_cast<std::size_t>(N) && box_hi.size() > static_cast<std::size_t>(N);
+  const bool keep =
+      keep_W.size() > static_cast<std::size_t>(N) && keep_margin.size() > static_cast<std::size_t>(N);
   bool any_moving = false;
   for (int i = 0; i < field.size(); ++i) any_moving = any_moving || field.is_moving(i);
   if (out.horizon() != N || E.size() < static_cast<std::size_t>(N) + 1 ||
@@ -335,8 +365,10 @@ RegionInfo ReachRegion::update(const ObstacleField& field, std::span<const geome
   }
   for (int k = 1; k <= N; ++k) {
     const auto s = static_cast<std::size_t>(k);
+    const bool keep_k = keep && keep_W[s].allFinite() && std::isfinite(keep_margin[s]);
     const RegionInfo r = update_step(field, k, E[s], predicted_W[s], boxes ? &box_lo[s] : nullptr,
-                                     boxes ? &box_hi[s] : nullptr, out.step(k));
+                                     boxes ? &box_hi[s] : nullptr, keep_k ? &keep_W[s] : nullptr,
+                                     keep_k ? std::max(0.0, keep_margin[s]) : 0.0, out.step(k));
     info.rows += r.rows;
     info.inside_obstacle += r.inside_obstacle;
     info.dangerous += r.dangerous;

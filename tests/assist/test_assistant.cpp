@@ -174,6 +174,28 @@ TEST(AssistClosedLoop, BlockingObstacleTerminalAndGuardedStopBeforeIt) {
   }
 }
 
+// A thin wall head-on (campaign family wall_head_on, seed 1 run 18), the operator holding full forward
+// acceleration from maximum speed. The per-step reach targets put late steps behind the wall (back-face
+// rows) while early ones stay before it: without the kept plan (Formulation::keep_plan_in_region) guarded
+// fell back in 161 of these 180 cycles (in the campaign run it braked in place 1.4 m before the wall for
+// the rest of the run, 174 of 180 cycles). Tube (SVM planes) never falls back here; guarded must not either.
+TEST(AssistClosedLoop, ThinWallHeadOnGuardedNeverFallsBack) {
+  Scene scene;
+  scene.add_box(Vec3(2.56, -4.0, -4.0), Vec3(2.76, 4.0, 4.0));
+  auto full_forward = [](double, const State&) { return Vec3(2.0, 0, 0); };
+  for (Method m : {Method::tube, Method::guarded}) {
+    Assistant a(base_options(m));
+    a.prepare(scene.obstacles);
+    const LoopMetrics lm = testing::run_loop(a, scene, at(Vec3::Zero(), Vec3(1.5, 0, 0)), 6.0, full_forward);
+    const auto& c = a.diagnostics().counters;
+    EXPECT_EQ(lm.collisions, 0) << to_string(m);
+    EXPECT_EQ(c.fallback_previous_plan + c.fallback_previous_region + c.braking, 0) << to_string(m);
+    EXPECT_EQ(c.infeasible, 0) << to_string(m);
+    EXPECT_GT(lm.final_state.p_W.x(), 2.56 - 0.3 - 0.4) << to_string(m) << ": stopped far before the wall";
+    EXPECT_LT(lm.final_state.v_W.norm(), 0.05) << to_string(m);
+  }
+}
+
 // Fig. 5.6: two pairs of obstacles, the second pair moved to block the straight way. The operator
 // aims at a goal behind them; the reach region guides the vehicle through the openings.
 // (Needs the velocity-limited operator prediction and the reachable-box preference of the target rule:

@@ -233,6 +233,57 @@ TEST(ReachRegion, TargetInsideObstacleIsMovedOutside) {
   EXPECT_LE(out.step(1)[0].violation(t), 1e-12);
 }
 
+// Kept plan (ReachRegion::update with keep_W): the operator's predicted path runs through a thin wall, so
+// the per-step target rule (5.3.3) puts early targets before it and late ones behind it (back-face rows:
+// no plan can satisfy both). With a kept plan stopped before the wall, every row leaves the kept positions
+// feasible, and every row still excludes the wall's undesirable set.
+TEST(ReachRegion, KeptPlanStaysFeasibleWhenThePredictedPathCrossesAThinWall) {
+  ObstacleFieldOptions o;
+  o.lowner_john = false;
+  o.horizon = 10;
+  o.vehicle_radius = 0.2;
+  o.safety_distance = 0.05;
+  ObstacleField f(o);
+  f.add_static(3,
+               geometry::Polytope::box(Vec3(2.0, -4.0, -4.0), Vec3(2.2, 4.0, 4.0)));  // U: x in [1.75, 2.45]
+  ReachRegion region(f, 10);
+  std::vector<geometry::Ellipsoid3> E;
+  std::vector<Vec3> predicted, keep, lo, hi;
+  for (int k = 0; k <= 10; ++k) {
+    const double r = 0.2 + 0.3 * k;
+    E.emplace_back(Vec3(0.3 * k, 0, 0), Vec3(r, r, r).cwiseAbs2().asDiagonal().toDenseMatrix());
+    predicted.emplace_back(0.3 * k, 0.0, 0.0);            // through the wall between k = 6 and k = 9
+    keep.emplace_back(std::min(0.3 * k, 1.5), 0.0, 0.0);  // a plan at rest 0.25 m before U
+    lo.push_back(Vec3::Constant(-100.0));
+    hi.push_back(Vec3::Constant(100.0));
+  }
+  const std::vector<double> margin(11, 0.0);
+  auto worst_keep_slack = [&](const StepRegions& out) {
+    double worst = 1e300;
+    for (int k = 1; k <= 10; ++k)
+      for (const auto& h : out.step(k).rows()) worst = std::min(worst, h.b - h.a.dot(keep[k]));
+    return worst;
+  };
+  StepRegions out(10, 4);
+  (void)region.update(f, E, predicted, lo, hi, out);
+  ASSERT_LT(worst_keep_slack(out), -0.5) << "precondition: a back-face row cuts the kept plan";
+  const RegionInfo info = region.update(f, E, predicted, lo, hi, out, keep, margin);
+  EXPECT_NE(info.status, RegionStatus::kInvalidInput);
+  EXPECT_GE(worst_keep_slack(out), 0.0);
+  int kept = 0, rows = 0;
+  for (int k = 1; k <= 10; ++k) {
+    kept += region.step_info(k).kept_rows;
+    const auto& V = f.vertices_relative(0, k);
+    for (const auto& h : out.step(k).rows()) {
+      ++rows;
+      for (Eigen::Index j = 0; j < V.cols(); ++j)  // U on the unsafe side of every row
+        EXPECT_GE(h.a.dot(V.col(j) + f.translation(0, k)) - h.b, -1e-9) << "k=" << k;
+    }
+  }
+  EXPECT_GT(kept, 0);
+  EXPECT_GT(rows, 0);
+}
+
 TEST(ReachRegion, DegenerateInputsGiveStatusNotNaN) {
   ObstacleFieldOptions o;
   o.lowner_john = false;

@@ -46,6 +46,10 @@ struct Formulation {
   /// input and velocity boxes (exact, region::reachable_box; plus the robustness margin), and reach
   /// targets kept inside those positions. Off for svm and brod (the Ch. 4 baselines as written).
   bool reach_box_filter = false;
+  /// Beyond the thesis (reach region only): every row keeps the previous plan shifted by one step
+  /// (or, without one, the braking plan) feasible where its position is outside the obstacle, which
+  /// restores the recursive feasibility of Ch. 7 Prop. 1 (region::ReachRegion::update, keep_W).
+  bool keep_plan_in_region = false;
 
   [[nodiscard]] static Formulation none() noexcept { return {}; }
   [[nodiscard]] static Formulation svm() noexcept {
@@ -67,7 +71,7 @@ struct Formulation {
     return {RegionKind::svm, Robustness::tube, true, 1000.0, 1.0, true, true};  // (7.31)
   }
   [[nodiscard]] static Formulation guarded() noexcept {
-    return {RegionKind::reach, Robustness::tube, true, 1000.0, 1.0, true, true};
+    return {RegionKind::reach, Robustness::tube, true, 1000.0, 1.0, true, true, true};
   }
 };
 

@@ -78,6 +78,7 @@ struct ReachStepInfo {
   int reach_misses = 0;          ///< (5.8) feasible but |eta| > |alpha|
   int target_inside = 0;         ///< kTargetInside rows
   bool target_moved = false;     ///< the target rule moved the predicted position
+  int kept_rows = 0;             ///< rows re-separated from the kept plan's position (update with keep)
   Vec3 target_W = Vec3::Zero();  ///< the target point used
 };
 
@@ -109,9 +110,22 @@ class ReachRegion {
   /// step k (exact: no admissible plan can be there), and the target rule prefers moved targets inside
   /// it (a target pushed past an obstacle the vehicle cannot pass in time gives a face plane (5.9)
   /// that makes the QP infeasible). Spans of size >= N + 1.
+  ///
+  /// Kept plan (beyond the thesis; empty spans = off): keep_W[k] is a position the caller needs
+  /// inside the region of step k (the previous plan shifted by one step, or a braking plan), and
+  /// keep_margin[k] >= 0 the slack it needs (a bound of the robustness margin of step k). The
+  /// per-step rule (5.3.3) places targets independently per step, so a predicted path through a thin
+  /// obstacle gives front-face rows at early steps and back-face rows at late ones, which no plan
+  /// can satisfy. A row of obstacle i at step k that leaves keep_W[k] less slack than keep_margin[k]
+  /// is recomputed by Algorithm 4 with keep_W[k] as the target (when keep_W[k] is outside U(i, k))
+  /// and replaced if that gives keep_W[k] more slack. Every row is still an Algorithm 4 row (U on its
+  /// unsafe side), so the region stays obstacle-free; when every kept position is outside its U the
+  /// kept plan satisfies every row and the QP (which also admits the plan's inputs) stays feasible —
+  /// the recursive feasibility of Ch. 7 Prop. 1 restored for the reach region.
   RegionInfo update(const ObstacleField& field, std::span<const geometry::Ellipsoid3> E,
                     std::span<const Vec3> predicted_W, std::span<const Vec3> box_lo,
-                    std::span<const Vec3> box_hi, StepRegions& out) noexcept;
+                    std::span<const Vec3> box_hi, StepRegions& out, std::span<const Vec3> keep_W = {},
+                    std::span<const double> keep_margin = {}) noexcept;
   /// Same with E_k = reach.position_ellipsoid(sets, k) and the targets = their centres.
   RegionInfo update(const ObstacleField& field, const reach::ForwardReach& reach,
                     const reach::ForwardReachSets& sets, StepRegions& out) noexcept;
@@ -123,8 +137,8 @@ class ReachRegion {
 
  private:
   RegionInfo update_step(const ObstacleField& field, int k, const geometry::Ellipsoid3& E_k,
-                         const Vec3& predicted_W, const Vec3* box_lo, const Vec3* box_hi,
-                         HalfspaceSet& out) noexcept;
+                         const Vec3& predicted_W, const Vec3* box_lo, const Vec3* box_hi, const Vec3* keep_W,
+                         double keep_margin, HalfspaceSet& out) noexcept;
   Vec3 target_among(const ObstacleField& field, std::span<const int> candidates, int k,
                     const geometry::Ellipsoid3& E_k, const Vec3& predicted_W, const Vec3* box_lo,
                     const Vec3* box_hi, bool* moved, int* inside_obstacle) const noexcept;
