@@ -14,6 +14,7 @@
 namespace safeteleop::qp {
 namespace {
 
+using testing::brute_force;
 using testing::random_feasible_qp;
 using testing::random_matrix;
 using testing::uniform;
@@ -24,62 +25,6 @@ void expect_kkt(const DenseProblem& p, const DenseSolver& s, int trial) {
       kkt_residuals(p, VecX(s.x()), VecX(s.y_eq()), VecX(s.y()), p.lb.size() ? VecX(s.y_bounds()) : VecX());
   EXPECT_LE(r.max(), 1e-9) << "trial " << trial << " primal " << r.primal << " dual " << r.dual << " comp "
                            << r.complementarity << " stat " << r.stationarity;
-}
-
-// Oracle: enumerate every assignment (inactive / lower / upper / equality) of the rows, solve the
-// equality-constrained QP of each, keep the best primal-feasible point. Exponential; n ≤ 4, m ≤ 6.
-double brute_force(const DenseProblem& p, VecX* best_x) {
-  const int n = static_cast<int>(p.H.rows()), m = static_cast<int>(p.A.rows()),
-            me = static_cast<int>(p.A_eq.rows());
-  double best = std::numeric_limits<double>::infinity();
-  int combos = 1;
-  for (int i = 0; i < m; ++i) combos *= 3;
-  for (int code = 0; code < combos; ++code) {
-    std::vector<int> rows, sides;
-    int c = code;
-    bool skip = false;
-    for (int i = 0; i < m; ++i, c /= 3) {
-      const int s = c % 3;
-      if (s == 0) continue;
-      const double b = s == 1 ? p.u[i] : p.l[i];
-      if (std::abs(b) >= kInfinity) skip = true;
-      rows.push_back(i);
-      sides.push_back(s);
-    }
-    if (skip || static_cast<int>(rows.size()) + me > n) continue;
-    const int k = static_cast<int>(rows.size()) + me;
-    MatX K = MatX::Zero(n + k, n + k);
-    VecX rhs = VecX::Zero(n + k);
-    K.topLeftCorner(n, n) = p.H;
-    rhs.head(n) = -p.f;
-    for (int i = 0; i < me; ++i) {
-      K.block(n + i, 0, 1, n) = p.A_eq.row(i);
-      K.block(0, n + i, n, 1) = p.A_eq.row(i).transpose();
-      rhs[n + i] = p.b_eq[i];
-    }
-    for (std::size_t j = 0; j < rows.size(); ++j) {
-      K.block(n + me + j, 0, 1, n) = p.A.row(rows[j]);
-      K.block(0, n + me + j, n, 1) = p.A.row(rows[j]).transpose();
-      rhs[n + me + j] = sides[j] == 1 ? p.u[rows[j]] : p.l[rows[j]];
-    }
-    Eigen::FullPivLU<MatX> lu(K);
-    if (lu.rank() < n + k) continue;
-    const VecX x = lu.solve(rhs).head(n);
-    bool feasible = true;
-    for (int i = 0; i < m; ++i) {
-      const double v = p.A.row(i).dot(x);
-      if (v > p.u[i] + 1e-9 || v < p.l[i] - 1e-9) feasible = false;
-    }
-    for (int i = 0; i < me; ++i)
-      if (std::abs(p.A_eq.row(i).dot(x) - p.b_eq[i]) > 1e-9) feasible = false;
-    if (!feasible) continue;
-    const double obj = objective(p, x);
-    if (obj < best) {
-      best = obj;
-      *best_x = x;
-    }
-  }
-  return best;
 }
 
 TEST(DenseSolver, AgreesWithBruteForceOverAllActiveSets) {
