@@ -42,5 +42,6 @@ operator:                                        # aims for the opening (y = -0.
   model: pursuit
   path: [[0, 0, 0.5], [1.9, 0, 0.5], [2.4, -0.9, 0.5], [4.5, -0.9, 0.5]]
   speed: 0.8
+  gains: { integral_gain: 0.1, integral_limit: 2 }   # a human keeps pushing after being held back (docs/operator.md)
 physics: { rate: 1000 }
 goal: { position: [4.2, -0.9, 0.5], tolerance: 0.3 }

@@ -27,4 +27,5 @@ operator:
   model: pursuit
   path: [[0, 0, 0.5], [6, 0, 0.5]]
   speed: 1.0
+  gains: { integral_gain: 0.1, integral_limit: 2 }   # a human keeps pushing after being held back (docs/operator.md)
 physics: { rate: 1000 }
