@@ -16,7 +16,8 @@ if(SAFETELEOP_BUILD_TESTS)
   # the checker is a CMake script (string(JSON)), no Python.
   set(cli_check ${CMAKE_CURRENT_SOURCE_DIR}/tests/check_qp_cli.cmake)
   set(work ${CMAKE_CURRENT_BINARY_DIR}/cli_tests)
-  foreach(case easy hard)
+  # custom: the explicit-flag generator (--halfspaces 10 --terminal --falling-weights, no solver in its loop).
+  foreach(case easy hard custom)
     add_test(NAME cli.qp_mpc_solve_${case}
              COMMAND ${CMAKE_COMMAND} -DCLI=$<TARGET_FILE:safeteleop_cli> -DCASE=${case} -DWORK=${work}/${case}
                      -P ${cli_check})
