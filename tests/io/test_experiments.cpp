@@ -1,0 +1,82 @@
+// The thesis's qualitative claims on the shipped experiment files (docs/experiments.md), as closed-loop
+// properties measured by the runner (exact clearance to the true obstacles, intervention RMS of
+// a_assisted - a_operator, goal reached by the simulated operator). Timing off: deterministic.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "safeteleop/io/runner.hpp"
+#include "safeteleop/io/scenario.hpp"
+
+namespace safeteleop::io {
+namespace {
+
+Summary fly(const std::string& file, assist::Method method) {
+  const Scenario s = load_scenario(std::string(SAFETELEOP_SOURCE_DIR) + "/scenarios/" + file);
+  RunOptions o;
+  o.record_timing = false;
+  o.method = method;
+  return run_scenario(s, o).summary;
+}
+
+// Fig. 4.4 / 4.5: SVM planes correct beside obstacles the vehicle cannot reach; BROD (Ch. 4) does not.
+TEST(Experiments, Fig4_4BrodInterferesFarLessThanSvmBesideObstacles) {
+  const Summary svm = fly("ch4-fig4.4-side-obstacles.yaml", assist::Method::svm);
+  const Summary brod = fly("ch4-fig4.4-side-obstacles.yaml", assist::Method::brod);
+  EXPECT_FALSE(svm.collided);
+  EXPECT_FALSE(brod.collided);
+  EXPECT_LT(brod.intervention_rms, svm.intervention_rms / 3.0);
+  EXPECT_TRUE(brod.reached_goal);
+}
+
+// Fig. 5.4: the reach-based region interferes less than SVM planes between two pairs of obstacles.
+TEST(Experiments, Fig5_4ReachRegionInterferesLessThanSvmAndReachesTheGoal) {
+  const Summary svm = fly("ch5-fig5.4-two-pairs.yaml", assist::Method::svm);
+  const Summary reach = fly("ch5-fig5.4-two-pairs.yaml", assist::Method::reach);
+  EXPECT_FALSE(svm.collided);
+  EXPECT_FALSE(reach.collided);
+  EXPECT_LT(reach.intervention_rms, svm.intervention_rms / 3.0);
+  EXPECT_TRUE(reach.reached_goal);
+  EXPECT_FALSE(svm.reached_goal);
+}
+
+// Fig. 5.6: the second pair blocks the straight way; unassisted the operator clips an obstacle, the
+// reach region guides the vehicle through the opening to the goal behind it.
+TEST(Experiments, Fig5_6ReachGuidesThroughTheOpeningToTheGoal) {
+  const Summary none = fly("ch5-fig5.6-two-pairs-blocked.yaml", assist::Method::none);
+  const Summary reach = fly("ch5-fig5.6-two-pairs-blocked.yaml", assist::Method::reach);
+  EXPECT_TRUE(none.collided);
+  EXPECT_FALSE(reach.collided);
+  EXPECT_GT(reach.min_clearance_m, 0.1);  // the safety distance d_s = 0.1 m is kept
+  EXPECT_TRUE(reach.reached_goal);
+}
+
+// Fig. 7.2 / 7.4: the terminal constraint v[N] = 0 (7.3) stops the vehicle before a blocking obstacle
+// under full forward command without a single fallback, and beside obstacles it interferes little.
+TEST(Experiments, Fig7_4TerminalStopsBeforeTheBlockingObstacleWithoutFallback) {
+  const Summary none = fly("ch7-fig7.4-blocking-obstacle.yaml", assist::Method::none);
+  const Summary terminal = fly("ch7-fig7.4-blocking-obstacle.yaml", assist::Method::terminal);
+  EXPECT_TRUE(none.collided);
+  EXPECT_FALSE(terminal.collided);
+  EXPECT_EQ(terminal.fallback_steps, 0);
+  EXPECT_EQ(terminal.infeasible_steps, 0);
+  const Summary side = fly("ch7-fig7.2-side-obstacles.yaml", assist::Method::terminal);
+  EXPECT_FALSE(side.collided);
+  EXPECT_TRUE(side.reached_goal);
+  EXPECT_LT(side.intervention_rms, 0.1);
+}
+
+// Fig. 6.2 / 7.6: with a disturbance inside the modelled set (random; worst case pushing towards the
+// nearest obstacle), the robust and tube formulations never collide where pass-through does.
+TEST(Experiments, Fig6_2And7_6RobustFormulationsStayClearUnderTheModelledDisturbance) {
+  EXPECT_TRUE(fly("ch6-fig6.2-disturbance.yaml", assist::Method::none).collided);
+  EXPECT_FALSE(fly("ch6-fig6.2-disturbance.yaml", assist::Method::robust).collided);
+  EXPECT_FALSE(fly("ch6-fig6.2-disturbance.yaml", assist::Method::tube).collided);
+  EXPECT_TRUE(fly("ch7-fig7.6-tube-two-pairs.yaml", assist::Method::none).collided);
+  const Summary tube = fly("ch7-fig7.6-tube-two-pairs.yaml", assist::Method::tube);
+  EXPECT_FALSE(tube.collided);
+  EXPECT_EQ(tube.infeasible_steps, 0);
+}
+
+}  // namespace
+}  // namespace safeteleop::io
