@@ -12,6 +12,7 @@
 
 #include "campaign_internal.hpp"
 #include "safeteleop/core/error.hpp"
+#include "safeteleop/geometry/inflation.hpp"
 #include "safeteleop/io/campaign.hpp"
 
 namespace safeteleop::io {
@@ -72,20 +73,36 @@ CycleEvaluation evaluate_cycles(const RunOutput& run) {
   const detail::Margins m = detail::margins_of(s);
   const assist::Options& o = s.assist;
   const double T = m.T;
-  const double required = s.vehicle.radius + o.safety_distance + 0.05;
+  // "Hit" = entering the undesirable set U_i = {y : A_i y <= b_i + (R + d_s) |a_i|} (4.5), the set the
+  // assistant keeps the vehicle out of. It contains obstacle (+) ball(R + d_s) and is larger near edges
+  // and corners (by up to (R + d_s)(sqrt(3) - 1) at a vertex). Reachable = the box comes within 0.05 m of
+  // U_i.
+  const double inflation = s.vehicle.radius + o.safety_distance;
+  constexpr double kReachSlack = 0.05;  // [m]
   CycleEvaluation ev;
   const std::size_t rows = run.log.size();
   ev.reachable.assign(rows, 1);
   ev.free.assign(rows, 0);
 
-  // bounding spheres of the obstacles (at offset 0) for a quick rejection
+  // undesirable sets (4.5) and their bounding spheres (at offset 0) for a quick rejection
   const std::size_t n_obs = run.obstacles.size();
+  std::vector<geometry::Polytope> undesirable;
+  std::vector<double> required(n_obs, kReachSlack);
+  undesirable.reserve(n_obs);
+  for (std::size_t i = 0; i < n_obs; ++i) {
+    try {
+      undesirable.push_back(geometry::inflate(run.obstacles[i], inflation));
+    } catch (const InvalidArgument&) {  // degenerate shape: the sphere inflation, by distance
+      undesirable.push_back(run.obstacles[i]);
+      required[i] = inflation + kReachSlack;
+    }
+  }
   std::vector<Vec3> centre(n_obs);
   std::vector<double> radius(n_obs, 0.0);
   std::vector<int> moving_slot(n_obs, -1);
   int n_moving = 0;
   for (std::size_t i = 0; i < n_obs; ++i) {
-    const geometry::VertexMatrix& V = run.obstacles[i].vertices();
+    const geometry::VertexMatrix& V = undesirable[i].vertices();
     centre[i] = V.rowwise().mean();
     for (Eigen::Index j = 0; j < V.cols(); ++j)
       radius[i] = std::max(radius[i], (V.col(j) - centre[i]).norm());
@@ -126,8 +143,8 @@ CycleEvaluation evaluate_cycles(const RunOutput& run) {
       const Vec3 blo = lo - dhi, bhi = hi - dlo;  // relative reachable box
       const Vec3 bc = 0.5 * (blo + bhi);
       const double bh = 0.5 * (bhi - blo).norm();
-      if ((bc - centre[i] - offset).norm() - bh - radius[i] > required) continue;
-      if (detail::box_polytope_distance(blo, bhi, run.obstacles[i], offset) <= required) reachable = true;
+      if ((bc - centre[i] - offset).norm() - bh - radius[i] > required[i]) continue;
+      if (detail::box_polytope_distance(blo, bhi, undesirable[i], offset) <= required[i]) reachable = true;
     }
     ev.reachable[k] = reachable ? 1 : 0;
     if (reachable) continue;

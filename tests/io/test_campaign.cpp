@@ -12,7 +12,9 @@
 
 #include <gtest/gtest.h>
 
+#include "safeteleop/assist/assistant.hpp"
 #include "safeteleop/geometry/distance.hpp"
+#include "safeteleop/geometry/polytope.hpp"
 #include "safeteleop/io/campaign.hpp"
 #include "safeteleop/io/runner.hpp"
 #include "safeteleop/io/scenario.hpp"
@@ -173,6 +175,75 @@ TEST(Campaign, FreeCycleNeedsNothingReachableAndCommandsInsideTheLimits) {
   ro.duration = 1.0;
   const RunOutput run2 = run_scenario(s, ro);
   EXPECT_EQ(evaluate_cycles(run2).reachable[0], 1);
+}
+
+// A free cycle is one where the assistant has no reason to act: the campaign's rule must use the set the
+// assistant keeps the vehicle out of, the facet-offset undesirable set U = {A y <= b + (R + d_s)|a|} (4.5),
+// not obstacle (+) ball(R + d_s), which is smaller near edges and corners. A cube diagonally off the
+// reachable box's corner at a distance s in (R + d_s + 0.05, sqrt(3)(R + d_s)) is no collision risk by
+// distance, but its U meets the box and `terminal` corrects (v[N] = 0): such a cycle is not free.
+TEST(Campaign, FreeCyclesAreCyclesTheAssistantPassesThrough) {
+  Scenario s;
+  s.name = "corner";
+  s.vehicle.radius = 0.3;
+  s.assist.vehicle_radius = 0.3;
+  s.assist.safety_distance = 0.1;
+  s.assist.method = assist::Method::terminal;
+  const double inflation = s.assist.vehicle_radius + s.assist.safety_distance;
+  // flying at the velocity box's lower corner: the reachable box's upper corner is p0 for the horizon
+  State x0;
+  x0.p_W = Vec3(0.0, 0.0, 2.0);
+  x0.v_W = s.assist.velocity.lower;
+  LogRow row;
+  row.state = x0;
+  row.a_operator = Vec3::Zero();
+  const Vec3 diagonal = Vec3::Ones().normalized();
+  int free = 0, corrected_beyond_sphere = 0;
+  for (double dist = inflation + 0.06; dist < 2.5 * inflation; dist += 0.02) {
+    const Vec3 lo = x0.p_W + dist * diagonal;
+    const geometry::Polytope cube = geometry::Polytope::box(lo, lo + Vec3::Constant(0.4));
+    RunOutput run;
+    run.scenario = s;
+    run.obstacles = {cube};
+    run.log = {row};
+    const CycleEvaluation ev = evaluate_cycles(run);
+    assist::Assistant assistant(s.assist);
+    const assist::Obstacle obstacle{&cube, Vec3::Zero(), Vec3::Zero(), Mat6::Zero(), Mat3::Zero(), 0};
+    assistant.prepare({&obstacle, 1});
+    const assist::Result r = assistant.step(0.0, x0, row.a_operator, {&obstacle, 1});
+    if (ev.free[0] != 0) {
+      ++free;
+      EXPECT_EQ(r.status, assist::Status::inactive) << "free at " << dist << " m from the corner";
+      EXPECT_EQ(r.a_assisted, row.a_operator) << "free at " << dist << " m from the corner";
+    } else if (r.status != assist::Status::inactive) {
+      ++corrected_beyond_sphere;  // farther than R + d_s + 0.05 m, yet U's corner region is reachable
+    }
+  }
+  EXPECT_GT(free, 5);
+  // A rule by distance to the obstacle would call these free: the first expectation would fail.
+  EXPECT_GT(corrected_beyond_sphere, 5) << "the scan must cover U's corner region";
+}
+
+// Regression (campaign seed 1): runs whose free cycles the assistant used to "correct" (runs 1 l_turn,
+// 94 / 913 / 1589 gap_wide, 691 pillar_forest; docs/safety.md). Every free cycle must pass through.
+TEST(Campaign, NoInterventionOnFreeCyclesOfFormerlyInterveningRuns) {
+  CampaignOptions o;
+  o.seed = 1;
+  o.duration = 6.0;
+  o.record_timing = false;
+  int free_cycles = 0;
+  double free_sq_sum = 0.0;
+  for (const std::int64_t i : {1, 94, 691, 913, 1589}) {
+    const GeneratedScenario g = generate_scenario(o.seed, i, o);
+    for (const assist::Method m : {assist::Method::terminal, assist::Method::tube, assist::Method::guarded}) {
+      const RunRecord r = run_campaign_case(g, m, o);
+      EXPECT_EQ(r.free_intervening, 0) << "run " << i << " " << assist::to_string(m);
+      free_cycles += r.free_cycles;
+      free_sq_sum += r.free_sq_sum;
+    }
+  }
+  EXPECT_GT(free_cycles, 100);
+  EXPECT_LT(std::sqrt(free_sq_sum / std::max(1, free_cycles)), 1e-3);
 }
 
 TEST(Campaign, HistogramQuantiles) {

@@ -24,8 +24,11 @@
 // in the box p + [d-, d+] (per axis, initial velocity +- velocity noise, acceleration in the input box
 // widened by the disturbance bound, no velocity cap), widened by the position noise; a moving obstacle
 // is displaced by at most [min(0, v T), max(0, v T)] +- (a_bound T²/2 + its stated uncertainty). Not
-// reachable = exact distance between that box (minus the obstacle displacement box) and the obstacle
-// > R + d_s + 0.05 m. A free cycle also needs the operator command inside the input box and the
+// reachable = exact distance between that box (minus the obstacle displacement box) and the obstacle's
+// undesirable set U = {y : A y <= b + (R + d_s) |a|} (4.5) > 0.05 m. U is the set the assistant keeps
+// the vehicle out of (region::ObstacleField); it contains obstacle (+) ball(R + d_s) and exceeds it
+// near edges and corners (by up to (R + d_s)(sqrt 3 - 1) at a vertex), where the assistant does act.
+// A free cycle also needs the operator command inside the input box and the
 // predicted velocity v +- noise + a_h T inside the velocity box shrunk by the tube velocity margin,
 // because the assistant enforces those limits even in open space. Intervention on free cycles is
 // |a - a_h| and is expected to be exactly zero.
