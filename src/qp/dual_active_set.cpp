@@ -135,6 +135,11 @@ void DualActiveSet::remove(int k) noexcept {
 }
 
 void DualActiveSet::compute_primal(RowOracle& oracle) noexcept {
+  if (w_ == 0) {  // x = x_u, whose row values are already known (the first iteration of a cold solve)
+    for (int k = 0; k < n_; ++k) x_[k] = xu_[k];
+    for (int r = 0; r < rows_; ++r) val_[r] = val_u_[r];
+    return;
+  }
   for (int i = 0; i < w_; ++i) coef_[i] = side_[i] * lambda_[i];
   oracle.primal(xu_.data(), W_.data(), coef_.data(), w_, x_.data());
   oracle.values(x_.data(), val_.data());
