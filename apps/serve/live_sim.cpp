@@ -190,8 +190,7 @@ void LiveSim::rebuild_hello() {
   for (const auto& [name, path] : catalogue_) names.push_back(name);
   j["scenarios"] = names;
   json methods = json::array();
-  for (int k = 0; k <= static_cast<int>(assist::Method::guarded); ++k)
-    methods.push_back(io::method_name(static_cast<assist::Method>(k)));
+  for (const assist::Method method : assist::kAllMethods) methods.push_back(io::method_name(method));
   j["methods"] = methods;
   j["method"] = io::method_name(flight_->method());
   j["mapping"] = to_string(mapping_);

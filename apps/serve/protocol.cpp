@@ -111,9 +111,9 @@ bool parse_client_message(std::string_view text, ClientMessage& out, std::string
       m.type = ClientMessage::Type::method;
       const std::string name = string_field(j, "method");
       bool found = false;
-      for (int k = 0; k <= static_cast<int>(assist::Method::guarded); ++k) {
-        if (name == io::method_name(static_cast<assist::Method>(k))) {
-          m.method = static_cast<assist::Method>(k);
+      for (const assist::Method method : assist::kAllMethods) {
+        if (name == io::method_name(method)) {
+          m.method = method;
           found = true;
         }
       }

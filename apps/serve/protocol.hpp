@@ -45,7 +45,7 @@ struct ClientMessage {
   InputSource source = InputSource::keyboard;
   bool stop = false;
   // method / pause / load / mapping
-  assist::Method method = assist::Method::guarded;
+  assist::Method method = assist::kDefaultMethod;
   bool paused = false;
   std::string scenario;
   Mapping mapping = Mapping::velocity;

@@ -46,13 +46,14 @@ const char* to_string(Method method) noexcept {
 }
 
 Method parse_method(std::string_view text, std::string_view field) {
-  for (Method m : {Method::none, Method::svm, Method::brod, Method::reach, Method::robust, Method::terminal,
-                   Method::tube, Method::guarded}) {
+  std::string names;
+  for (Method m : kAllMethods) {
     if (text == to_string(m)) return m;
+    names += std::string(to_string(m)) + ", ";
   }
-  if (text == "default") return Method::guarded;
+  if (text == "default") return kDefaultMethod;
   throw InvalidArgument(std::string(field) + ": unknown method '" + std::string(text) +
-                        "' (expected none, svm, brod, reach, robust, terminal, tube, guarded or default)");
+                        "' (expected one of " + names + "default)");
 }
 
 const char* to_string(Status status) noexcept {

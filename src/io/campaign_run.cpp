@@ -377,8 +377,8 @@ std::vector<RunRecord> parse_records(std::string_view jsonl, std::string_view so
 namespace {
 
 int method_rank(const std::string& name) {
-  for (int m = 0; m <= static_cast<int>(assist::Method::guarded); ++m) {
-    if (name == method_name(static_cast<assist::Method>(m))) return m;
+  for (std::size_t m = 0; m < assist::kAllMethods.size(); ++m) {
+    if (name == method_name(assist::kAllMethods[m])) return static_cast<int>(m);
   }
   return 100;
 }

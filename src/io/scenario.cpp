@@ -37,7 +37,7 @@ constexpr std::array<NameEntry<assist::Method>, 9> kMethods{{
     {"terminal", assist::Method::terminal},
     {"tube", assist::Method::tube},
     {"guarded", assist::Method::guarded},
-    {"default", assist::Method::guarded},  // alias, written back as "guarded"
+    {"default", assist::kDefaultMethod},  // alias, written back under the method's own name
 }};
 constexpr std::array<NameEntry<assist::Predictor>, 2> kPredictors{{
     {"hold", assist::Predictor::hold},

@@ -50,7 +50,9 @@ TEST(AssistOptions, RejectsBadFieldsNamingThem) {
   o = base_options(Method::reach);
   o.max_obstacles = 0;
   EXPECT_THROW(Assistant{o}, InvalidArgument);
-  EXPECT_EQ(parse_method("default"), Method::guarded);
+  EXPECT_EQ(parse_method("default"), kDefaultMethod);
+  EXPECT_EQ(Options{}.method, kDefaultMethod);
+  for (Method m : kAllMethods) EXPECT_EQ(parse_method(to_string(m)), m);
   EXPECT_EQ(parse_method("tube"), Method::tube);
   EXPECT_THROW((void)parse_method("bogus"), InvalidArgument);
 }

@@ -264,7 +264,7 @@ TEST(Scenario, FullMatrixShapesAndDefaultsParse) {
       "    motion: { Q_state: [1, 2, 3, 4, 5, 6], Q_accel: [[0.1, 0, 0.01], [0, 0.1, 0], [0.01, 0, 0.1]] }";
   lines[10] = "  method: default";
   const Scenario s = parse_scenario(join(lines), "test.yaml");
-  EXPECT_EQ(s.assist.method, assist::Method::guarded);
+  EXPECT_EQ(s.assist.method, assist::kDefaultMethod);
   EXPECT_EQ(s.assist.disturbance.shape()(0, 1), 0.2);
   EXPECT_EQ(s.assist.disturbance.center()(0), 0.1);
   EXPECT_EQ(s.obstacles[3].motion->Q_state(5, 5), 6.0);
@@ -441,7 +441,7 @@ TEST(ShippedScenarios, ThesisExperimentsUseTheThesisParameters) {
 
 TEST(ShippedScenarios, DefaultScenarioIsACorridorWithAWallAhead) {
   const Scenario s = load_scenario(std::string(SAFETELEOP_SOURCE_DIR) + "/scenarios/default.yaml");
-  EXPECT_EQ(s.assist.method, assist::Method::guarded);
+  EXPECT_EQ(s.assist.method, assist::kDefaultMethod);
   ASSERT_EQ(s.pilot.model, OperatorModel::pursuit);
   // The operator's path runs into an obstacle (the end wall): some point of the path segment is inside.
   bool hits = false;

@@ -24,6 +24,7 @@
 // field); step() is noexcept, performs no heap allocation, is deterministic and bounded in time.
 // Units: SI; frame: world W, z up.
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -47,8 +48,16 @@ enum class Method : std::uint8_t {
   tube,      ///< ellipsoidal tube MPC (7.31): mRPI ellipsoid, tightened sets, u = ū − K (x − x̄)
   guarded,   ///< the default: reach regions + terminal constraint + tube robustness (docs/methods.md)
 };
+/// Every method, in declaration order (the one list the CLI, the scenario parser, the campaign and the
+/// web protocol iterate over).
+inline constexpr std::array<Method, 8> kAllMethods{Method::none,  Method::svm,    Method::brod,
+                                                   Method::reach, Method::robust, Method::terminal,
+                                                   Method::tube,  Method::guarded};
+/// What "default" means (scenario files, --method default, Options{}): the one place to change it.
+inline constexpr Method kDefaultMethod = Method::guarded;
 [[nodiscard]] const char* to_string(Method method) noexcept;
-/// Parses "none", "svm", ..., "guarded" (and "default" = guarded); throws InvalidArgument naming `field`.
+/// Parses "none", "svm", ..., "guarded" (and "default" = kDefaultMethod); throws InvalidArgument naming
+/// `field` and listing the names.
 [[nodiscard]] Method parse_method(std::string_view text, std::string_view field = "assist.method");
 
 /// How the operator command is predicted over the horizon.
@@ -66,7 +75,7 @@ struct Box3 {
 /// Plain options, validated once by the constructor (validate() throws InvalidArgument naming the
 /// field, e.g. "assist.rate"). The scenario file's `assist:` and `limits:` keys fill these fields.
 struct Options {
-  Method method = Method::guarded;
+  Method method = kDefaultMethod;
   double rate = 30.0;    ///< assistant rate [Hz]; Ts = 1 / rate
   double horizon = 1.5;  ///< prediction horizon [s]; N = round(horizon · rate)
   Box3 acceleration{Vec3(-2.0, -0.5, -2.0), Vec3(2.0, 0.5, 2.0)};  ///< input box [m/s²] (4.26)-(4.27)
