@@ -66,16 +66,28 @@ TEST(Experiments, Fig7_4TerminalStopsBeforeTheBlockingObstacleWithoutFallback) {
   EXPECT_LT(side.intervention_rms, 0.1);
 }
 
-// Fig. 6.2 / 7.6: with a disturbance inside the modelled set (random; worst case pushing towards the
-// nearest obstacle), the robust and tube formulations never collide where pass-through does.
-TEST(Experiments, Fig6_2And7_6RobustFormulationsStayClearUnderTheModelledDisturbance) {
+// Fig. 6.2: with a random disturbance inside the modelled set, the robust and tube formulations never
+// collide where pass-through does.
+TEST(Experiments, Fig6_2RobustFormulationsStayClearUnderTheModelledDisturbance) {
   EXPECT_TRUE(fly("ch6-fig6.2-disturbance.yaml", assist::Method::none).collided);
   EXPECT_FALSE(fly("ch6-fig6.2-disturbance.yaml", assist::Method::robust).collided);
   EXPECT_FALSE(fly("ch6-fig6.2-disturbance.yaml", assist::Method::tube).collided);
-  EXPECT_TRUE(fly("ch7-fig7.6-tube-two-pairs.yaml", assist::Method::none).collided);
-  const Summary tube = fly("ch7-fig7.6-tube-two-pairs.yaml", assist::Method::tube);
-  EXPECT_FALSE(tube.collided);
-  EXPECT_EQ(tube.infeasible_steps, 0);
+}
+
+// Fig. 7.6 / 7.8 (Ch. 7's claim): the tube's closed-loop margins (mRPI, (7.27)) let the vehicle through
+// gaps where the open-loop robust margins of Ch. 6 (6.44) leave no feasible plan: under the worst-case
+// (7.6) and a random (7.8) disturbance inside the modelled set, `tube` reaches the goal behind the
+// obstacles without an infeasible cycle, `robust` does not reach it.
+TEST(Experiments, Fig7_6And7_8TubePassesTheGapsWhereOpenLoopRobustCannot) {
+  for (const char* file : {"ch7-fig7.6-tube-two-pairs.yaml", "ch7-fig7.8-tube-three-blocking.yaml"}) {
+    const Summary tube = fly(file, assist::Method::tube);
+    const Summary robust = fly(file, assist::Method::robust);
+    EXPECT_FALSE(tube.collided) << file;
+    EXPECT_EQ(tube.infeasible_steps, 0) << file;
+    EXPECT_TRUE(tube.reached_goal) << file;
+    EXPECT_FALSE(robust.collided) << file;
+    EXPECT_FALSE(robust.reached_goal) << file;
+  }
 }
 
 }  // namespace
