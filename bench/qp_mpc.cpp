@@ -19,7 +19,9 @@
 // dense path cold / warm on the same problems (dense/chain ratio = compare the two rows), `keep`
 // (working set AND factorisation) on a sequence where only f changes (cycle 0's constraints with the
 // operator commands of all cycles), and growth with N (20, 50, 100) and half-spaces per step
-// (2, 4, 10, 20). Figures are taken on a shared 2-core machine: expect noise under load.
+// (2, 4, 10, 20), and `_OneRow` (Settings::batch_violated_bounds = false: one row per iteration, the
+// method before the bound batch) for a before/after on the same binary. Figures are taken on a shared
+// 2-core machine: expect noise under load.
 
 #include <benchmark/benchmark.h>
 #include <time.h>
