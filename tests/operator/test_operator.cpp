@@ -314,7 +314,8 @@ TEST(PursuitOperator, AdaptationResumesTheFlightAfterTheAssistantHeldTheVehicleB
   }
   {
     op::PursuitOperator adapting(o, limits);
-    const FlightResult r = fly(adapting, adapting.path(), st::State{st::Vec3(0, 0, 1), st::Vec3::Zero()}, 12.0);
+    const FlightResult r =
+        fly(adapting, adapting.path(), st::State{st::Vec3(0, 0, 1), st::Vec3::Zero()}, 12.0);
     EXPECT_TRUE(adapting.reached_goal());
     EXPECT_LT(r.time_to_goal, 7.0);
     EXPECT_LT(r.max_cross_track, 0.01);
