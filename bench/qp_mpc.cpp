@@ -19,8 +19,9 @@
 // dense path cold / warm on the same problems (dense/chain ratio = compare the two rows), `keep`
 // (working set AND factorisation) on a sequence where only f changes (cycle 0's constraints with the
 // operator commands of all cycles), and growth with N (20, 50, 100) and half-spaces per step
-// (2, 4, 10, 20), and `_OneRow` (Settings::batch_violated_bounds = false: one row per iteration, the
-// method before the bound batch) for a before/after on the same binary. Figures are taken on a shared
+// (2, 4, 10, 20), `_OneRow` (Settings::batch_violated_bounds = false: one row per iteration, the
+// method before the bound batch) and `_NoAxes` (Settings::chain_axis_kernels = false: dense 6×6
+// products in the chain passes) for a before/after on the same binary. Figures are taken on a shared
 // 2-core machine: expect noise under load.
 
 #include <benchmark/benchmark.h>
@@ -160,8 +161,19 @@ struct Stats {
 
 enum class Path { chain, dense };
 
+qp::Settings one_row() {
+  qp::Settings s;
+  s.batch_violated_bounds = false;
+  return s;
+}
+qp::Settings no_axis_kernels() {
+  qp::Settings s;
+  s.chain_axis_kernels = false;
+  return s;
+}
+
 void run(benchmark::State& state, const Sequence& seq, Path path, qp::WarmStart warm,
-         bool batch_violated_bounds = qp::Settings{}.batch_violated_bounds) {
+         const qp::Settings& settings = {}) {
   Stats stats;
   const int n = 3 * seq.horizon;
   std::vector<qp::DenseProblem> dense;
@@ -169,8 +181,6 @@ void run(benchmark::State& state, const Sequence& seq, Path path, qp::WarmStart 
     dense.reserve(seq.problems.size());
     for (const auto& p : seq.problems) dense.push_back(qp::to_dense(p));
   }
-  qp::Settings settings;
-  settings.batch_violated_bounds = batch_violated_bounds;
   qp::LtiChainSolver chain(seq.horizon, 3, 6, seq.rows_capacity, settings);
   qp::DenseSolver dense_solver(n, 0, seq.rows_capacity, settings);
   for (auto _ : state) {
@@ -222,28 +232,42 @@ void BM_Hard_Dense_Warm(benchmark::State& s) {
 // One row added per iteration (batch_violated_bounds = false, the previous method), for the comparison
 // on the same binary.
 void BM_Easy_Chain_Cold_OneRow(benchmark::State& s) {
-  run(s, cached(50, 4, false), Path::chain, qp::WarmStart::cold, false);
+  run(s, cached(50, 4, false), Path::chain, qp::WarmStart::cold, one_row());
 }
 void BM_Easy_Chain_Warm_OneRow(benchmark::State& s) {
-  run(s, cached(50, 4, false), Path::chain, qp::WarmStart::keep_working_set, false);
+  run(s, cached(50, 4, false), Path::chain, qp::WarmStart::keep_working_set, one_row());
 }
 void BM_Easy_Dense_Cold_OneRow(benchmark::State& s) {
-  run(s, cached(50, 4, false), Path::dense, qp::WarmStart::cold, false);
+  run(s, cached(50, 4, false), Path::dense, qp::WarmStart::cold, one_row());
 }
 void BM_Easy_Dense_Warm_OneRow(benchmark::State& s) {
-  run(s, cached(50, 4, false), Path::dense, qp::WarmStart::keep_working_set, false);
+  run(s, cached(50, 4, false), Path::dense, qp::WarmStart::keep_working_set, one_row());
 }
 void BM_Hard_Chain_Cold_OneRow(benchmark::State& s) {
-  run(s, cached(50, 10, true), Path::chain, qp::WarmStart::cold, false);
+  run(s, cached(50, 10, true), Path::chain, qp::WarmStart::cold, one_row());
 }
 void BM_Hard_Chain_Warm_OneRow(benchmark::State& s) {
-  run(s, cached(50, 10, true), Path::chain, qp::WarmStart::keep_working_set, false);
+  run(s, cached(50, 10, true), Path::chain, qp::WarmStart::keep_working_set, one_row());
 }
 void BM_Hard_Dense_Cold_OneRow(benchmark::State& s) {
-  run(s, cached(50, 10, true), Path::dense, qp::WarmStart::cold, false);
+  run(s, cached(50, 10, true), Path::dense, qp::WarmStart::cold, one_row());
 }
 void BM_Hard_Dense_Warm_OneRow(benchmark::State& s) {
-  run(s, cached(50, 10, true), Path::dense, qp::WarmStart::keep_working_set, false);
+  run(s, cached(50, 10, true), Path::dense, qp::WarmStart::keep_working_set, one_row());
+}
+// Settings::chain_axis_kernels = false: the dense 6×6 / 6×3 products in every chain pass (the chain
+// path before the per-axis kernels), for the comparison on the same binary.
+void BM_Easy_Chain_Cold_NoAxes(benchmark::State& s) {
+  run(s, cached(50, 4, false), Path::chain, qp::WarmStart::cold, no_axis_kernels());
+}
+void BM_Easy_Chain_Warm_NoAxes(benchmark::State& s) {
+  run(s, cached(50, 4, false), Path::chain, qp::WarmStart::keep_working_set, no_axis_kernels());
+}
+void BM_Hard_Chain_Cold_NoAxes(benchmark::State& s) {
+  run(s, cached(50, 10, true), Path::chain, qp::WarmStart::cold, no_axis_kernels());
+}
+void BM_Hard_Chain_Warm_NoAxes(benchmark::State& s) {
+  run(s, cached(50, 10, true), Path::chain, qp::WarmStart::keep_working_set, no_axis_kernels());
 }
 void BM_Easy_OnlyF_Chain_Keep(benchmark::State& s) {
   run(s, only_f_changes(false), Path::chain, qp::WarmStart::keep);
@@ -328,6 +352,10 @@ BENCHMARK(BM_Hard_Chain_Cold_OneRow)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Hard_Chain_Warm_OneRow)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Hard_Dense_Cold_OneRow)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Hard_Dense_Warm_OneRow)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Easy_Chain_Cold_NoAxes)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Easy_Chain_Warm_NoAxes)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Hard_Chain_Cold_NoAxes)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Hard_Chain_Warm_NoAxes)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Easy_OnlyF_Chain_Cold)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Easy_OnlyF_Chain_Keep)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Hard_OnlyF_Chain_Cold)->Unit(benchmark::kMillisecond);

@@ -18,6 +18,7 @@ DualActiveSet::DualActiveSet(int n_capacity, int rows_capacity)
       x_(VecX::Zero(n_capacity)),
       val_u_(VecX::Zero(rows_capacity)),
       val_(VecX::Zero(rows_capacity)),
+      raw_(VecX::Zero(rows_capacity)),
       y_(VecX::Zero(rows_capacity)),
       ray_(VecX::Zero(rows_capacity)),
       coef_(VecX::Zero(n_capacity + 1)),
@@ -311,16 +312,23 @@ Status DualActiveSet::run(RowOracle& oracle, const Settings& settings, WarmStart
     }
 
     // Most violated row (normalised) outside the working set.
+    // First a branch-free (vectorised) pass for the raw violations, then the few positive ones.
     int add = -1;
     int8_t add_side = 1;
     double worst = tol_p;
+    {
+      const double* v = val_.data();
+      const double* lo = lo_.data();
+      const double* up = up_.data();
+      double* raw = raw_.data();
+      for (int r = 0; r < rows_; ++r) raw[r] = std::max(v[r] - up[r], lo[r] - v[r]);
+    }
     for (int r = 0; r < rows_; ++r) {
-      if (pos_[r] >= 0) continue;
+      const double raw = raw_[r];
+      if (!(raw > 0.0) || pos_[r] >= 0) continue;
       const double v = val_[r];
       const double over = v - up_[r];
       const double under = lo_[r] - v;
-      const double raw = std::max(over, under);
-      if (!(raw > 0.0)) continue;
       const double norm = oracle.row_norm(r);
       const double viol = raw / (norm > 0.0 ? norm : 1.0);
       if (viol > worst) {

@@ -76,7 +76,7 @@ class DualActiveSet {
   int prev_n_ = -1, prev_rows_ = -1;
   int w_ = 0;
   int iterations_ = 0;
-  VecX lo_, up_, xu_, x_, val_u_, val_, y_, ray_, coef_;
+  VecX lo_, up_, xu_, x_, val_u_, val_, raw_, y_, ray_, coef_;
   Eigen::VectorXi W_;                                   // rows of the working set
   Eigen::Matrix<std::int8_t, Eigen::Dynamic, 1> side_;  // ±1 per working-set position
   Eigen::VectorXi pos_;                                 // position of row r in W, or −1

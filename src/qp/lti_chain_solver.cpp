@@ -15,6 +15,11 @@ namespace {
 // integrator) or Eigen::Dynamic. Rows: [0, rows) stage rows, [rows, rows + n) variable bounds.
 template <int NY, int NW>
 class ChainOracle final : public detail::RowOracle {
+  // 3-axis double integrator (Φ = [I, aI; 0, I], Γ = [bI; cI], detected by exact comparison): the
+  // chain passes run per axis, p ← p + a v + b u, v ← v + c u (9 multiplications per stage instead of
+  // the 54 of the dense 6×6 and 6×3 products). Same products up to round-off.
+  static constexpr bool kCanUseAxes = NY == 6 && NW == 3;
+
   using MatYY = Eigen::Matrix<double, NY, NY>;
   using MatYW = Eigen::Matrix<double, NY, NW>;
   using MatWY = Eigen::Matrix<double, NW, NY>;
@@ -49,9 +54,11 @@ class ChainOracle final : public detail::RowOracle {
     stage_.setConstant(-1);  // no row seen yet
   }
 
-  /// Copies the matrices unless `keep` (then only the vectors are read from p).
-  void setup(const LtiChainProblem& p, bool keep) noexcept {
+  /// Copies the matrices unless `keep` (then only the vectors are read from p). `axis_kernels`:
+  /// Settings::chain_axis_kernels.
+  void setup(const LtiChainProblem& p, bool keep, bool axis_kernels) noexcept {
     p_ = &p;
+    allow_axes_ = axis_kernels;
     N_ = p.horizon;
     rows_ = p.rows;
     n_ = N_ * nw_;
@@ -78,6 +85,7 @@ class ChainOracle final : public detail::RowOracle {
     const bool dynamics_same = gram_horizon_ >= N_ && Phi_ == p.Phi && Gamma_ == p.Gamma;
     metric_same_ = h_same && dynamics_same;
     if (dynamics_same) return;
+    detect_axes(p);
     for (int i = 0; i < rows_; ++i) norms_[i] = -1.0;
     Phi_ = p.Phi;
     PhiT_ = Phi_.transpose();
@@ -94,15 +102,30 @@ class ChainOracle final : public detail::RowOracle {
     gram_horizon_ = N_;
   }
 
+  bool axes() const noexcept { return kCanUseAxes && allow_axes_ && is_axes_; }
+
   void unconstrained(double* x_u) noexcept override {
     for (int k = 0; k < n_; ++k) x_u[k] = -p_->f[k] * hinv_[k];
   }
 
   void values(const double* x, double* v) noexcept override {
     Y_.col(0) = p_->y0;
-    for (int k = 0; k < N_; ++k) {
-      Y_.col(k + 1).noalias() = Phi_ * Y_.col(k);
-      Y_.col(k + 1).noalias() += Gamma_ * Eigen::Map<const VecW>(x + k * nw_, nw_);
+    if (axes()) {
+      double* Y = Y_.data();  // column k at 6k: p (3), v (3)
+      for (int k = 0; k < N_; ++k) {
+        const double* y = Y + 6 * k;
+        double* yn = Y + 6 * (k + 1);
+        const double* u = x + 3 * k;
+        for (int j = 0; j < 3; ++j) {
+          yn[j] = y[j] + ax_a_ * y[3 + j] + ax_b_ * u[j];
+          yn[3 + j] = y[3 + j] + ax_c_ * u[j];
+        }
+      }
+    } else {
+      for (int k = 0; k < N_; ++k) {
+        Y_.col(k + 1).noalias() = Phi_ * Y_.col(k);
+        Y_.col(k + 1).noalias() += Gamma_ * Eigen::Map<const VecW>(x + k * nw_, nw_);
+      }
     }
     for (int i = 0; i < rows_; ++i) v[i] = Ct_.col(i).dot(Y_.col(stage_[i]));
     for (int k = 0; k < n_; ++k) v[rows_ + k] = x[k];
@@ -122,7 +145,23 @@ class ChainOracle final : public detail::RowOracle {
     // w = H⁻¹ a_r, then one forward simulation of the linear chain gives a_iᵀ w for every row.
     int first = 0, last = 0;
     double mrr = 0.0;
-    if (r < rows_) {
+    if (r < rows_ && axes()) {
+      const int s = stage_[r];
+      double q[6];
+      for (int j = 0; j < 6; ++j) q[j] = Ct_(j, r);
+      for (int k = s - 1; k >= 0; --k) {  // a_k = Γᵀ q, q ← Φᵀ q
+        for (int j = 0; j < 3; ++j) {
+          const double a = ax_b_ * q[j] + ax_c_ * q[3 + j];
+          const double wj = a * hinv_[k * 3 + j];
+          w_[k * 3 + j] = wj;
+          mrr += a * wj;
+          q[3 + j] += ax_a_ * q[j];
+        }
+      }
+      for (int k = s * 3; k < n_; ++k) w_[k] = 0.0;
+      first = 0;
+      last = s;
+    } else if (r < rows_) {
       const int s = stage_[r];
       q_ = Ct_.col(r);
       for (int k = s - 1; k >= 0; --k) {  // adjoint: a_k = Γᵀ (Φᵀ)^{s-1-k} c
@@ -148,10 +187,34 @@ class ChainOracle final : public detail::RowOracle {
       last = first + 1;
     }
     *m_rr = mrr;
+    // The response is needed up to the last stage of a working row only.
+    int top = first;
+    for (int i = 0; i < w; ++i)
+      if (W[i] < rows_) top = std::max(top, stage_[W[i]]);
     Ylin_.col(first).setZero();
-    for (int k = first; k < N_; ++k) {
-      Ylin_.col(k + 1).noalias() = Phi_ * Ylin_.col(k);
-      if (k < last) Ylin_.col(k + 1).noalias() += Gamma_ * Eigen::Map<const VecW>(w_.data() + k * nw_, nw_);
+    if (axes()) {
+      double* Y = Ylin_.data();
+      for (int k = first; k < top; ++k) {
+        const double* y = Y + 6 * k;
+        double* yn = Y + 6 * (k + 1);
+        if (k < last) {
+          const double* u = w_.data() + 3 * k;
+          for (int j = 0; j < 3; ++j) {
+            yn[j] = y[j] + ax_a_ * y[3 + j] + ax_b_ * u[j];
+            yn[3 + j] = y[3 + j] + ax_c_ * u[j];
+          }
+        } else {
+          for (int j = 0; j < 3; ++j) {
+            yn[j] = y[j] + ax_a_ * y[3 + j];
+            yn[3 + j] = y[3 + j];
+          }
+        }
+      }
+    } else {
+      for (int k = first; k < top; ++k) {
+        Ylin_.col(k + 1).noalias() = Phi_ * Ylin_.col(k);
+        if (k < last) Ylin_.col(k + 1).noalias() += Gamma_ * Eigen::Map<const VecW>(w_.data() + k * nw_, nw_);
+      }
     }
     for (int i = 0; i < w; ++i) {
       const int q = W[i];
@@ -183,6 +246,20 @@ class ChainOracle final : public detail::RowOracle {
         g_[q - rows_] += coef[i];
       }
     }
+    if (axes()) {
+      double q[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+      const double* inj = Inj_.data();
+      for (int k = top; k >= 1; --k) {
+        for (int j = 0; j < 6; ++j) q[j] += inj[6 * k + j];
+        for (int j = 0; j < 3; ++j) {
+          g_[(k - 1) * 3 + j] += ax_b_ * q[j] + ax_c_ * q[3 + j];
+          q[3 + j] += ax_a_ * q[j];
+        }
+      }
+      if (g != g_.data())
+        for (int k = 0; k < n_; ++k) g[k] = g_[k];
+      return;
+    }
     q_.setZero();
     for (int k = top; k >= 1; --k) {
       q_ += Inj_.col(k);
@@ -204,7 +281,30 @@ class ChainOracle final : public detail::RowOracle {
   }
 
  private:
+  void detect_axes(const LtiChainProblem& p) noexcept {
+    is_axes_ = false;
+    if constexpr (kCanUseAxes) {
+      const double a = p.Phi(0, 3), b = p.Gamma(0, 0), c = p.Gamma(3, 0);
+      for (int i = 0; i < 6; ++i)
+        for (int j = 0; j < 6; ++j) {
+          const double want = i == j ? 1.0 : (j == i + 3 ? a : 0.0);
+          if (p.Phi(i, j) != want) return;
+        }
+      for (int i = 0; i < 6; ++i)
+        for (int j = 0; j < 3; ++j) {
+          const double want = i == j ? b : (i == j + 3 ? c : 0.0);
+          if (p.Gamma(i, j) != want) return;
+        }
+      ax_a_ = a;
+      ax_b_ = b;
+      ax_c_ = c;
+      is_axes_ = true;
+    }
+  }
+
   const LtiChainProblem* p_ = nullptr;
+  bool allow_axes_ = true, is_axes_ = false;
+  double ax_a_ = 0.0, ax_b_ = 0.0, ax_c_ = 0.0;
   int nw_, ny_;
   int N_ = 0, rows_ = 0, n_ = 0;
   int gram_horizon_ = 0;  // gram_ holds G_1 … G_{gram_horizon_} for Phi_, Gamma_
@@ -306,9 +406,9 @@ struct LtiChainSolver::Impl {
     }
     const bool keep = warm == WarmStart::keep;
     if (fixed)
-      fixed->setup(p, keep);
+      fixed->setup(p, keep, settings.chain_axis_kernels);
     else
-      dynamic->setup(p, keep);
+      dynamic->setup(p, keep, settings.chain_axis_kernels);
     const Status s = core.run(*oracle, settings, warm);
     const double* xs = core.x();
     const double* ys = core.y();

@@ -41,6 +41,11 @@ struct Settings {
   /// each. Saves one simulation and one scan of every row per bound when a plan is pushed onto its
   /// input box over many stages. false: one row per iteration (the textbook method). Same answer.
   bool batch_violated_bounds = true;
+  /// LtiChainSolver: when Φ = [I, aI; 0, I] and Γ = [bI; cI] (the 3-axis double integrator, ny = 6,
+  /// nw = 3, exact comparison), the chain simulations run per axis (9 multiplications per stage instead
+  /// of 54 for the dense 6×6 and 6×3 products). false: dense products. Same answer up to round-off.
+  /// DenseSolver ignores it.
+  bool chain_axis_kernels = true;
   void validate() const;
 };
 
