@@ -19,6 +19,8 @@ DualActiveSet::DualActiveSet(int n_capacity, int rows_capacity)
       val_u_(VecX::Zero(rows_capacity)),
       val_(VecX::Zero(rows_capacity)),
       raw_(VecX::Zero(rows_capacity)),
+      off_(VecX::Zero(rows_capacity)),
+      x0_(VecX::Zero(n_capacity)),
       y_(VecX::Zero(rows_capacity)),
       ray_(VecX::Zero(rows_capacity)),
       coef_(VecX::Zero(n_capacity + 1)),
@@ -174,6 +176,114 @@ void DualActiveSet::repair_ray(RowOracle& oracle) noexcept {
   }
 }
 
+bool DualActiveSet::certify_ray(RowOracle& oracle) noexcept {
+  // The test of farkas_check (kkt.hpp) on the solver's own data: Σ ray_r a_r = 0 to 1e-9 relative and
+  // support Σ ray_r (b_r − a_r(0)) < −1e-8 relative, b_r the bound on the side of ray_r's sign and
+  // a_r(0) the row's value at x = 0 (the chain's free response). Row norms are maximised over the
+  // rows of the ray only (farkas_check takes all rows), so this test is the stricter one.
+  const int b0 = rows_ - n_;  // variable bounds (unit rows) are the last n rows
+  // Entries of round-off size (1e-30 after a ratio step) on a side whose bound is infinite are dropped;
+  // the residual below is computed without them.
+  double y_inf = 0.0;
+  for (int r = 0; r < rows_; ++r) y_inf = std::max(y_inf, std::abs(ray_[r]));
+  for (int r = 0; r < rows_; ++r) {
+    const double y = ray_[r];
+    if (y != 0.0 && std::abs(y) <= 1e-14 * y_inf && !(std::abs(y > 0.0 ? up_[r] : lo_[r]) < kInfinity))
+      ray_[r] = 0.0;
+  }
+  int w = 0;
+  y_inf = 0.0;
+  double max_norm = 1.0;
+  for (int r = 0; r < b0; ++r) {
+    if (ray_[r] == 0.0) continue;
+    if (w > n_) return false;  // cannot happen: the ray lives on W and the entering row
+    tmp_rows_[w] = r;
+    coef_[w] = ray_[r];
+    ++w;
+    y_inf = std::max(y_inf, std::abs(ray_[r]));
+    max_norm = std::max(max_norm, oracle.row_norm(r));
+  }
+  oracle.adjoint(tmp_rows_.data(), coef_.data(), w, g_.data());
+  double g_inf = 0.0;
+  for (int k = 0; k < n_; ++k) {
+    y_inf = std::max(y_inf, std::abs(ray_[b0 + k]));
+    g_inf = std::max(g_inf, std::abs(g_[k] + ray_[b0 + k]));
+  }
+  if (!(y_inf > 0.0) || !(g_inf / (y_inf * max_norm) <= 1e-9)) return false;
+  for (int k = 0; k < n_; ++k) x0_[k] = 0.0;
+  oracle.values(x0_.data(), off_.data());
+  double support = 0.0, max_bound = 1.0;
+  for (int r = 0; r < rows_; ++r) {
+    const double y = ray_[r];
+    if (y == 0.0) continue;
+    const double b = y > 0.0 ? up_[r] : lo_[r];
+    if (!(std::abs(b) < kInfinity)) return false;  // support +∞
+    const double shifted = b - off_[r];
+    support += y * shifted;
+    max_bound = std::max(max_bound, std::abs(shifted));
+  }
+  return support / (y_inf * max_bound) < -1e-8;
+}
+
+bool DualActiveSet::diverged(RowOracle& oracle, double lam_max, double floor) noexcept {
+  if (!(lam_max > floor)) return false;
+  if (divergence_ < 0.0) {
+    double g = 1.0;
+    for (int r = 0; r < rows_; ++r) {
+      const double b = std::max(std::abs(lo_[r]) < kInfinity ? std::abs(lo_[r] - val_u_[r]) : 0.0,
+                                std::abs(up_[r]) < kInfinity ? std::abs(up_[r] - val_u_[r]) : 0.0);
+      const double nr = oracle.row_norm(r);
+      if (nr > 0.0) g = std::max(g, b / nr);
+    }
+    divergence_ = floor * g;
+  }
+  return lam_max > divergence_;
+}
+
+bool DualActiveSet::multipliers_certify(RowOracle& oracle, int add, double lambda_add) noexcept {
+  double scale = add >= 0 ? std::abs(lambda_add) * oracle.row_norm(add) : 0.0;
+  for (int i = 0; i < w_; ++i) scale = std::max(scale, std::abs(lambda_[i]) * oracle.row_norm(W_[i]));
+  for (int r = 0; r < rows_; ++r) ray_[r] = 0.0;
+  if (!(scale > 0.0)) return false;
+  for (int i = 0; i < w_; ++i) ray_[W_[i]] = side_[i] * lambda_[i] / scale;
+  if (add >= 0) ray_[add] = add_side_ * lambda_add / scale;  // add is not in W
+  repair_ray(oracle);
+  if (certify_ray(oracle)) return true;
+  for (int r = 0; r < rows_; ++r) ray_[r] = 0.0;
+  return false;
+}
+
+bool DualActiveSet::early_certificate(RowOracle& oracle, double lam_max, double floor, int add,
+                                      double lambda_add) noexcept {
+  // Beyond the floor, before the full divergence threshold: the dual of an infeasible problem grows
+  // geometrically here and x = x_u − H⁻¹Aᵀλ loses absolute precision like 1e-16·|λ| (at |λ| ~ 1e16 the
+  // scan picks rows whose "violation" is round-off). Try the normalised multipliers as a certificate
+  // each time |λ| has grown tenfold; a verified one proves infeasibility whenever it is found.
+  if (!(lam_max > floor) || !(lam_max > next_certify_)) return false;
+  next_certify_ = 10.0 * lam_max;
+  return multipliers_certify(oracle, add, lambda_add);
+}
+
+Status DualActiveSet::finish_infeasible(RowOracle& oracle, int add, double lambda_add) noexcept {
+  // ray_ holds the candidate ray (a null direction, or the normalised multipliers of a diverging dual).
+  last_infeasible_ = true;
+  repair_ray(oracle);
+  if (certify_ray(oracle)) {
+    fill_multipliers();
+    return Status::infeasible;
+  }
+  // Second candidate: the normalised multipliers. A dual diverging along a ray makes them an
+  // approximate ray, also when the iterate has lost the precision to make the null direction one
+  // (multipliers of 1e17 and more: x = x_u − H⁻¹Aᵀλ then has absolute errors of order 1e17·1e-16 and
+  // the "violated" row that started the null direction is an artefact).
+  if (add >= 0 && multipliers_certify(oracle, add, lambda_add)) {
+    fill_multipliers();
+    return Status::infeasible;
+  }
+  fill_multipliers();
+  return Status::infeasible_unverified;
+}
+
 void DualActiveSet::rebuild(RowOracle& oracle, const Settings& settings, bool keep_lambda) noexcept {
   // Rows whose entries of M are unchanged (oracle.row_unchanged) keep their part of L D Lᵀ and their
   // multiplier: the changed ones are removed (GGMS downdates, O(w²) each) and re-added one at a time
@@ -218,6 +328,7 @@ Status DualActiveSet::run(RowOracle& oracle, const Settings& settings, WarmStart
   // norm) is only computed once |λ| exceeds the floor 1e14 · max Hᵢᵢ, almost never.
   const double divergence_floor = 1e14 * oracle.gradient_scale();
   divergence_ = -1.0;  // not computed yet
+  next_certify_ = 0.0;
 
   if (!same_shape || warm == WarmStart::cold) {
     w_ = 0;
@@ -225,6 +336,11 @@ Status DualActiveSet::run(RowOracle& oracle, const Settings& settings, WarmStart
   } else if (warm == WarmStart::keep_working_set) {
     rebuild(oracle, settings, false);
   }
+  // After an infeasible solve the multipliers are those of a diverged dual (1e17 and more): a warm
+  // start keeps the working set and its factorisation but restarts the multipliers from 0.
+  if (last_infeasible_)
+    for (int i = 0; i < w_; ++i) lambda_[i] = 0.0;
+  last_infeasible_ = false;
   // Drop working rows whose active side became infinite; non-free rows get λ ≥ 0.
   for (int i = w_ - 1; i >= 0; --i) {
     const int r = W_[i];
@@ -292,23 +408,16 @@ Status DualActiveSet::run(RowOracle& oracle, const Settings& settings, WarmStart
       lam_max = std::max(lam_max, std::abs(lambda_[i]) * oracle.row_norm(W_[i]));
     }
     compute_primal(oracle);
-    if (lam_max > divergence_floor && divergence_ < 0.0) {
-      double g = 1.0;
-      for (int r = 0; r < rows_; ++r) {
-        const double b = std::max(std::abs(lo_[r]) < kInfinity ? std::abs(lo_[r] - val_u_[r]) : 0.0,
-                                  std::abs(up_[r]) < kInfinity ? std::abs(up_[r] - val_u_[r]) : 0.0);
-        const double nr = oracle.row_norm(r);
-        if (nr > 0.0) g = std::max(g, b / nr);
-      }
-      divergence_ = divergence_floor * g;
+    if (early_certificate(oracle, lam_max, divergence_floor, -1, 0.0)) {
+      last_infeasible_ = true;
+      fill_multipliers();
+      return Status::infeasible;
     }
-    if (lam_max > divergence_floor && lam_max > divergence_) {
+    if (diverged(oracle, lam_max, divergence_floor)) {
       // The dual iterate diverges (nearly dependent rows the pivot test accepted): the problem is
       // infeasible and the normalised multipliers are an approximate Farkas ray, Aᵀy = −(Hx+f)/‖λ‖.
       for (int i = 0; i < w_; ++i) ray_[W_[i]] = side_[i] * lambda_[i] / lam_max;
-      repair_ray(oracle);
-      fill_multipliers();
-      return Status::infeasible;
+      return finish_infeasible(oracle, -1, 0.0);
     }
 
     // Most violated row (normalised) outside the working set.
@@ -364,12 +473,29 @@ Status DualActiveSet::run(RowOracle& oracle, const Settings& settings, WarmStart
         // No blocking row: the dual is unbounded, p is a Farkas ray (Aᵀ y = 0, bᵀ y < 0).
         for (int i = 0; i < w_; ++i) ray_[W_[i]] = side_[i] * p_[i];
         ray_[add] = add_side * 1.0;
-        repair_ray(oracle);
+        add_side_ = add_side;
+        return finish_infeasible(oracle, add, lambda_new);
+      }
+      for (int i = 0; i < w_; ++i) {
+        lambda_[i] += a_min * p_[i];
+        if (!is_free(W_[i]) && lambda_[i] < 0.0) lambda_[i] = 0.0;  // round-off of the ratio
+      }
+      lambda_new += a_min;
+      // The same divergence test as after a KKT solve: a dual that grows without bound along null
+      // directions loses the precision of x (and of the next null direction) long before it stops.
+      double lam_dep = lambda_new * oracle.row_norm(add);
+      for (int i = 0; i < w_; ++i) lam_dep = std::max(lam_dep, std::abs(lambda_[i]) * oracle.row_norm(W_[i]));
+      add_side_ = add_side;
+      if (early_certificate(oracle, lam_dep, divergence_floor, add, lambda_new)) {
+        last_infeasible_ = true;
         fill_multipliers();
         return Status::infeasible;
       }
-      for (int i = 0; i < w_; ++i) lambda_[i] += a_min * p_[i];
-      lambda_new += a_min;
+      if (diverged(oracle, lam_dep, divergence_floor)) {
+        for (int i = 0; i < w_; ++i) ray_[W_[i]] = side_[i] * lambda_[i] / lam_dep;
+        ray_[add] = add_side * lambda_new / lam_dep;
+        return finish_infeasible(oracle, -1, 0.0);
+      }
       const int r = W_[blk];
       remove(blk);  // also removes entry blk of mcol_
       pos_[r] = -1;

@@ -70,13 +70,26 @@ class DualActiveSet {
   void fill_multipliers() noexcept;
   void rebuild(RowOracle& oracle, const Settings& settings, bool keep_lambda) noexcept;
   void repair_ray(RowOracle& oracle) noexcept;
+  /// True if ray_ passes the Farkas test (residual ≤ 1e-9, support < −1e-8, both relative).
+  bool certify_ray(RowOracle& oracle) noexcept;
+  /// Dual divergence test: lam_max (|λ|·‖a‖) beyond floor · max(1, distance scale of x_u to the rows).
+  bool diverged(RowOracle& oracle, double lam_max, double floor) noexcept;
+  /// ray_ = normalised multipliers (with `add` at lambda_add if add ≥ 0), repaired; true if certified,
+  /// else ray_ is cleared.
+  bool multipliers_certify(RowOracle& oracle, int add, double lambda_add) noexcept;
+  /// multipliers_certify once |λ| is beyond floor and ten times the previous attempt.
+  bool early_certificate(RowOracle& oracle, double lam_max, double floor, int add,
+                         double lambda_add) noexcept;
+  /// Repairs and certifies ray_; else tries the normalised multipliers (with `add` at λ = lambda_add
+  /// when add ≥ 0); infeasible_unverified when neither is a certificate.
+  Status finish_infeasible(RowOracle& oracle, int add, double lambda_add) noexcept;
 
   int n_cap_, r_cap_;
   int n_ = 0, rows_ = 0;
   int prev_n_ = -1, prev_rows_ = -1;
   int w_ = 0;
   int iterations_ = 0;
-  VecX lo_, up_, xu_, x_, val_u_, val_, raw_, y_, ray_, coef_;
+  VecX lo_, up_, xu_, x_, val_u_, val_, raw_, off_, x0_, y_, ray_, coef_;
   Eigen::VectorXi W_;                                   // rows of the working set
   Eigen::Matrix<std::int8_t, Eigen::Dynamic, 1> side_;  // ±1 per working-set position
   Eigen::VectorXi pos_;                                 // position of row r in W, or −1
@@ -88,6 +101,11 @@ class DualActiveSet {
   Eigen::VectorXi batch_;  // violated variable bounds of this iteration (−1 − r: lower side)
   Eigen::Matrix<std::uint8_t, Eigen::Dynamic, 1> extra_;  // 1: row added with the batch, not yet confirmed
   int batch_size_ = 0;
+  std::int8_t add_side_ = 1;
+  bool last_infeasible_ = false;
+  double next_certify_ = 0.0;  // |λ| beyond which early_certificate tries again  // the previous solve ended
+                               // infeasible(_unverified): its λ diverged  // side of the entering row of a
+                               // null direction (finish_infeasible)
   double divergence_ = 0.0;
 };
 

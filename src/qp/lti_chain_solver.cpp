@@ -425,6 +425,7 @@ struct LtiChainSolver::Impl {
     info.status = s;
     info.iterations = core.iterations();
     info.active_constraints = core.working_set_size();
+    info.axis_kernels = fixed != nullptr && fixed->axes();
     double obj = 0.0;
     for (int k = 0; k < n; ++k) obj += x[k] * (0.5 * p.h[k] * x[k] + p.f[k]);
     info.objective = obj;

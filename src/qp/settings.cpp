@@ -17,6 +17,8 @@ const char* to_string(Status status) noexcept {
       return "max_iterations";
     case Status::time_limit:
       return "time_limit";
+    case Status::infeasible_unverified:
+      return "infeasible_unverified";
     case Status::invalid_input:
       return "invalid_input";
     case Status::not_solved:

@@ -148,7 +148,6 @@ TEST(BoundBatch, ChainQpsPushedOntoTheInputBoxSameAnswer) {
   LtiChainSolver on(kMaxN, 3, 6, kMaxN * 13 + 4, with_batch(true));
   LtiChainSolver off(kMaxN, 3, 6, kMaxN * 13 + 4, with_batch(false));
   long iterations_on = 0, iterations_off = 0;
-  int unverified_one_row = 0;
   for (int trial = 0; trial < 600; ++trial) {
     const int N = uniform_int(rng, 2, kMaxN);
     LtiChainProblem p = random_chain_qp(rng, N, uniform_int(rng, 0, 10), trial % 2 == 0, trial % 3 == 0);
@@ -170,16 +169,10 @@ TEST(BoundBatch, ChainQpsPushedOntoTheInputBoxSameAnswer) {
     for (LtiChainSolver* s : {&on, &off}) {
       const Status st = s->solve(p);
       if (infeasible) {
-        ASSERT_EQ(st, Status::infeasible) << trial;
+        ASSERT_EQ(st, Status::infeasible) << trial << (s == &on ? " batch" : " one row");
         const FarkasCheck c = farkas_check(d, VecX(), s->farkas_y(), s->farkas_y_bounds());
-        if (s == &on) {
-          EXPECT_TRUE(c.proves_infeasible())
-              << trial << " residual " << c.residual << " support " << c.support;
-        } else if (!c.proves_infeasible()) {
-          ++unverified_one_row;
-          std::printf("one row, trial %d: ray not verified, residual %.3g support %.3g, iterations %d\n",
-                      trial, c.residual, c.support, s->info().iterations);
-        }
+        EXPECT_TRUE(c.proves_infeasible()) << trial << (s == &on ? " batch" : " one row") << " residual "
+                                           << c.residual << " support " << c.support;
       } else {
         ASSERT_EQ(st, Status::solved) << trial;
         EXPECT_LE(kkt_residuals(d, VecX(s->x()), VecX(), s->y(), s->y_bounds()).max(), 1e-9) << trial;
@@ -193,10 +186,10 @@ TEST(BoundBatch, ChainQpsPushedOntoTheInputBoxSameAnswer) {
     iterations_off += off.info().iterations;
   }
   EXPECT_NE(iterations_on, iterations_off);
-  // Open finding in the one-row path (batch off), not in the default: with f scaled up to ×10 it
-  // returns `infeasible` for trial 184 with a ray of residual 1e-17 but support +0.25, i.e. not a
-  // certificate (cause not investigated; the batch path proves the same problem infeasible).
-  std::printf("one-row path: %d of the infeasible trials without a verified ray\n", unverified_one_row);
+  // Trial 184 (N = 45) used to end `infeasible` in the one-row path with a ray of support +0.25: the
+  // dual had grown to 1e17 and more (x = x_u − H⁻¹Aᵀλ had absolute errors ~10), the entering row's
+  // "violation" was round-off and its null direction no certificate. The solver now certifies every
+  // ray itself and tries the normalised multipliers each time |λ| grows tenfold beyond the floor.
 }
 
 }  // namespace

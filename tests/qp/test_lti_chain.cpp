@@ -170,6 +170,13 @@ TEST(LtiChainSolver, KeepWorkingSetAfterMetricOrRowChangesEqualsCold) {
     const Status sc = cold.solve(p, WarmStart::cold);
     const Status sw = warm.solve(p, WarmStart::keep_working_set);
     ASSERT_EQ(sc, sw) << cycle;
+    if (sc == Status::infeasible) {  // both rays verified (the warm one starts from the kept working set)
+      const DenseProblem d = to_dense(p);
+      EXPECT_TRUE(farkas_check(d, VecX(), cold.farkas_y(), cold.farkas_y_bounds()).proves_infeasible())
+          << cycle;
+      EXPECT_TRUE(farkas_check(d, VecX(), warm.farkas_y(), warm.farkas_y_bounds()).proves_infeasible())
+          << cycle;
+    }
     if (sc != Status::solved) continue;
     EXPECT_LE((warm.x() - cold.x()).cwiseAbs().maxCoeff(), 1e-8 * (1.0 + cold.x().cwiseAbs().maxCoeff()))
         << cycle << " kind " << kind;

@@ -11,8 +11,12 @@ enum class Status : std::uint8_t {
   infeasible,      ///< primal infeasible; farkas() holds a verified dual ray
   max_iterations,  ///< iteration bound hit; x() is the last (dual feasible, maybe primal infeasible) iterate
   time_limit,      ///< time budget hit; x() as for max_iterations
-  invalid_input,   ///< sizes beyond capacity, non-finite data, l > u, lb > ub, H not positive definite
-  not_solved,      ///< no solve yet
+  infeasible_unverified,  ///< the method indicated infeasibility (a null direction or a diverging dual) but
+                          ///< no ray passed the solver's own Farkas test (precision lost to huge
+                          ///< multipliers): neither answer nor certificate. x() as for max_iterations;
+                          ///< farkas_*() hold the last (unverified) candidate
+  invalid_input,          ///< sizes beyond capacity, non-finite data, l > u, lb > ub, H not positive definite
+  not_solved,             ///< no solve yet
 };
 
 /// Short lower-case name ("solved", "infeasible", ...); never null.
@@ -65,6 +69,8 @@ struct Info {
   int active_constraints = 0;  ///< size of the final working set (including equalities)
   double objective = 0.0;      ///< ½xᵀHx + fᵀx at the returned x
   double solve_us = 0.0;       ///< wall-clock time of solve(), µs
+  bool axis_kernels =
+      false;  ///< LtiChainSolver: the per-axis chain kernels ran (Settings::chain_axis_kernels)
 };
 
 }  // namespace safeteleop::qp
