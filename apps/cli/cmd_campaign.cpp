@@ -1,6 +1,6 @@
 // `safeteleop campaign`: the randomized safety campaign (docs/safety.md).
 //   safeteleop campaign [--runs N] [--seed S] [--methods a,b] [--families f,g] [--threads T] [--out DIR]
-//                       [--shard i/n] [--duration D] [--no-timing] [--fail-on-collision]
+//                       [--shard i/n] [--duration D] [--no-timing] [--ground] [--fail-on-collision]
 //   safeteleop campaign --soundness [--samples N] [--seed S] [--threads T] [--out DIR]
 //   safeteleop campaign merge DIR... --out DIR [--fail-on-collision]
 //   safeteleop campaign alloc-probe [--cycles N] [--method M]      (the zero-allocation check)
@@ -63,6 +63,7 @@ struct CampaignArgs {
   std::string shard = "0/1";
   double duration = 8.0;
   bool no_timing = false;
+  bool ground = false;
   bool fail_on_collision = false;
   bool progress = false;
   bool soundness = false;
@@ -192,6 +193,7 @@ int run_campaign(const CampaignArgs& a) {
   o.runs = a.runs;
   o.duration = a.duration;
   o.record_timing = !a.no_timing;
+  o.ground = a.ground;
   o.methods.clear();
   for (const std::string& m : split(a.methods)) o.methods.push_back(parse_method_arg(m, "--methods"));
   for (const std::string& f : split(a.families)) o.families.push_back(io::parse_family(f));
@@ -313,6 +315,7 @@ int run_campaign(const CampaignArgs& a) {
   meta["families"] = split(a.families);
   meta["duration_s"] = o.duration;
   meta["timing"] = o.record_timing;
+  meta["ground"] = o.ground;
   meta["threads"] = threads;
   meta["wall_s"] = wall;
   io::write_text_file((dir / "campaign.json").string(), meta.dump(2) + "\n");
@@ -446,6 +449,8 @@ void add_campaign_command(CLI::App& app, int& exit_code) {
       ->check(CLI::PositiveNumber);
   cmd->add_flag("--no-timing", args->no_timing,
                 "cycle_us = 0 and no wall-clock deadline (exactly reproducible)");
+  cmd->add_flag("--ground", args->ground,
+                "a ground slab under every scene (z <= 0), so flying below the obstacles' base collides");
   cmd->add_flag("--fail-on-collision", args->fail_on_collision,
                 "exit 1 if a guaranteed method (terminal, tube, guarded) collides in scope");
   cmd->add_flag("--progress", args->progress,
@@ -481,6 +486,7 @@ void add_campaign_command(CLI::App& app, int& exit_code) {
     io::CampaignOptions o;
     o.seed = args->seed;
     o.duration = args->duration;
+    o.ground = args->ground;
     for (const std::string& f : split(args->families)) o.families.push_back(io::parse_family(f));
     const io::GeneratedScenario g = io::generate_scenario(o.seed, show->first, o);
     const std::string text = "# " + g.scenario.description + "\n" + io::write_scenario(g.scenario);

@@ -717,6 +717,13 @@ GeneratedScenario candidate(std::uint64_t campaign_seed, std::int64_t index, Cam
     sc.start.v_W(i) = std::clamp(sc.start.v_W(i), -std::max(0.0, cap), std::max(0.0, cap));
   }
   s.obstacles = std::move(sc.obstacles);
+  if (options.ground) {
+    ObstacleSpec ground;
+    ground.name = "ground";
+    ground.box_min = Vec3(-30.0, -30.0, -1.0);
+    ground.box_max = Vec3(60.0, 30.0, 0.0);
+    s.obstacles.push_back(std::move(ground));
+  }
   s.vehicle.initial = sc.start;
   s.pilot = std::move(sc.pilot);
   s.goal = sc.goal;

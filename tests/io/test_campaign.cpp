@@ -63,6 +63,36 @@ TEST(Campaign, GeneratedScenariosAreFeasibleDeterministicAndRoundTrip) {
   EXPECT_EQ(kinds.size(), 4u) << "every geometry kind of the loader is exercised";
 }
 
+// The ground slab (CampaignOptions::ground): under every scene, the scene's obstacles stand on it, the
+// start is above it by more than R + d_s, and no random draw depends on it (the rest of the scene is
+// the same without it).
+TEST(Campaign, GroundSlabUnderEverySceneChangesNothingElse) {
+  CampaignOptions with = small_options();
+  with.ground = true;
+  CampaignOptions without = small_options();
+  EXPECT_FALSE(without.ground);  // the default
+  for (std::int64_t i = 0; i < 2 * kCampaignFamilyCount; ++i) {
+    SCOPED_TRACE("run " + std::to_string(i));
+    const Scenario a = generate_scenario(5, i, with).scenario;
+    const Scenario b = generate_scenario(5, i, without).scenario;
+    ASSERT_EQ(a.obstacles.size(), b.obstacles.size() + 1);
+    const ObstacleSpec& ground = a.obstacles.back();
+    EXPECT_EQ(ground.name, "ground");
+    EXPECT_EQ(ground.box_max.z(), 0.0);
+    EXPECT_GT(a.vehicle.initial.p_W.z(), a.vehicle.radius + a.assist.safety_distance);
+    for (std::size_t j = 0; j < b.obstacles.size(); ++j) {
+      EXPECT_EQ(a.obstacles[j].name, b.obstacles[j].name);
+      EXPECT_EQ(a.obstacles[j].points, b.obstacles[j].points);
+      EXPECT_EQ(a.obstacles[j].box_min, b.obstacles[j].box_min);
+      const geometry::Polytope P = make_polytope(a.obstacles[j]);
+      if (!a.obstacles[j].motion) EXPECT_GE(P.vertices().row(2).minCoeff(), -1e-9);  // on or above the ground
+    }
+    EXPECT_EQ(a.vehicle.initial.p_W, b.vehicle.initial.p_W);
+    EXPECT_EQ(a.vehicle.initial.v_W, b.vehicle.initial.v_W);
+    EXPECT_EQ(a.pilot.path, b.pilot.path);
+  }
+}
+
 TEST(Campaign, FamiliesOptionRestrictsAndCycles) {
   CampaignOptions o = small_options();
   o.families = {CampaignFamily::gap_narrow, CampaignFamily::overhead_beam};

@@ -92,6 +92,11 @@ struct CampaignOptions {
   std::vector<CampaignFamily> families;  ///< empty = all
   double duration = 8.0;                 ///< simulated seconds per run
   bool record_timing = true;             ///< false: cycle_us = 0 and no wall-clock deadline (byte-exact runs)
+  /// A ground slab `ground` (x in [-30, 60], y in [-30, 30], z in [-1, 0]) under every scene: the scenes'
+  /// obstacles stand on it, and flying below z = R is a collision like any other. No random draw
+  /// depends on it, so the rest of every scene is the same with and without it. Off by default (the
+  /// published campaign tables are without it; docs/safety.md has both).
+  bool ground = false;
   void validate() const;
 };
 
