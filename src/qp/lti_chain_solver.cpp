@@ -54,8 +54,9 @@ class ChainOracle final : public detail::RowOracle {
     stage_.setConstant(-1);  // no row seen yet
   }
 
-  /// Copies the matrices unless `keep` (then only the vectors are read from p). `axis_kernels`:
-  /// Settings::chain_axis_kernels.
+  /// Copies the matrices unless `keep` and they were copied for the same horizon and row count before
+  /// (then only the vectors are read from p; a first solve or a shape change under `keep` copies them,
+  /// and the core then starts cold). `axis_kernels`: Settings::chain_axis_kernels.
   void setup(const LtiChainProblem& p, bool keep, bool axis_kernels) noexcept {
     p_ = &p;
     allow_axes_ = axis_kernels;
@@ -69,7 +70,10 @@ class ChainOracle final : public detail::RowOracle {
       hinv_[k] = hinv;
     }
     h_n_ = n_;
-    if (keep) return;
+    if (keep && matrices_valid_ && N_ == matrices_N_ && rows_ == matrices_rows_) return;
+    matrices_valid_ = true;
+    matrices_N_ = N_;
+    matrices_rows_ = rows_;
     // Rows equal to the previous solve's (exact comparison) keep their norm and, when the metric
     // (h, Φ, Γ) is unchanged too, their part of the working-set factorisation (row_unchanged()).
     for (int i = 0; i < rows_; ++i) {
@@ -304,6 +308,8 @@ class ChainOracle final : public detail::RowOracle {
 
   const LtiChainProblem* p_ = nullptr;
   bool allow_axes_ = true, is_axes_ = false;
+  bool matrices_valid_ = false;  // C, stage, Φ, Γ copied by a full setup (WarmStart::keep may skip it)
+  int matrices_N_ = -1, matrices_rows_ = -1;
   double ax_a_ = 0.0, ax_b_ = 0.0, ax_c_ = 0.0;
   int nw_, ny_;
   int N_ = 0, rows_ = 0, n_ = 0;

@@ -140,6 +140,23 @@ TEST(LtiChainSolver, KeepWorkingSetWithChangedRowsEqualsCold) {
   }
 }
 
+// WarmStart::keep on a first solve, or after the horizon / row count changed, has no previous matrices
+// to keep: the solver copies them and starts cold, giving the cold answer (it used to solve with the
+// uninitialised / previous shape's constraint matrix).
+TEST(LtiChainSolver, KeepOnAFirstSolveOrAfterAShapeChangeEqualsCold) {
+  std::mt19937_64 rng(9);
+  constexpr int kMaxN = 40;
+  LtiChainSolver keep(kMaxN, 3, 6, kMaxN * 13 + 3), cold(kMaxN, 3, 6, kMaxN * 13 + 3);
+  for (int trial = 0; trial < 50; ++trial) {
+    const int N = uniform_int(rng, 5, kMaxN);
+    const LtiChainProblem p = random_chain_qp(rng, N, uniform_int(rng, 1, 8), trial % 2 == 0, false);
+    ASSERT_EQ(cold.solve(p), Status::solved) << trial;
+    ASSERT_EQ(keep.solve(p, WarmStart::keep), Status::solved) << trial;
+    EXPECT_LE((keep.x() - cold.x()).cwiseAbs().maxCoeff(), 1e-8 * (1.0 + cold.x().cwiseAbs().maxCoeff()))
+        << "trial " << trial << " N " << N;
+  }
+}
+
 // keep_working_set keeps the factorisation of working rows equal to the previous solve's: changing
 // only h (the metric), only some rows, or Φ must still give the cold answer.
 TEST(LtiChainSolver, KeepWorkingSetAfterMetricOrRowChangesEqualsCold) {
