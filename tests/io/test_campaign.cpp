@@ -85,7 +85,9 @@ TEST(Campaign, GroundSlabUnderEverySceneChangesNothingElse) {
       EXPECT_EQ(a.obstacles[j].points, b.obstacles[j].points);
       EXPECT_EQ(a.obstacles[j].box_min, b.obstacles[j].box_min);
       const geometry::Polytope P = make_polytope(a.obstacles[j]);
-      if (!a.obstacles[j].motion) EXPECT_GE(P.vertices().row(2).minCoeff(), -1e-9);  // on or above the ground
+      if (!a.obstacles[j].motion) {
+        EXPECT_GE(P.vertices().row(2).minCoeff(), -1e-9);  // on or above the ground
+      }
     }
     EXPECT_EQ(a.vehicle.initial.p_W, b.vehicle.initial.p_W);
     EXPECT_EQ(a.vehicle.initial.v_W, b.vehicle.initial.v_W);

@@ -73,7 +73,9 @@ void check_dump(const std::string& file, assist::Method method, DumpCounts& n) {
     ASSERT_EQ(static_cast<int>(steps.size()), N) << where;
     const nlohmann::json& plan = j.at("planned_p");
     const bool has_plan = !plan.empty();
-    if (has_plan) ASSERT_EQ(static_cast<int>(plan.size()), N + 1) << where;
+    if (has_plan) {
+      ASSERT_EQ(static_cast<int>(plan.size()), N + 1) << where;
+    }
     int rows = 0;
     for (int k = 1; k <= N; ++k) {
       const nlohmann::json& step = steps.at(static_cast<std::size_t>(k - 1));
