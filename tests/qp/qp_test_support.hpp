@@ -209,4 +209,33 @@ inline double brute_force(const DenseProblem& p, VecX* best_x) {
   return best;
 }
 
+/// The same problem with the variable bounds as general rows (for brute_force, which enumerates rows).
+inline DenseProblem bounds_as_rows(const DenseProblem& p) {
+  DenseProblem q = p;
+  const Eigen::Index n = p.H.rows(), m = p.A.rows();
+  q.A.conservativeResize(m + n, n);
+  q.l.conservativeResize(m + n);
+  q.u.conservativeResize(m + n);
+  q.A.bottomRows(n).setIdentity();
+  q.l.tail(n) = p.lb;
+  q.u.tail(n) = p.ub;
+  q.lb.resize(0);
+  q.ub.resize(0);
+  return q;
+}
+
+/// Appends x_N >= x_0 + 10 m + the reach of the input box of random_chain_qp: infeasible.
+inline void make_infeasible(LtiChainProblem& p) {
+  p.C.conservativeResize(p.rows + 1, 6);
+  p.l.conservativeResize(p.rows + 1);
+  p.u.conservativeResize(p.rows + 1);
+  p.stage.conservativeResize(p.rows + 1);
+  p.C.row(p.rows).setZero();
+  p.C(p.rows, 0) = 1.0;
+  p.l[p.rows] = p.y0[0] + 10.0 + p.horizon * 0.03 * 2.0;
+  p.u[p.rows] = kInfinity;
+  p.stage[p.rows] = p.horizon;
+  ++p.rows;
+}
+
 }  // namespace safeteleop::qp::testing

@@ -16,7 +16,9 @@
 namespace safeteleop::qp {
 namespace {
 
+using testing::bounds_as_rows;
 using testing::brute_force;
+using testing::make_infeasible;
 using testing::random_chain_qp;
 using testing::uniform;
 using testing::uniform_int;
@@ -34,20 +36,6 @@ double kkt_max(const DenseProblem& d, const LtiChainSolver& s) {
 
 bool certified(const DenseProblem& d, const LtiChainSolver& s) {
   return farkas_check(d, VecX(), VecX(s.farkas_y()), VecX(s.farkas_y_bounds())).proves_infeasible();
-}
-
-/// x_N ≥ x_0 + 10 m + the reach of the input box: infeasible.
-void make_infeasible(LtiChainProblem& p) {
-  p.C.conservativeResize(p.rows + 1, 6);
-  p.l.conservativeResize(p.rows + 1);
-  p.u.conservativeResize(p.rows + 1);
-  p.stage.conservativeResize(p.rows + 1);
-  p.C.row(p.rows).setZero();
-  p.C(p.rows, 0) = 1.0;
-  p.l[p.rows] = p.y0[0] + 10.0 + p.horizon * 0.03 * 2.0;
-  p.u[p.rows] = kInfinity;
-  p.stage[p.rows] = p.horizon;
-  ++p.rows;
 }
 
 TEST(AxisKernels, OnAndOffGiveTheSameCertifiedAnswers) {
@@ -168,17 +156,7 @@ TEST(AxisKernels, AgreeWithBruteForceOnTinyChains) {
       p.u[0] = p.l[0] + uniform(rng, 0.0, 0.05);
     }
     DenseProblem d = to_dense(p);
-    // Brute force enumerates rows: the input box as rows too.
-    const Eigen::Index n = d.H.rows(), m = d.A.rows();
-    DenseProblem rows = d;
-    rows.A.conservativeResize(m + n, n);
-    rows.l.conservativeResize(m + n);
-    rows.u.conservativeResize(m + n);
-    rows.A.bottomRows(n).setIdentity();
-    rows.l.tail(n) = d.lb;
-    rows.u.tail(n) = d.ub;
-    rows.lb.resize(0);
-    rows.ub.resize(0);
+    const DenseProblem rows = bounds_as_rows(d);  // brute force enumerates rows: the input box too
     VecX x_bf;
     const double best = brute_force(rows, &x_bf);
     for (LtiChainSolver* s : {&on, &off}) {

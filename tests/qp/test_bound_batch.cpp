@@ -16,7 +16,9 @@
 namespace safeteleop::qp {
 namespace {
 
+using testing::bounds_as_rows;
 using testing::brute_force;
+using testing::make_infeasible;
 using testing::random_chain_qp;
 using testing::random_feasible_qp;
 using testing::uniform;
@@ -26,21 +28,6 @@ Settings with_batch(bool on) {
   Settings s;
   s.batch_violated_bounds = on;
   return s;
-}
-
-/// The same problem with the variable bounds as general rows (for the brute force, which enumerates rows).
-DenseProblem bounds_as_rows(const DenseProblem& p) {
-  DenseProblem q = p;
-  const Eigen::Index n = p.H.rows(), m = p.A.rows();
-  q.A.conservativeResize(m + n, n);
-  q.l.conservativeResize(m + n);
-  q.u.conservativeResize(m + n);
-  q.A.bottomRows(n).setIdentity();
-  q.l.tail(n) = p.lb;
-  q.u.tail(n) = p.ub;
-  q.lb.resize(0);
-  q.ub.resize(0);
-  return q;
 }
 
 double kkt_max(const DenseProblem& p, const DenseSolver& s) {
@@ -153,18 +140,7 @@ TEST(BoundBatch, ChainQpsPushedOntoTheInputBoxSameAnswer) {
     LtiChainProblem p = random_chain_qp(rng, N, uniform_int(rng, 0, 10), trial % 2 == 0, trial % 3 == 0);
     p.f *= uniform(rng, 1.0, 10.0);  // the operator asks for up to 30 m/s² against a 2 m/s² box
     const bool infeasible = trial % 5 == 4;
-    if (infeasible) {  // x_N ≥ x_0 + 10 m + the reach of the input box: infeasible
-      p.C.conservativeResize(p.rows + 1, 6);
-      p.l.conservativeResize(p.rows + 1);
-      p.u.conservativeResize(p.rows + 1);
-      p.stage.conservativeResize(p.rows + 1);
-      p.C.row(p.rows).setZero();
-      p.C(p.rows, 0) = 1.0;
-      p.l[p.rows] = p.y0[0] + 10.0 + N * 0.03 * 2.0;
-      p.u[p.rows] = kInfinity;
-      p.stage[p.rows] = N;
-      ++p.rows;
-    }
+    if (infeasible) make_infeasible(p);
     const DenseProblem d = to_dense(p);
     for (LtiChainSolver* s : {&on, &off}) {
       const Status st = s->solve(p);

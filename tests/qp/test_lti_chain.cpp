@@ -14,6 +14,7 @@
 namespace safeteleop::qp {
 namespace {
 
+using testing::make_infeasible;
 using testing::random_chain_qp;
 using testing::uniform_int;
 
@@ -209,17 +210,7 @@ TEST(LtiChainSolver, InfeasibleChainGivesVerifiedFarkasRay) {
   for (int trial = 0; trial < 200; ++trial) {
     const int N = uniform_int(rng, 2, 40);
     LtiChainProblem p = random_chain_qp(rng, N, 2, true, false);
-    // Demand a position at stage N beyond what the input box can reach: x_N ≥ x_0 + 10 m.
-    p.C.conservativeResize(p.rows + 1, 6);
-    p.l.conservativeResize(p.rows + 1);
-    p.u.conservativeResize(p.rows + 1);
-    p.stage.conservativeResize(p.rows + 1);
-    p.C.row(p.rows).setZero();
-    p.C(p.rows, 0) = 1.0;
-    p.l[p.rows] = p.y0[0] + 10.0 + N * 0.03 * 2.0;
-    p.u[p.rows] = kInfinity;
-    p.stage[p.rows] = N;
-    ++p.rows;
+    make_infeasible(p);  // a position at stage N beyond what the input box can reach
     ASSERT_EQ(solver.solve(p), Status::infeasible) << trial;
     const FarkasCheck c = farkas_check(to_dense(p), VecX(), solver.farkas_y(), solver.farkas_y_bounds());
     // Default tolerance 1e-9. (One trial in 200, N = 40, ends on a nearly dependent row whose null
