@@ -262,7 +262,7 @@ RegionInfo ReachRegion::update_step(const ObstacleField& field, int k, const geo
     // exact: the vehicle cannot be in U_i at step k under its input and velocity boxes
     if (box_lo != nullptr && !undesirable_meets_box(field, i, k, *box_lo, *box_hi)) continue;
     bool fb = false;
-    const SeparationOutcome o = separate(field, i, k, E_k.center(), L, t, h, &fb);
+    SeparationOutcome o = separate(field, i, k, E_k.center(), L, t, h, &fb);
     info.solver_fallbacks += fb ? 1 : 0;
     const bool is_row = o == SeparationOutcome::kOptimalPlane || o == SeparationOutcome::kFacePlane ||
                         o == SeparationOutcome::kTargetInside;
@@ -282,13 +282,9 @@ RegionInfo ReachRegion::update_step(const ObstacleField& field, int k, const geo
       info.solver_fallbacks += fb_keep ? 1 : 0;
       if ((o_keep == SeparationOutcome::kOptimalPlane || o_keep == SeparationOutcome::kFacePlane) &&
           kept.b - kept.a.dot(*keep_W) > h.b - h.a.dot(*keep_W)) {
-        h = kept;
+        h = kept;  // counted and pushed below like any plane of its kind
+        o = o_keep;
         ++si.kept_rows;
-        const bool face = o_keep == SeparationOutcome::kFacePlane;
-        ++si.intersecting;
-        ++(face ? si.face_planes : si.optimal_planes);
-        (void)detail::push_row(out, h, false, info);
-        continue;
       }
     }
     switch (o) {
