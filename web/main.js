@@ -285,7 +285,8 @@ function drawFrame(f) {
   if (!world.vehicle) return;
   const p = v3(f.p);
   world.vehicle.position.copy(p);
-  const colors = { inactive: 0x3d8bff, correcting: 0xffb020, fallback: 0xff6a3d, braking: 0xff3030 };
+  const colors = { inactive: 0x3d8bff, monitoring: 0x3d8bff, limited: 0x7a9cff, correcting: 0xffb020,
+    fallback: 0xff6a3d, braking: 0xff3030 };
   world.vehicle.material.color.setHex(colors[f.hud_status] || 0x3d8bff);
   if (f.obstacle_offsets && world.obstacleGroups) {
     f.obstacle_offsets.forEach((d, i) => { for (const g of world.obstacleGroups[i] || []) g.position.copy(v3(d)); });
@@ -357,14 +358,19 @@ function onState(f) {
     const sorted = [...S.latencies].sort((a, b) => a - b);
     setText('hud-latency', sorted[Math.floor(sorted.length / 2)].toFixed(0) + ' ms median');
   }
-  // The cue: whenever the assistant changes the command (or falls back / brakes).
-  const intervening = f.hud_status !== 'inactive' && (norm(f.a_corrective) > 0.02 || f.hud_status !== 'correcting');
+  // The cue: whenever an obstacle makes the assistant change the command (or fall back / brake). A
+  // limit clip (status limited: only the velocity / input limits, nothing in reach) is shown apart;
+  // monitoring (obstacles near, the command passes through) shows nothing.
+  const obstacle = f.hud_status === 'correcting' || f.hud_status === 'fallback' || f.hud_status === 'braking';
+  const intervening = obstacle && (norm(f.a_corrective) > 0.02 || f.hud_status !== 'correcting');
+  const limited = f.hud_status === 'limited';
   document.body.classList.toggle('correcting', intervening && f.hud_status === 'correcting');
   document.body.classList.toggle('fallback', f.hud_status === 'fallback');
   document.body.classList.toggle('braking', f.hud_status === 'braking');
+  document.body.classList.toggle('limited', limited);
   const banner = $('banner');
-  banner.hidden = !intervening;
-  banner.textContent = f.hud_status === 'correcting' ? 'ASSISTANT CORRECTING'
+  banner.hidden = !intervening && !limited;
+  banner.textContent = limited ? 'SPEED LIMIT' : f.hud_status === 'correcting' ? 'ASSISTANT CORRECTING'
     : f.hud_status === 'fallback' ? 'ASSISTANT FALLBACK' : 'ASSISTANT BRAKING';
   history.push([f.a_operator, f.a_corrective]);
   if (history.length > HISTORY) history.shift();

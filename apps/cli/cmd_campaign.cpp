@@ -394,7 +394,7 @@ int run_probe(const ProbeArgs& a) {
     u.assistant->prepare(u.obstacles);
     u.state = sc.vehicle.initial;
   }
-  long statuses[6] = {0, 0, 0, 0, 0, 0};
+  long statuses[assist::kAllStatuses.size()] = {};
 #ifdef SAFETELEOP_CLI_ASAN
   __sanitizer_install_malloc_and_free_hooks(on_malloc, on_free);
   g_counting = true;
@@ -418,11 +418,10 @@ int run_probe(const ProbeArgs& a) {
   g_counting = false;
   const long mallocs = g_mallocs.load();
 #endif
-  std::printf(
-      "alloc-probe: cycles %d, statuses inactive %ld correcting %ld fallback %ld/%ld braking %ld invalid "
-      "%ld\n",
-      a.cycles * static_cast<int>(setups.size()), statuses[0], statuses[1], statuses[2], statuses[3],
-      statuses[4], statuses[5]);
+  std::printf("alloc-probe: cycles %d, statuses", a.cycles * static_cast<int>(setups.size()));
+  for (std::size_t i = 0; i < assist::kAllStatuses.size(); ++i)
+    std::printf(" %s %ld", assist::to_string(assist::kAllStatuses[i]), statuses[i]);
+  std::printf("\n");
 #ifdef SAFETELEOP_CLI_ASAN
   std::printf("alloc-probe: mallocs during stepping (ASan hooks) %ld\n", mallocs);
   return mallocs == 0 ? kExitOk : kExitFailure;

@@ -44,6 +44,10 @@ const char* hud_status(assist::Status s) noexcept {
   switch (s) {
     case assist::Status::inactive:
       return "inactive";
+    case assist::Status::limited:
+      return "limited";  // a limit clip (velocity / input box), no obstacle in reach
+    case assist::Status::monitoring:
+      return "monitoring";  // obstacles near, the command passes through
     case assist::Status::correcting:
       return "correcting";
     case assist::Status::fallback_previous_plan:
@@ -51,6 +55,7 @@ const char* hud_status(assist::Status s) noexcept {
       return "fallback";
     case assist::Status::braking:
     case assist::Status::invalid_input:
+    case assist::Status::tightening_empty:
       return "braking";
   }
   return "inactive";

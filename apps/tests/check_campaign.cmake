@@ -3,7 +3,8 @@
 #         [-DVALGRIND=<path>] -P check_campaign.cmake
 # Cases:
 #   ci         the CI-sized campaign (RUNS scenarios x terminal,tube,guarded, timing off): fails on any
-#              collision of a guaranteed method in scope (--fail-on-collision), checks the outputs
+#              collision of a guaranteed method in scope (--fail-on-collision) and on any needless
+#              intervention (a free cycle whose command was changed), checks the outputs
 #   replay     pass-through (method none) into walls: every collision file, flown by `safeteleop run FILE
 #              --seed S --no-timing`, gives exactly the recorded minimum clearance
 #   merge      two shards merged == the unsharded campaign (table.json and runs.jsonl byte-identical)
@@ -64,6 +65,12 @@ if(CASE STREQUAL "ci")
     endif()
     if(fam STREQUAL "all")
       math(EXPR total "${total} + ${runs}")
+    endif()
+    # needless intervention (docs/safety.md): a free cycle whose command was changed; target exactly 0
+    string(JSON needless GET "${table}" groups ${i} free_intervening_cycles)
+    string(JSON meth GET "${table}" groups ${i} method)
+    if(NOT needless EQUAL 0)
+      message(FATAL_ERROR "needless intervention: ${meth} / ${fam} changed the command in ${needless} free cycles")
     endif()
   endforeach()
   if(NOT total EQUAL expected)

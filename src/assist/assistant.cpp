@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <optional>
 #include <string>
 #include <vector>
@@ -70,8 +71,24 @@ const char* to_string(Status status) noexcept {
       return "braking";
     case Status::invalid_input:
       return "invalid_input";
+    case Status::limited:
+      return "limited";
+    case Status::monitoring:
+      return "monitoring";
+    case Status::tightening_empty:
+      return "tightening_empty";
   }
   return "unknown";
+}
+
+Status parse_status(std::string_view text, std::string_view field) {
+  std::string names;
+  for (Status s : kAllStatuses) {
+    if (text == to_string(s)) return s;
+    names += std::string(names.empty() ? "" : ", ") + to_string(s);
+  }
+  throw InvalidArgument(std::string(field) + ": unknown status '" + std::string(text) +
+                        "' (expected one of " + names + ")");
 }
 
 namespace {
@@ -147,9 +164,51 @@ void Options::validate() const {
   require(max_registered_obstacles >= 0, "assist.max_registered_obstacles", "must be >= 0",
           max_registered_obstacles);
   require_finite("assist.tube_gain", tube_gain);
+  require(std::isfinite(comfort_margin) && comfort_margin >= 0.0 && comfort_margin <= 0.9,
+          "assist.comfort_margin", "must be in [0, 0.9]", comfort_margin);
+  if (method != Method::none) {
+    // Precondition of the pass-through in free space (docs/methods.md, "Out of the way"): from any
+    // velocity in the box each axis stops within N − 1 steps, so the state at the first cycle an
+    // obstacle becomes reachable still has a braking plan that avoids it.
+    const int steps = static_cast<int>(n);
+    const double Ts = 1.0 / rate;
+    static constexpr const char* kAxis[3] = {"x", "y", "z"};
+    for (int i = 0; i < 3; ++i) {
+      for (int side = 0; side < 2; ++side) {
+        const double v = side == 0 ? velocity.upper(i) : -velocity.lower(i);
+        const double a = side == 0 ? -acceleration.lower(i) : acceleration.upper(i);
+        if (v <= 0.0) continue;
+        const double need = a > 0.0 ? std::ceil(v / (a * Ts) - 1e-9) : 1e300;
+        if (need > steps - 1) {
+          char buf[320];
+          std::snprintf(buf, sizeof buf,
+                        "axis %s: stopping from %s%g m/s at %g m/s^2 takes %.0f steps, more than the horizon "
+                        "less one step (%d of %d at %g Hz); raise assist.horizon or the acceleration limit, "
+                        "or lower the velocity limit",
+                        kAxis[i], side == 0 ? "+" : "-", v, a, std::min(need, 1e9), steps - 1, steps, rate);
+          throw InvalidArgument(std::string("limits.velocity: ") + buf);
+        }
+      }
+    }
+  }
   // Ellipsoids validate themselves on construction; check they are finite (moved-from safety).
   require_finite("assist.disturbance.center", disturbance.center());
   require_finite("assist.state_uncertainty.center", state_uncertainty.center());
+}
+
+std::vector<std::string> Options::warnings() const {
+  std::vector<std::string> out;
+  const double v_max = std::max(velocity.upper.cwiseAbs().maxCoeff(), velocity.lower.cwiseAbs().maxCoeff());
+  const double need = 0.5 * v_max / rate;
+  if (method != Method::none && safety_distance < need) {
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "assist.safety_distance %g m is below v_max Ts / 2 = %g m: between two samples the vehicle "
+                  "may come closer to an obstacle than the constraints say (inter-sample condition)",
+                  safety_distance, need);
+    out.emplace_back(buf);
+  }
+  return out;
 }
 
 struct Assistant::Impl {
@@ -195,6 +254,8 @@ struct Assistant::Impl {
   region::BoxReachLimits reach_limits;
   std::vector<Vec3> u_h;
   std::vector<Vec3> sim_p, sim_v;
+  std::vector<Vec3> reach_pad_center;  // guarded under W: tube position set per step (empty: no pad)
+  std::vector<Mat3> reach_pad_shape;
   std::vector<Vec3> keep_p;         // per step: position of the plan the region must keep feasible
   std::vector<double> keep_margin;  // per step: bound of the tightening margin over unit directions
 
@@ -209,6 +270,12 @@ struct Assistant::Impl {
   Eigen::Matrix<double, 3, Eigen::Dynamic> shifted_u;
   Vec3 prev_v_lower, prev_v_upper, prev_u_lower, prev_u_upper;
   bool prev_terminal = false;
+
+  // safety filter (Formulation::filter_first_input) and tightening checks, fixed at construction
+  bool filter_enabled = false;
+  Vec3 comfort_lower, comfort_upper;  // input box of the backup plan u[1 … N−1]
+  bool tightening_empty = false;      // a tightened box is empty at some step (Status::tightening_empty)
+  bool any_moving = false;            // this cycle: a present obstacle moves
 
   // tube nominal
   Vec6 x_nominal = Vec6::Zero();
@@ -257,7 +324,10 @@ struct Assistant::Impl {
       reach::ForwardReachOptions fo;
       fo.Ts = Ts;
       fo.N = N;
-      fo.form = reach::ForwardForm::kDiscrete;
+      // Algorithm 2, (5.2)-(5.5): the continuous-time outer ellipsoid contains every ZOH sequence's reach
+      // set and is 1.36x tighter per axis than the discrete recursion (6.12)-(6.14) at 1.5 s
+      // (tests/assist: ReachSetsFit), so Algorithms 3-4 are oriented by a set that fits.
+      fo.form = reach::ForwardForm::kContinuous;
       Mat3 Q_u = input_lj.shape();
       if (form.robustness == mpc::Robustness::deviation && !opt.disturbance.shape().isZero(0.0)) {
         // outer bound of U (+) W: (1 + 1/β) Q_u + (1 + β) Q_w, β = √(tr Q_u / tr Q_w)  (6.23)-(6.26)
@@ -285,6 +355,26 @@ struct Assistant::Impl {
           mpc::is_per_axis_gain(opt.tube_gain))
         mpc::make_exact_tube(tube->tightening, opt.tube_gain, Ts, opt.disturbance);
       tightening = tube->tightening;
+    }
+    // guarded with a disturbance set: the true position is the nominal one plus the tube error, so the
+    // reach ellipsoids of Algorithms 3-4 are padded by the tube's position set (outer Minkowski sum,
+    // trace-optimal β (6.23)-(6.26)); constant shapes, so only the centres move per cycle
+    if (form.region == mpc::RegionKind::reach && form.robustness == mpc::Robustness::tube &&
+        tightening.active) {
+      reach_pad_center.assign(static_cast<std::size_t>(N) + 1, Vec3::Zero());
+      reach_pad_shape.assign(static_cast<std::size_t>(N) + 1, Mat3::Zero());
+      for (int k = 0; k <= N; ++k) {
+        const auto i = static_cast<std::size_t>(k);
+        const Mat3 Q1 = forward->position_shape(k), Q2 = tightening.position_shape[i];
+        const double t1 = std::sqrt(std::max(0.0, Q1.trace())), t2 = std::sqrt(std::max(0.0, Q2.trace()));
+        reach_pad_center[i] = tightening.position_center[i];
+        if (t1 <= 0.0 || t2 <= 0.0) {
+          reach_pad_shape[i] = Q1 + Q2;  // one of them is a point
+        } else {
+          const double beta = t1 / t2;
+          reach_pad_shape[i] = (1.0 + 1.0 / beta) * Q1 + (1.0 + beta) * Q2;
+        }
+      }
     }
     registry.reserve(static_cast<std::size_t>(capacity));
     present.assign(static_cast<std::size_t>(capacity), 0);
@@ -316,6 +406,28 @@ struct Assistant::Impl {
     qp.data().Ts = Ts;
     qp.data().u_operator.setZero();
     qp.data().set_constant_weights(1.0);
+    // per-step velocity margins (6.44) / the tube's constant one (7.27); an emptied box is reported
+    for (int k = 1; k <= N; ++k) {
+      const Vec3 m = tightening.velocity_margin_at(k);
+      qp.data().velocity_margin.col(k - 1) = m;
+      const bool terminal_step = form.terminal_zero_velocity && k == N;
+      if (!terminal_step && ((opt.velocity.upper - opt.velocity.lower) - 2.0 * m).minCoeff() < 0.0)
+        tightening_empty = true;
+    }
+    if (((opt.acceleration.upper - opt.acceleration.lower) - 2.0 * tightening.input_margin).minCoeff() < 0.0)
+      tightening_empty = true;
+    // comfort box of the safety filter: (1 − comfort_margin) of each side, but at least what stops the
+    // axis from the velocity limit within N − 1 steps (Options::validate guarantees that the full box does)
+    filter_enabled = form.filter_first_input && !tightening.active;
+    for (int i = 0; i < 3; ++i) {
+      const double keep = 1.0 - opt.comfort_margin;
+      const double need_lo = opt.velocity.upper(i) > 0.0 ? opt.velocity.upper(i) / ((N - 1) * Ts) : 0.0;
+      const double need_hi = opt.velocity.lower(i) < 0.0 ? -opt.velocity.lower(i) / ((N - 1) * Ts) : 0.0;
+      comfort_lower(i) =
+          std::min(keep * opt.acceleration.lower(i), std::max(-need_lo, opt.acceleration.lower(i)));
+      comfort_upper(i) =
+          std::max(keep * opt.acceleration.upper(i), std::min(need_hi, opt.acceleration.upper(i)));
+    }
 
     diag.horizon = N;
     diag.Ts = Ts;
@@ -441,18 +553,23 @@ struct Assistant::Impl {
   }
 
   /// Simulates u (3×N) from x0 into sim_p/sim_v and returns the largest constraint violation of the
-  /// plan against (A, b, count) and the boxes [m, m/s, m/s²].
+  /// plan against (A, b, count) and the boxes [m, m/s, m/s²]: inputs in [ul, uu] (u[0] in [ul0, uu0]),
+  /// velocities in [vl, vu] shrunk by the per-step margin qp.data().velocity_margin.
   double plan_violation(const Vec6& x0, const Eigen::Matrix<double, 3, Eigen::Dynamic>& u,
                         const Eigen::Matrix<double, Eigen::Dynamic, 3>& A, const VecX& b,
                         const Eigen::VectorXi& count, const Vec3& ul, const Vec3& uu, const Vec3& vl,
-                        const Vec3& vu, bool terminal) noexcept {
+                        const Vec3& vu, bool terminal, const Vec3* ul0 = nullptr,
+                        const Vec3* uu0 = nullptr) noexcept {
+    const auto& margin = qp.data().velocity_margin;
     Vec3 p = x0.head<3>(), v = x0.tail<3>();
     sim_p[0] = p;
     sim_v[0] = v;
     double worst = 0.0;
     for (int k = 0; k < N; ++k) {
       const Vec3 uk = u.col(k);
-      worst = std::max(worst, std::max((ul - uk).maxCoeff(), (uk - uu).maxCoeff()));
+      const Vec3& lo = k == 0 && ul0 != nullptr ? *ul0 : ul;
+      const Vec3& hi = k == 0 && uu0 != nullptr ? *uu0 : uu;
+      worst = std::max(worst, std::max((lo - uk).maxCoeff(), (uk - hi).maxCoeff()));
       p = p + Ts * v + 0.5 * Ts * Ts * uk;  // (3.28)
       v = v + Ts * uk;
       sim_p[static_cast<std::size_t>(k) + 1] = p;
@@ -460,7 +577,8 @@ struct Assistant::Impl {
       if (terminal && k == N - 1) {
         worst = std::max(worst, v.cwiseAbs().maxCoeff());
       } else {
-        worst = std::max(worst, std::max((vl - v).maxCoeff(), (v - vu).maxCoeff()));
+        const Vec3 m = margin.col(k);
+        worst = std::max(worst, std::max((vl + m - v).maxCoeff(), (v - vu + m).maxCoeff()));
       }
       const int base = k * M;
       for (int j = 0; j < count(k); ++j) {
@@ -497,9 +615,10 @@ struct Assistant::Impl {
     diag.plan_max_violation = violation;
   }
 
-  /// Solves the QP in qp.data(); true if solved and the plan verifies against the data.
+  /// Solves the QP in qp.data(); true if solved and the plan verifies against the data. `probe`: a
+  /// safety-filter test (7a), whose infeasibility is an answer, not a failure (not counted, no note).
   bool solve_current(const Vec6& x0, std::uint32_t& notes, Eigen::Matrix<double, 3, Eigen::Dynamic>& u_out,
-                     double& violation, std::int64_t cycle_start) noexcept {
+                     double& violation, std::int64_t cycle_start, bool probe = false) noexcept {
     const std::int64_t b0 = monotonic_ns();
     if (qp.build() != mpc::CondensedStatus::ok) {
       notes |= kNoteQpFailed;
@@ -522,8 +641,10 @@ struct Assistant::Impl {
     diag.qp_rows = qp.chain().rows;
     diag.qp_objective = solver.info().objective;
     if (st == qp::Status::infeasible) {
-      notes |= kNoteQpInfeasible;
-      ++diag.counters.infeasible;
+      if (!probe) {
+        notes |= kNoteQpInfeasible;
+        ++diag.counters.infeasible;
+      }
       return false;
     }
     if (st == qp::Status::time_limit) {
@@ -532,14 +653,16 @@ struct Assistant::Impl {
       return false;
     }
     if (st != qp::Status::solved) {
-      notes |= kNoteQpFailed;
+      if (!probe) notes |= kNoteQpFailed;
       return false;
     }
     const auto x = solver.x();
     for (int k = 0; k < N; ++k) u_out.col(k) = x.segment<3>(3 * k);
     const auto& d = qp.data();
     violation = plan_violation(x0, u_out, d.halfspace_A, d.halfspace_b, d.halfspace_count, d.input_lower,
-                               d.input_upper, d.velocity_lower, d.velocity_upper, d.terminal_zero_velocity);
+                               d.input_upper, d.velocity_lower, d.velocity_upper, d.terminal_zero_velocity,
+                               d.first_input_box ? &d.first_input_lower : nullptr,
+                               d.first_input_box ? &d.first_input_upper : nullptr);
     if (!(violation <= kPlanTolerance)) {
       notes |= kNoteQpFailed;
       return false;
@@ -587,7 +710,7 @@ struct Assistant::Impl {
   // ---------------------------------------------------------------- the cycle
   Result cycle(const State& state, const Vec3& a_operator, std::span<const Obstacle> obstacles) {
     const std::int64_t t0 = monotonic_ns();
-    if (prev_region_age < 1000000) ++prev_region_age;  // 7b: the saved region gets one cycle older
+    if (prev_region_age < 1000000) ++prev_region_age;  // 8b: the saved region gets one cycle older
     ++diag.counters.cycles;
     diag.times = StageTimes{};
     diag.qp_status = qp::Status::not_solved;
@@ -632,6 +755,7 @@ struct Assistant::Impl {
 
     // 3. obstacles: registry lookup (registration allocates, once per shape), current translations
     std::fill(present.begin(), present.end(), 0);
+    any_moving = false;
     const int used = std::min<int>(static_cast<int>(obstacles.size()), M);
     if (static_cast<int>(obstacles.size()) > M) r.notes |= kNoteObstaclesDropped;
     for (int i = 0; i < used; ++i) {
@@ -653,6 +777,7 @@ struct Assistant::Impl {
       if (idx < 0) continue;
       present[static_cast<std::size_t>(idx)] = 1;
       if (registry[static_cast<std::size_t>(idx)].moving) {
+        any_moving = true;
         field.set_state(idx, (Vec6() << o.offset_W, o.velocity_W).finished());
       } else {
         field.set_translation(idx, o.offset_W);
@@ -698,6 +823,10 @@ struct Assistant::Impl {
       (void)forward->update(x_plan, input_lj.center(), reach_sets);
       for (int k = 0; k <= N; ++k) {
         E[static_cast<std::size_t>(k)] = forward->position_ellipsoid(reach_sets, k);
+        if (!reach_pad_shape.empty()) {  // guarded under W: E_k (+) the tube's position set
+          const auto i = static_cast<std::size_t>(k);
+          E[i].set_unchecked(E[i].center() + reach_pad_center[i], reach_pad_shape[i]);
+        }
         diag.reach_center[static_cast<std::size_t>(k)] = E[static_cast<std::size_t>(k)].center();
         diag.reach_shape[static_cast<std::size_t>(k)] = E[static_cast<std::size_t>(k)].shape();
       }
@@ -762,6 +891,7 @@ struct Assistant::Impl {
     // copy the rows of present obstacles, tightened (6.44)/(7.27), into the QP data
     auto& d = qp.data();
     int total = 0;
+    bool moving_row = false;  // a moving obstacle has a row this cycle
     std::fill(has_row.begin(), has_row.end(), 0);
     for (int k = 1; k <= N; ++k) {
       int count = 0;
@@ -770,6 +900,7 @@ struct Assistant::Impl {
         if (h.obstacle_id >= 0 && static_cast<std::size_t>(h.obstacle_id) < has_row.size())
           has_row[static_cast<std::size_t>(h.obstacle_id)] = 1;
         if (registry.empty() || !present[static_cast<std::size_t>(h.obstacle_id)] || count >= M) continue;
+        if (registry[static_cast<std::size_t>(h.obstacle_id)].moving) moving_row = true;
         const double margin = tightening.row_margin(h.a, k);
         d.halfspace_A.row(base + count) = h.a.transpose();
         d.halfspace_b(base + count) = h.b - margin;
@@ -796,33 +927,44 @@ struct Assistant::Impl {
     const std::int64_t t4 = monotonic_ns();
     diag.times.region_us = 1e-3 * static_cast<double>(t4 - t3);
 
-    // boxes (tightened for robust/tube)
+    // boxes: the input box tightened by K S (7.27); the velocity box with its per-step margin (6.44)
+    // in d.velocity_margin (set at construction)
     mpc::tighten_box(opt.acceleration.lower, opt.acceleration.upper, tightening.input_margin, d.input_lower,
                      d.input_upper);
-    mpc::tighten_box(opt.velocity.lower, opt.velocity.upper, tightening.velocity_margin, d.velocity_lower,
-                     d.velocity_upper);
+    d.velocity_lower = opt.velocity.lower;
+    d.velocity_upper = opt.velocity.upper;
+    d.first_input_box = false;
 
-    // nothing reachable: no interference (status inactive, a_corrective exactly 0) unless the
-    // operator's own prediction would leave the velocity box.
-    bool operator_within_velocity = true;
-    {
-      Vec3 v = x_plan.tail<3>();
-      for (int k = 0; k < N && operator_within_velocity; ++k) {
-        v = v + Ts * u_h[static_cast<std::size_t>(k)];
-        operator_within_velocity =
-            (v - opt.velocity.upper).maxCoeff() <= 1e-12 && (opt.velocity.lower - v).maxCoeff() <= 1e-12;
-      }
-    }
-    if (total == 0 && operator_within_velocity) {
-      r.a_assisted = a_h;
-      r.status = Status::inactive;
+    // 6. nothing reachable: the command passes through (docs/methods.md, "Out of the way"). Only the
+    //    velocity limit is enforced, as far as it binds at the next sample: the velocity box (tightened
+    //    for robust/tube) is invariant under zero input, so this is the minimal per-axis change, and the
+    //    state at the first cycle a row appears still stops within the horizon (Options::validate).
+    // the command with the velocity limit of the next sample kept: per axis the smallest change that
+    // keeps v in its box (tightened for robust/tube), which is invariant under zero input
+    const Vec3 a_limited = [&] {
+      const Vec3 v = x.tail<3>();
+      const Vec3 v_lo = d.velocity_lower + d.velocity_margin.col(0);
+      const Vec3 v_hi = d.velocity_upper - d.velocity_margin.col(0);
+      return clip_input(a_h.cwiseMax((v_lo - v) / Ts).cwiseMin((v_hi - v) / Ts));
+    }();
+    if (a_limited != a_h) r.notes |= kNoteVelocityLimited;
+    if (total == 0) {
+      r.a_assisted = a_limited;
+      r.status = a_limited == a_operator ? Status::inactive : Status::limited;
       prev_plan_valid = false;
       prev_region_valid = false;
       nominal_valid = false;
       return finish(r, a_operator, t0);
     }
+    if (tightening_empty) {  // (6.43)-(6.44) infeasible by construction: say so, brake
+      r.notes |= kNoteTighteningEmpty;
+      r.status = Status::tightening_empty;
+      r.a_assisted = braking(state.v_W);
+      forget();
+      return finish(r, a_operator, t0);
+    }
 
-    // 6. the QP: (4.25)/(5.16)/(6.47)/(7.3)/(7.31)
+    // 7. the QP: (4.25)/(5.16)/(6.47)/(7.3)/(7.31)
     d.Ts = Ts;
     d.x0 = x_plan;
     for (int k = 0; k < N; ++k)
@@ -830,10 +972,49 @@ struct Assistant::Impl {
     if (form.weight_first == form.weight_last)
       d.set_constant_weights(form.weight_first);
     else
-      d.set_falling_weights(form.weight_first, form.weight_last);         // (7.4)
-    d.terminal_zero_velocity = form.terminal_zero_velocity && total > 0;  // (7.3c)
+      d.set_falling_weights(form.weight_first, form.weight_last);  // (7.4)
+    // (7.3c) v[N] = 0, except while a moving obstacle shapes the region: at rest is not safe when
+    // something keeps coming (the plan may end moving away inside the velocity box instead)
+    d.terminal_zero_velocity = form.terminal_zero_velocity && total > 0 && !moving_row;
 
     double violation = 0.0;
+    // 7a. the safety filter (Formulation::filter_first_input): the command passes through if it is
+    //     the first input of an admissible plan whose backup u[1 … N−1] stays in the comfort box,
+    //     else the smallest correction of u[0] with such a backup; then the formulation's own QP.
+    if (filter_enabled) {
+      const Vec3 full_lo = d.input_lower, full_hi = d.input_upper;
+      d.input_lower = comfort_lower;
+      d.input_upper = comfort_upper;
+      d.first_input_box = true;
+      d.first_input_lower = a_limited;  // the command, as far as the limits let it through
+      d.first_input_upper = a_limited;
+      bool solved = solve_current(x_plan, r.notes, shifted_u, violation, t0, true);
+      const bool passed = solved;
+      if (!solved) {
+        d.first_input_lower = full_lo;
+        d.first_input_upper = full_hi;
+        solved = solve_current(x_plan, r.notes, shifted_u, violation, t0, true);
+      }
+      d.input_lower = full_lo;
+      d.input_upper = full_hi;
+      if (solved) {
+        record_plan(shifted_u, violation);
+        save_plan(shifted_u);
+        save_region();
+        if (passed) {  // exactly the command (or its limit clip); the plan starts from x_plan = x here
+          r.status = a_limited == a_operator ? Status::monitoring : Status::limited;
+          r.a_assisted = a_limited;
+          nominal_valid = false;
+        } else {
+          r.status = Status::correcting;
+          r.a_assisted = apply(shifted_u.col(0), x, x_plan);
+        }
+        d.first_input_box = false;
+        return finish(r, a_operator, t0);
+      }
+      d.first_input_box = false;
+      r.notes |= kNoteComfortReleased;
+    }
     if (solve_current(x_plan, r.notes, shifted_u, violation, t0)) {
       record_plan(shifted_u, violation);
       save_plan(shifted_u);
@@ -843,16 +1024,17 @@ struct Assistant::Impl {
       return finish(r, a_operator, t0);
     }
 
-    // 7. fallback ladder
-    // 7a. previous plan shifted by one step, zero appended (Ch. 7 Prop. 1): accepted if, from the
-    //     current state, it satisfies this cycle's constraints or the previous cycle's.
+    // 8. fallback ladder
+    // 8a. previous plan shifted by one step, zero appended (Ch. 7 Prop. 1): accepted if, from the
+    //     current state, it satisfies this cycle's constraints, or the previous cycle's when no
+    //     obstacle moves (a moving obstacle's old constraints are stale: it has moved since).
     if (prev_plan_valid) {
       for (int k = 0; k + 1 < N; ++k) shifted_u.col(k) = prev_u.col(k + 1);
       shifted_u.col(N - 1).setZero();
       double v_now =
           plan_violation(x_plan, shifted_u, d.halfspace_A, d.halfspace_b, d.halfspace_count, d.input_lower,
                          d.input_upper, d.velocity_lower, d.velocity_upper, d.terminal_zero_velocity);
-      if (!(v_now <= kPlanTolerance) && prev_region_valid) {
+      if (!(v_now <= kPlanTolerance) && prev_region_valid && !any_moving) {
         v_now = plan_violation(x_plan, shifted_u, prev_A, prev_b, prev_count, prev_u_lower, prev_u_upper,
                                prev_v_lower, prev_v_upper, prev_terminal);
       }
@@ -864,12 +1046,12 @@ struct Assistant::Impl {
         return finish(r, a_operator, t0);
       }
     }
-    // 7b. the previous cycle's constraints (end of 7.2.3), only when they ARE the previous cycle's
+    // 8b. the previous cycle's constraints (end of 7.2.3), only when they ARE the previous cycle's
     //     (age 1) and shifted by one step in time: previous step k+1 -> this step k (the positions
     //     reachable at this step k lie in those reachable at the previous step k+1; the last step
     //     keeps the previous step N). Reused for longer they are stale: a vehicle kept cruising on
     //     an old region into an obstacle it did not cover (campaign seed 2026, run 236).
-    if (prev_region_valid && prev_region_age == 1 && form.reuse_previous_region) {
+    if (prev_region_valid && prev_region_age == 1 && form.reuse_previous_region && !any_moving) {
       for (int k = 1; k <= N; ++k) {
         const int from = std::min(k + 1, N);
         const int base = (k - 1) * M, from_base = (from - 1) * M;
@@ -889,7 +1071,7 @@ struct Assistant::Impl {
         return finish(r, a_operator, t0);
       }
     }
-    // 7c. maximum braking inside the limits
+    // 8c. maximum braking inside the limits
     r.status = Status::braking;
     r.a_assisted = braking(state.v_W);
     forget();

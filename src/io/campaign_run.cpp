@@ -154,7 +154,7 @@ CycleEvaluation evaluate_cycles(const RunOutput& run) {
       if (!(ah(i) >= o.acceleration.lower(i) && ah(i) <= o.acceleration.upper(i))) inside = false;
       const double vlo = o.velocity.lower(i) + m.tube_v(i), vhi = o.velocity.upper(i) - m.tube_v(i);
       for (const double vv : {v(i) - m.noise_v(i), v(i) + m.noise_v(i)}) {
-        for (const double vend : {vv, vv + ah(i) * T}) {
+        for (const double vend : {vv, vv + ah(i) * m.Ts}) {  // now and at the next sample
           if (!(vend >= vlo && vend <= vhi)) inside = false;
         }
       }
@@ -225,7 +225,7 @@ RunRecord run_campaign_case(const GeneratedScenario& g, assist::Method method, c
     const double c = (row.a_assisted - row.a_operator).norm();
     ++r.free_cycles;
     if (c > 1e-9) ++r.free_intervening;
-    ++r.free_status[static_cast<std::size_t>(row.status) % 6];
+    ++r.free_status[static_cast<std::size_t>(row.status) % r.free_status.size()];
     r.free_sq_sum += c * c;
     r.free_max = std::max(r.free_max, c);
   }
@@ -327,7 +327,12 @@ RunRecord record_from_json(const nlohmann::json& j) {
   r.free_sq_sum = get<double>(j, "free_sq_sum");
   r.free_max = get<double>(j, "free_max");
   r.free_intervening = get<int>(j, "free_intervening");
-  r.free_status = get<std::array<int, 6>>(j, "free_status");
+  {
+    // records written before the statuses limited / monitoring / tightening_empty have 6 entries
+    const auto list = get<std::vector<int>>(j, "free_status");
+    r.free_status.fill(0);
+    for (std::size_t i = 0; i < list.size() && i < r.free_status.size(); ++i) r.free_status[i] = list[i];
+  }
   r.all_free = get<bool>(j, "all_free");
   r.deadline_us = get<double>(j, "deadline_us");
   r.over_deadline = get<int>(j, "over_deadline");
@@ -414,7 +419,7 @@ CampaignGroup make_group(const std::string& method, const std::string& family,
     sq += r->free_sq_sum;
     g.free_max = std::max(g.free_max, r->free_max);
     g.free_intervening += r->free_intervening;
-    for (std::size_t i = 0; i < 6; ++i) g.free_status[i] += r->free_status[i];
+    for (std::size_t i = 0; i < g.free_status.size(); ++i) g.free_status[i] += r->free_status[i];
     if (r->all_free) {
       ++g.all_free_runs;
       all_free_sq += r->intervention_rms * r->intervention_rms;
@@ -516,12 +521,12 @@ nlohmann::json table_to_json(const CampaignTable& t) {
                       {"free_intervention_max", g.free_max},
                       {"free_intervening_cycles", g.free_intervening},
                       {"free_cycles_by_status",
-                       {{"inactive", g.free_status[0]},
-                        {"correcting", g.free_status[1]},
-                        {"fallback_previous_plan", g.free_status[2]},
-                        {"fallback_previous_region", g.free_status[3]},
-                        {"braking", g.free_status[4]},
-                        {"invalid_input", g.free_status[5]}}},
+                       [&] {
+                         nlohmann::json by = nlohmann::json::object();
+                         for (std::size_t i = 0; i < assist::kAllStatuses.size(); ++i)
+                           by[assist::to_string(assist::kAllStatuses[i])] = g.free_status[i];
+                         return by;
+                       }()},
                       {"all_free_runs", g.all_free_runs},
                       {"all_free_intervention_rms", g.all_free_rms},
                       {"mean_intervention_rms", g.mean_intervention_rms},
@@ -569,17 +574,23 @@ std::string table_markdown(const CampaignTable& t) {
       method = g.method;
       md << "\n### " << method << "\n\n"
          << "| family | runs | collisions | min clearance [m] | p1 / p50 [m] | runs w/ fallback | fallback / "
-            "infeasible cycles | free cycles (intervening) | free RMS [m/s²] | free max [m/s²] | p99 / max "
+            "infeasible cycles | free cycles | needless interventions (share) | needless RMS [m/s²] | "
+            "needless max "
+            "[m/s²] | p99 / max "
             "cycle [µs] | "
             "over "
             "deadline |\n"
-         << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+         << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     }
     md << "| " << g.family << " | " << g.runs
        << (g.errors ? " (" + std::to_string(g.errors) + " errors)" : "") << " | " << g.collisions << " | "
        << fmt_opt(g.min_clearance) << " | " << fmt_opt(g.clearance_p01) << " / " << fmt_opt(g.clearance_p50)
        << " | " << g.runs_with_fallback << " | " << g.fallback_steps << " / " << g.infeasible_steps << " | "
-       << g.free_cycles << " | " << fmt("%.2e", g.free_rms) << " | " << fmt("%.2e", g.free_max) << " | "
+       << g.free_cycles << " | " << g.free_intervening << " ("
+       << fmt("%.2f %%", g.free_cycles > 0 ? 100.0 * static_cast<double>(g.free_intervening) /
+                                                 static_cast<double>(g.free_cycles)
+                                           : 0.0)
+       << ") | " << fmt("%.2e", g.free_rms) << " | " << fmt("%.2e", g.free_max) << " | "
        << fmt("%.0f", g.cycle_p99) << " / " << fmt("%.0f", g.cycle_max) << " | " << g.over_deadline << " |\n";
   }
   auto list = [&](const char* title, const std::vector<RunRecord>& rs) {

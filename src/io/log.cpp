@@ -15,15 +15,6 @@ namespace safeteleop::io {
 
 namespace {
 
-constexpr std::array<std::pair<assist::Status, const char*>, 6> kStatusNames{{
-    {assist::Status::inactive, "inactive"},
-    {assist::Status::correcting, "correcting"},
-    {assist::Status::fallback_previous_plan, "fallback_previous_plan"},
-    {assist::Status::fallback_previous_region, "fallback_previous_region"},
-    {assist::Status::braking, "braking"},
-    {assist::Status::invalid_input, "invalid_input"},
-}};
-
 constexpr const char* kLogHeader =
     "t,px,py,pz,vx,vy,vz,ahx,ahy,ahz,ax,ay,az,status,cycle_us,clearance,clearance_min,active";
 
@@ -42,23 +33,15 @@ void put3(std::string& out, const Vec3& v) {
 
 bool is_fallback(assist::Status s) {
   return s == assist::Status::fallback_previous_plan || s == assist::Status::fallback_previous_region ||
-         s == assist::Status::braking;
+         s == assist::Status::braking || s == assist::Status::tightening_empty;
 }
 
 }  // namespace
 
-const char* status_name(assist::Status status) noexcept {
-  for (const auto& [s, name] : kStatusNames) {
-    if (s == status) return name;
-  }
-  return "unknown";
-}
+const char* status_name(assist::Status status) noexcept { return assist::to_string(status); }
 
 assist::Status parse_status(std::string_view text, std::string_view field) {
-  for (const auto& [s, name] : kStatusNames) {
-    if (text == name) return s;
-  }
-  throw InvalidArgument(std::string(field) + ": unknown status (got " + std::string(text) + ")");
+  return assist::parse_status(text, field);
 }
 
 double percentile(std::vector<double> values, double q) {
@@ -88,9 +71,14 @@ Summary summarize(const std::vector<LogRow>& rows, std::string scenario, std::st
     sum_sq += corrective * corrective;
     s.max_corrective = std::max(s.max_corrective, corrective);
     if (is_fallback(r.status)) ++s.fallback_steps;
-    if (r.status == assist::Status::braking || r.status == assist::Status::invalid_input)
+    if (r.status == assist::Status::braking || r.status == assist::Status::invalid_input ||
+        r.status == assist::Status::tightening_empty)
       ++s.infeasible_steps;
-    if (r.status == assist::Status::correcting) ++s.correcting_steps;
+    const bool changed = !(r.a_assisted == r.a_operator);
+    if (changed && assist::is_obstacle_status(r.status)) ++s.correcting_steps;
+    if (changed && !assist::is_obstacle_status(r.status)) ++s.limited_steps;
+    if (r.status == assist::Status::monitoring) ++s.monitoring_steps;
+    if (r.status == assist::Status::tightening_empty) ++s.tightening_empty_steps;
     if (goal && !s.reached_goal && (r.state.p_W - goal->position_W).norm() <= goal->tolerance) {
       s.reached_goal = true;
       s.time_to_goal_s = r.t;
@@ -202,6 +190,9 @@ nlohmann::json summary_to_json(const Summary& s) {
   j["infeasible_steps"] = s.infeasible_steps;
   j["fallback_steps"] = s.fallback_steps;
   j["correcting_steps"] = s.correcting_steps;
+  j["limited_steps"] = s.limited_steps;
+  j["monitoring_steps"] = s.monitoring_steps;
+  j["tightening_empty_steps"] = s.tightening_empty_steps;
   j["reached_goal"] = s.reached_goal;
   j["time_to_goal_s"] = s.time_to_goal_s ? nlohmann::json(*s.time_to_goal_s) : nlohmann::json(nullptr);
   j["cycle_us"] = {{"median", s.cycle_us.median}, {"p99", s.cycle_us.p99}, {"max", s.cycle_us.max}};
@@ -228,6 +219,10 @@ Summary summary_from_json(const nlohmann::json& j) {
     s.infeasible_steps = get("infeasible_steps").get<int>();
     s.fallback_steps = get("fallback_steps").get<int>();
     if (j.contains("correcting_steps")) s.correcting_steps = j.at("correcting_steps").get<int>();
+    if (j.contains("limited_steps")) s.limited_steps = j.at("limited_steps").get<int>();
+    if (j.contains("monitoring_steps")) s.monitoring_steps = j.at("monitoring_steps").get<int>();
+    if (j.contains("tightening_empty_steps"))
+      s.tightening_empty_steps = j.at("tightening_empty_steps").get<int>();
     s.reached_goal = get("reached_goal").get<bool>();
     if (!get("time_to_goal_s").is_null()) s.time_to_goal_s = get("time_to_goal_s").get<double>();
     const auto& c = get("cycle_us");

@@ -91,7 +91,15 @@ std::string summary_table(const Summary& s) {
   row("min clearance [m]", fmt(s.min_clearance_m));
   row("intervention rms", fmt(s.intervention_rms) + " m/s^2");
   row("max corrective", fmt(s.max_corrective) + " m/s^2");
-  row("correcting cycles", std::to_string(s.correcting_steps));
+  row("correcting cycles", std::to_string(s.correcting_steps) + " (an obstacle changed the command)");
+  row("limit clips", std::to_string(s.limited_steps) + " (only the input/velocity limits changed it)");
+  row("monitoring cycles", std::to_string(s.monitoring_steps) + " (obstacle near, command passed)");
+  if (s.tightening_empty_steps > 0) {
+    row("tightening empty",
+        std::to_string(s.tightening_empty_steps) +
+            " cycles: the robust margins empty the velocity box within the horizon, so no plan "
+            "exists and the assistant brakes (docs/experiments.md, Ch. 6)");
+  }
   row("fallback cycles", std::to_string(s.fallback_steps));
   row("infeasible cycles", std::to_string(s.infeasible_steps));
   row("reached goal", s.reached_goal ? "yes at t = " + fmt(*s.time_to_goal_s) + " s" : "no");

@@ -466,7 +466,7 @@ void parse_assist(const Field& field, assist::Options& o) {
   const MapField m(
       field, {"method", "rate", "horizon", "safety_distance", "disturbance", "state_uncertainty", "predictor",
               "predictor_time_constant", "deadline_us", "max_obstacles", "max_vertices_per_obstacle",
-              "max_halfspaces_per_obstacle", "brod_box_refinement", "tightening"});
+              "max_halfspaces_per_obstacle", "brod_box_refinement", "tightening", "comfort_margin"});
   if (auto f = m.optional("method")) o.method = f->as_enum(kMethods);
   if (auto f = m.optional("rate")) o.rate = f->as_positive();
   if (auto f = m.optional("horizon")) o.horizon = f->as_positive();
@@ -482,6 +482,11 @@ void parse_assist(const Field& field, assist::Options& o) {
     o.max_halfspaces_per_obstacle = f->as_int(4, 100000);
   if (auto f = m.optional("brod_box_refinement")) o.brod_box_refinement = f->as_bool();
   if (auto f = m.optional("tightening")) o.tightening = f->as_enum(kTightenings);
+  if (auto f = m.optional("comfort_margin")) {
+    o.comfort_margin = f->as_nonnegative();
+    if (o.comfort_margin > 0.9)
+      f->fail("must be in [0, 0.9] (share of the input box the backup plan keeps free)");
+  }
   if (std::lround(o.horizon * o.rate) < 1) {
     const Field where = m.optional("horizon").value_or(m.self());
     where.fail("horizon * rate must give at least one step (rate " + fmt_double(o.rate) + " Hz)");
@@ -697,6 +702,11 @@ Scenario parse_root(const Context& ctx, const YAML::Node& root) {
     if (auto v = limits.optional("velocity")) s.assist.velocity = parse_box(*v);
   }
   if (auto f = m.optional("assist")) parse_assist(*f, s.assist);
+  try {
+    s.assist.validate();  // e.g. the horizon must be long enough to stop from the velocity limit
+  } catch (const InvalidArgument& e) {
+    m.optional("limits").value_or(m.optional("assist").value_or(m.self())).fail(e.what());
+  }
 
   std::vector<YAML::Mark> obstacle_marks;
   if (auto f = m.optional("obstacles")) {
@@ -795,6 +805,7 @@ Scenario parse_root(const Context& ctx, const YAML::Node& root) {
       (v0.array() > s.assist.velocity.upper.array()).any()) {
     s.warnings.push_back("vehicle.initial.velocity is outside limits.velocity");
   }
+  for (std::string& w : s.assist.warnings()) s.warnings.push_back(std::move(w));
   return s;
 }
 
@@ -922,6 +933,7 @@ std::string write_scenario(const Scenario& s) {
   out << "  max_halfspaces_per_obstacle: " << a.max_halfspaces_per_obstacle << "\n";
   out << "  brod_box_refinement: " << (a.brod_box_refinement ? "true" : "false") << "\n";
   out << "  tightening: " << name_of(kTightenings, a.tightening) << "\n";
+  out << "  comfort_margin: " << fmt_double(a.comfort_margin) << "\n";
   if (s.obstacles.empty()) {
     out << "obstacles: []\n";
   } else {

@@ -22,6 +22,8 @@ const char* to_string(CondensedStatus status) noexcept {
       return "ok";
     case CondensedStatus::invalid_input:
       return "invalid_input";
+    case CondensedStatus::empty_velocity_box:
+      return "empty_velocity_box";
   }
   return "unknown";
 }
@@ -41,6 +43,7 @@ CondensedDoubleIntegratorQp::CondensedDoubleIntegratorQp(const CondensedQpCapaci
   const int M = capacity_.max_halfspaces_per_step;
   data_.u_operator.setZero(3, N);
   data_.weights.setOnes(3, N);
+  data_.velocity_margin.setZero(3, N);
   data_.halfspace_A.setZero(static_cast<Eigen::Index>(N) * M, 3);
   data_.halfspace_b.setZero(static_cast<Eigen::Index>(N) * M);
   data_.halfspace_count.setZero(N);
@@ -88,8 +91,18 @@ CondensedStatus CondensedDoubleIntegratorQp::build() noexcept {
   if (!(std::isfinite(d.Ts) && d.Ts > 0.0) || !d.x0.allFinite() || !d.u_operator.allFinite() ||
       !d.weights.allFinite() || (d.weights.array() <= 0.0).any() || !d.input_lower.allFinite() ||
       !d.input_upper.allFinite() || !not_nan_ordered(d.input_lower, d.input_upper) ||
-      !not_nan_ordered(d.velocity_lower, d.velocity_upper)) {
+      !not_nan_ordered(d.velocity_lower, d.velocity_upper) || !d.velocity_margin.allFinite() ||
+      (d.velocity_margin.array() < 0.0).any() ||
+      (d.first_input_box && (!d.first_input_lower.allFinite() || !d.first_input_upper.allFinite() ||
+                             !not_nan_ordered(d.first_input_lower, d.first_input_upper)))) {
     return CondensedStatus::invalid_input;
+  }
+  for (int k = 0; k < N; ++k) {
+    if (d.terminal_zero_velocity && k == N - 1) break;  // the terminal row replaces the box at N
+    for (int i = 0; i < 3; ++i) {
+      if (d.velocity_lower(i) + d.velocity_margin(i, k) > d.velocity_upper(i) - d.velocity_margin(i, k))
+        return CondensedStatus::empty_velocity_box;
+    }
   }
   if (d.terminal_zero_velocity) {
     for (int i = 0; i < 3; ++i) {
@@ -119,8 +132,9 @@ CondensedStatus CondensedDoubleIntegratorQp::build() noexcept {
       const double r = d.weights(i, k);
       chain_.h(idx) = 2.0 * r;                        // (4.25a): H = 2R
       chain_.f(idx) = -2.0 * r * d.u_operator(i, k);  //          f = −2R u_h
-      chain_.wl(idx) = d.input_lower(i);              // (4.26)-(4.27)
-      chain_.wu(idx) = d.input_upper(i);
+      const bool first = d.first_input_box && k == 0;
+      chain_.wl(idx) = first ? d.first_input_lower(i) : d.input_lower(i);  // (4.26)-(4.27)
+      chain_.wu(idx) = first ? d.first_input_upper(i) : d.input_upper(i);
     }
   }
   int row = 0;
@@ -136,8 +150,9 @@ CondensedStatus CondensedDoubleIntegratorQp::build() noexcept {
         chain_.l(row) = 0.0;
         chain_.u(row) = 0.0;
       } else {
-        const double lo = clamp_infinite(d.velocity_lower(i));
-        const double hi = clamp_infinite(d.velocity_upper(i));
+        const double m = d.velocity_margin(i, k - 1);  // (6.44) per step
+        const double lo = clamp_infinite(d.velocity_lower(i) + m);
+        const double hi = clamp_infinite(d.velocity_upper(i) - m);
         chain_.l(row) = lo <= -qp::kInfinity ? -qp::kInfinity : lo / velocity_scale;
         chain_.u(row) = hi >= qp::kInfinity ? qp::kInfinity : hi / velocity_scale;
       }

@@ -21,13 +21,15 @@ Tightening deviation_tightening(const reach::DeviationSets& sets) {
   const int N = sets.horizon();
   Tightening t = no_tightening(N);
   t.active = true;
+  t.velocity_margin_step.assign(static_cast<std::size_t>(N) + 1, Vec3::Zero());
   for (int k = 0; k <= N; ++k) {
     const auto& E = sets.ellipsoid(k);
     t.position_center[static_cast<std::size_t>(k)] = E.center().head<3>();
     t.position_shape[static_cast<std::size_t>(k)] = E.shape().topLeftCorner<3, 3>();
     const Vec3 vm = E.shape().bottomRightCorner<3, 3>().diagonal().cwiseMax(0.0).cwiseSqrt() +
                     E.center().tail<3>().cwiseAbs();
-    t.velocity_margin = t.velocity_margin.cwiseMax(vm);  // (6.44) on the velocity box, worst step
+    t.velocity_margin_step[static_cast<std::size_t>(k)] = vm;  // (6.44) on the velocity box of step k
+    t.velocity_margin = t.velocity_margin.cwiseMax(vm);
   }
   return t;
 }

@@ -33,13 +33,17 @@ void make_exact_deviation(Tightening& t, double Ts, const geometry::Ellipsoid3& 
     t.w_signed[k] = t.w_abs[k];
     t.x0_velocity_gain[k] = tk;  // A^k' [a; 0] = [a; k Ts a]
   }
-  // velocity box, worst step N: h_X0([0; ±e_i]) + N Ts h_W(±e_i)
-  const double tN = static_cast<double>(N) * Ts;
-  for (int i = 0; i < 3; ++i) {
-    const double w = std::sqrt(std::max(0.0, W.shape()(i, i))) + std::abs(W.center()(i));
-    const double x0 = std::sqrt(std::max(0.0, X0.shape()(3 + i, 3 + i))) + std::abs(X0.center()(3 + i));
-    t.velocity_margin(i) = tN * w + (t.has_x0 ? x0 : 0.0);
+  // velocity box of step k: h_X0([0; ±e_i]) + k Ts h_W(±e_i); worst step N
+  t.velocity_margin_step.assign(n, Vec3::Zero());
+  for (std::size_t k = 0; k < n; ++k) {
+    const double tk = static_cast<double>(k) * Ts;
+    for (int i = 0; i < 3; ++i) {
+      const double w = std::sqrt(std::max(0.0, W.shape()(i, i))) + std::abs(W.center()(i));
+      const double x0 = std::sqrt(std::max(0.0, X0.shape()(3 + i, 3 + i))) + std::abs(X0.center()(3 + i));
+      t.velocity_margin_step[k](i) = tk * w + (t.has_x0 ? x0 : 0.0);
+    }
   }
+  t.velocity_margin = t.velocity_margin_step[static_cast<std::size_t>(N)];
 }
 
 bool is_per_axis_gain(const reach::FeedbackGain& K) noexcept {

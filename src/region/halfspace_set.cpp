@@ -17,6 +17,8 @@ const char* to_string(HalfspaceSource source) noexcept {
       return "reach_face";
     case HalfspaceSource::kInsideObstacle:
       return "inside_obstacle";
+    case HalfspaceSource::kFacet:
+      return "facet";
   }
   return "unknown";
 }

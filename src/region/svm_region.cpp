@@ -83,7 +83,25 @@ PlaneStatus svm_halfspace(const ObstacleField& field, int i, int k, const Vec3& 
   };
 
   Eigen::Index j_near = 0;
-  if (nearest_facet(A, b, y, j_near) <= 1e-9) return inside_row(j_near);  // in U or on its boundary
+  if (nearest_facet(A, b, y, j_near) <= 1e-9) {  // in U or on its boundary
+    if (k > 0 && field.is_moving(i)) {
+      // A moving obstacle's predicted set U[k] will cover p: a plane through p would only forbid going
+      // deeper, and the vehicle would wait there to be hit. Use a facet of U[k] itself,
+      // a_j^T (x − d) >= b_j: the plan must be out of U[k] at step k (obstacle-free, may be infeasible).
+      // The facet is the one p is farthest outside of NOW (U[0]), the same for every step, so the rows of
+      // successive steps agree on the side to leave by (the nearest facet of U[k] flips to the back face
+      // once the obstacle's centre has passed p, which no plan could satisfy together with the front).
+      Eigen::Index j = j_near;
+      const geometry::HalfspaceMatrix& A0 = field.normals(i, 0);
+      if (A0.rows() == A.rows())
+        (void)nearest_facet(A0, field.offsets_relative(i, 0), p_W - field.translation(i, 0), j);
+      out.a = -A.row(j).transpose();
+      out.b = -(b(j) + A.row(j).dot(d));
+      out.source = HalfspaceSource::kFacet;
+      return PlaneStatus::kInsideObstacle;
+    }
+    return inside_row(j_near);
+  }
 
   // (4.24) in the obstacle frame.
   const qp::SeparatingPlane<3> sp = qp::svm_separating_plane<3>(y, V);
@@ -235,8 +253,11 @@ bool undesirable_meets_box(const ObstacleField& field, int i, int k, const Vec3&
   const Vec3 c = 0.5 * (lo_W + hi_W) - field.translation(i, k);  // box centre in the obstacle frame
   const Vec3 h = 0.5 * (hi_W - lo_W);
   for (Eigen::Index j = 0; j < A.rows(); ++j) {
-    // min over the box of a_j^T x > b_j: the whole box is beyond facet j
-    if (A.row(j).dot(c) - A.row(j).cwiseAbs().dot(h.transpose()) > b(j)) return false;
+    // min over the box of a_j^T x >= b_j − tol: the whole box is beyond facet j or only touches it.
+    // Touching is not reaching: on the boundary of U the clearance is still d_s (4.5), so no row is
+    // needed there (a corridor wall exactly at the lateral reach does not make the assistant act).
+    const double gap = A.row(j).dot(c) - A.row(j).cwiseAbs().dot(h.transpose()) - b(j);
+    if (gap >= -kTouchTolerance * A.row(j).norm()) return false;
   }
   return true;
 }

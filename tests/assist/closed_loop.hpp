@@ -46,7 +46,7 @@ struct LoopMetrics {
   int plan_checks = 0;            // cycles whose plan was verified
   double worst_plan_error = 0.0;  // dynamics / limits / half-spaces [m, m/s, m/s²]
   int non_finite = 0;
-  int status_count[6] = {0, 0, 0, 0, 0, 0};
+  int status_count[assist::kAllStatuses.size()] = {};
   State final_state;
   double min_vx = 1e300;
 };

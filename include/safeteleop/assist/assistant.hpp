@@ -7,18 +7,25 @@
 //                        s.t. double-integrator dynamics (3.28), input and velocity boxes,
 //                             position half-spaces of the safe region of each horizon step.
 //
-// One cycle (Assistant::step) runs, in order (see src/assist/assistant.cpp):
+// One cycle (Assistant::step) runs, in order (the numbers are those of src/assist/assistant.cpp
+// and docs/architecture.md):
 //   1. validate inputs (NaN / out-of-range → status invalid_input, safe braking command);
 //   2. predict the operator command over the horizon (Options::predictor);
-//   3. reach:  forward reach sets of the vehicle (Ch. 5), deviation / RPI sets (Ch. 6, 7),
-//              reach sets of moving obstacles (6.30)-(6.34);
-//   4. region: which obstacles matter (BROD Ch. 4 or forward reach CID, Algorithm 3) and one set of
-//              separating half-spaces per horizon step (SVM (4.24) or Algorithm 4 (5.8)-(5.9)),
-//              tightened by the deviation / RPI set (6.44), (7.27);
-//   5. mpc:    condensed QP, solved by the dual active-set solver of qp/ (warm-started);
-//   6. fallback ladder when the QP is infeasible or over its deadline: previous plan shifted
-//              (recursive feasibility, Ch. 7 Prop. 1), previous cycle's constraints (end of 7.2.3),
-//              then maximum braking inside the limits. Never NaN, never throws.
+//   3. obstacles: registry lookup, current translations (moving: [p; v]);
+//   4. reach:  forward reach sets of the vehicle (Ch. 5), the exact reachable boxes, deviation / RPI
+//              sets (Ch. 6, 7), reach sets of moving obstacles (6.30)-(6.34);
+//   5. region: which obstacles matter (BROD Ch. 4, forward reach CID Algorithm 3, reachable-box filter)
+//              and one set of separating half-spaces per horizon step (SVM (4.24) or Algorithm 4
+//              (5.8)-(5.9)), tightened by the deviation / RPI set (6.44), (7.27);
+//   6. no row survives → the command passes through (only the velocity limit of the next sample is
+//              enforced: Status::inactive / limited); a tightened box emptied by its margin →
+//              Status::tightening_empty, braking;
+//   7. mpc:    the safety filter (guarded: pass the command through if it starts an admissible plan,
+//              else its smallest correction; Status::monitoring / correcting), then the condensed QP of
+//              the formulation, solved by the dual active-set solver of qp/ (warm-started);
+//   8. fallback ladder when the QP is infeasible or over its deadline: previous plan shifted
+//              (recursive feasibility, Ch. 7 Prop. 1), previous cycle's constraints (end of 7.2.3; not
+//              when an obstacle moves), then maximum braking inside the limits. Never NaN, never throws.
 //
 // Real-time contract: construction allocates and validates (throws InvalidArgument naming the
 // field); step() is noexcept, performs no heap allocation, is deterministic and bounded in time.
@@ -28,7 +35,9 @@
 #include <cstdint>
 #include <memory>
 #include <span>
+#include <string>
 #include <string_view>
+#include <vector>
 
 #include "safeteleop/core/types.hpp"
 #include "safeteleop/geometry/ellipsoid.hpp"
@@ -97,6 +106,12 @@ struct Options {
   /// brod: clear obstacles BROD's ellipsoids flag but no admissible input can reach within the horizon
   /// (exact per-axis box reachability, region::box_reachable; beyond the thesis). false = Ch. 4 as written.
   bool brod_box_refinement = true;
+  /// Safety filter (guarded, Formulation::filter_first_input): share of the acceleration box that the
+  /// backup plan u[1 … N−1] may not use. The pilot's command passes through while a backup inside the
+  /// remaining box exists, so corrections begin while braking is still gentle instead of at the last
+  /// moment (0 = the pure filter). Per axis the backup box keeps at least what stops that axis within
+  /// N − 1 steps. In [0, 0.9].
+  double comfort_margin = 0.3;
   /// Deadline of one step() [µs]; when the QP overruns it the fallback ladder is used. 0 = half the period.
   double deadline_us = 0.0;
   // ---- capacities (allocation happens once, at construction) ----
@@ -111,6 +126,10 @@ struct Options {
                                            0, 0, 2.81, 0, 0, 0, 2.02, 0, 0, 2.81)
                                               .finished();
   void validate() const;
+  /// Findings that do not stop a flight but weaken what it guarantees, one sentence each (the scenario
+  /// loader reports them): the inter-sample condition d_s >= v_max Ts / 2 (the constraints hold at the
+  /// samples; between two samples the vehicle moves at most v_max Ts / 2 from the nearer one).
+  [[nodiscard]] std::vector<std::string> warnings() const;
 };
 
 /// One obstacle as seen in this cycle. The geometry is a view (not owned): `shape` must outlive
@@ -124,16 +143,44 @@ struct Obstacle {
   int id = -1;                                ///< stable identity across cycles (diagnostics, caching)
 };
 
-/// What the assistant did this cycle (the HUD shows it).
+/// What the assistant did this cycle (the HUD shows it). Every status but `correcting`, the fallbacks
+/// and `braking` leaves the operator's command untouched or changes it only to respect the limits.
 enum class Status : std::uint8_t {
-  inactive,    ///< no obstacle can be reached within the horizon: a_assisted = a_operator (clipped)
-  correcting,  ///< the QP was solved; a_corrective may be zero if the operator is safe
+  inactive,    ///< no obstacle row survives the reach filter: a_assisted = a_operator exactly
+  correcting,  ///< an obstacle shaped the region and the QP changed the first input (a_corrective ≠ 0)
   fallback_previous_plan,    ///< QP infeasible/overran: previous plan shifted by one step (Ch. 7 Prop. 1)
   fallback_previous_region,  ///< QP re-solved with the previous cycle's constraints (end of 7.2.3)
   braking,                   ///< every fallback failed: maximum braking inside the limits
   invalid_input,             ///< NaN/Inf or out-of-range state/command/obstacle: braking command, never NaN
+  /// Only the limits changed the command: clipped to the input box, or so that the velocity stays in its
+  /// box at the next sample (minimal per-axis change). No obstacle needed a change (none in reach, or the
+  /// safety filter passed the clipped command): a limit clip, not an obstacle correction.
+  limited,
+  /// Obstacle rows exist and the command is the first input of an admissible plan (the safety filter,
+  /// Formulation::filter_first_input): a_assisted = a_operator exactly (clipped to the limits).
+  monitoring,
+  /// The robust margins empty the velocity box at some horizon step ((6.43)-(6.44) with a large W):
+  /// no plan can satisfy the tightened constraints in any state; maximum braking (kNoteTighteningEmpty).
+  tightening_empty,
 };
+/// Every status, in declaration order (the one list logs, the campaign and the HUD iterate over).
+inline constexpr std::array<Status, 9> kAllStatuses{Status::inactive,
+                                                    Status::correcting,
+                                                    Status::fallback_previous_plan,
+                                                    Status::fallback_previous_region,
+                                                    Status::braking,
+                                                    Status::invalid_input,
+                                                    Status::limited,
+                                                    Status::monitoring,
+                                                    Status::tightening_empty};
+/// True for the statuses in which an obstacle (not a limit) decided the command.
+[[nodiscard]] constexpr bool is_obstacle_status(Status s) noexcept {
+  return s == Status::correcting || s == Status::fallback_previous_plan ||
+         s == Status::fallback_previous_region || s == Status::braking || s == Status::tightening_empty;
+}
 [[nodiscard]] const char* to_string(Status status) noexcept;
+/// Inverse of to_string(Status); throws InvalidArgument naming `field` and listing the names.
+[[nodiscard]] Status parse_status(std::string_view text, std::string_view field = "status");
 
 /// Time spent per stage of the last step() [µs].
 struct StageTimes {

@@ -37,6 +37,9 @@ enum Note : std::uint32_t {
   kNoteQpFailed = 1u << 8,          ///< max_iterations / invalid_input / plan failed verification
   kNoteRegistered = 1u << 9,        ///< a new obstacle shape was registered (this call allocated)
   kNoteOutsideTube = 1u << 10,      ///< tube: x − x̄ ∉ S, nominal reset to the measured state
+  kNoteVelocityLimited = 1u << 11,  ///< no row: the command was cut so the next velocity stays in its box
+  kNoteTighteningEmpty = 1u << 12,  ///< a tightened velocity/input box is empty at some step (6.44)
+  kNoteComfortReleased = 1u << 13,  ///< safety filter: no backup inside the comfort box; full authority
 };
 
 struct DiagnosticCounters {

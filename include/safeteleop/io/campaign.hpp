@@ -28,10 +28,11 @@
 // undesirable set U = {y : A y <= b + (R + d_s) |a|} (4.5) > 0.05 m. U is the set the assistant keeps
 // the vehicle out of (region::ObstacleField); it contains obstacle (+) ball(R + d_s) and exceeds it
 // near edges and corners (by up to (R + d_s)(sqrt 3 - 1) at a vertex), where the assistant does act.
-// A free cycle also needs the operator command inside the input box and the
-// predicted velocity v +- noise + a_h T inside the velocity box shrunk by the tube velocity margin,
-// because the assistant enforces those limits even in open space. Intervention on free cycles is
-// |a - a_h| and is expected to be exactly zero.
+// A free cycle also needs the operator command inside the input box and the velocity v +- noise,
+// now and at the next sample (v +- noise + a_h Ts), inside the velocity box shrunk by the tube velocity
+// margin: the limits a user asked for, as far as they bind in this cycle (the assistant's own
+// free-space rule, docs/methods.md "Out of the way"). Needless intervention = a free cycle with
+// |a - a_h| > 1e-9 m/s²; the target is exactly zero (the CI campaign test fails otherwise).
 //
 // Units: SI. Failure modes: bad options throw InvalidArgument naming the field; a run that throws is
 // recorded with `error` set (never silently dropped).
@@ -176,9 +177,9 @@ struct RunRecord {
   double free_sq_sum = 0.0;  ///< Σ |a − a_h|² over free cycles [m²/s⁴]
   double free_max = 0.0;     ///< max |a − a_h| over free cycles [m/s²]
   int free_intervening = 0;  ///< free cycles with |a − a_h| > 1e-9 m/s²
-  /// Free cycles by assist::Status (inactive, correcting, fallback_previous_plan, fallback_previous_region,
-  /// braking, invalid_input): why the assistant acted when nothing was reachable.
-  std::array<int, 6> free_status{};
+  /// Free cycles by assist::Status (in assist::kAllStatuses order): why the assistant acted when nothing
+  /// was reachable.
+  std::array<int, assist::kAllStatuses.size()> free_status{};
   bool all_free = false;           ///< every cycle of the run was free
   double deadline_us = 0.0;        ///< the effective per-cycle deadline
   int over_deadline = 0;           ///< cycles with cycle_us > deadline_us
@@ -222,7 +223,7 @@ struct CampaignGroup {
   double free_rms = 0.0;  ///< sqrt(Σ free_sq_sum / Σ free_cycles)
   double free_max = 0.0;
   std::int64_t free_intervening = 0;
-  std::array<std::int64_t, 6> free_status{};
+  std::array<std::int64_t, assist::kAllStatuses.size()> free_status{};
   std::int64_t all_free_runs = 0;
   double all_free_rms = 0.0;  ///< intervention_rms over runs where every cycle was free (RMS of RMS)
   double cycle_p99 = 0.0;     ///< from the merged histogram (bin upper edge) [µs]

@@ -17,8 +17,12 @@
 //   steps = rows; duration_s = simulated time; min_clearance_m = min clearance_min;
 //   collided = min_clearance_m < 0; a_c = a − a_h per row: intervention_rms = sqrt(mean |a_c|²),
 //   max_corrective = max |a_c| [m/s²]; fallback_steps = rows whose status is a fallback
-//   (fallback_previous_plan, fallback_previous_region, braking); infeasible_steps = rows where no
-//   QP answer was used (braking, invalid_input); reached_goal / time_to_goal_s = first logged t with
+//   (fallback_previous_plan, fallback_previous_region, braking, tightening_empty); infeasible_steps =
+//   rows where no QP answer was used (braking, invalid_input, tightening_empty); correcting_steps =
+//   rows where an obstacle changed the command (assist::is_obstacle_status, a ≠ a_h); limited_steps =
+//   rows where only the limits changed it (a limit clip); monitoring_steps = rows with status
+//   monitoring (obstacles near, command passed through); tightening_empty_steps = rows with status
+//   tightening_empty (robust margins leave no plan); reached_goal / time_to_goal_s = first logged t with
 //   |p − goal| <= tolerance (cycle resolution); cycle_us: nearest-rank median, p99 and max.
 // Numbers are written with 17 significant digits ("%.17g"), so parse_log_csv(log_csv(r)) == r.
 
@@ -70,7 +74,12 @@ struct Summary {
   double max_corrective = 0.0;
   int infeasible_steps = 0;
   int fallback_steps = 0;
-  int correcting_steps = 0;  ///< rows with status correcting
+  /// rows in which an obstacle changed the command (assist::is_obstacle_status and a_assisted ≠ a_operator)
+  int correcting_steps = 0;
+  /// rows in which only the limits changed it (input box, next-sample velocity box): limit clips
+  int limited_steps = 0;
+  int monitoring_steps = 0;  ///< rows with status monitoring (obstacles near, the command passed through)
+  int tightening_empty_steps = 0;  ///< rows with status tightening_empty (robust margins leave no plan)
   bool reached_goal = false;
   std::optional<double> time_to_goal_s;
   CycleTimeStats cycle_us;

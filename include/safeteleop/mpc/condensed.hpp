@@ -5,7 +5,8 @@
 //   min  Σ_k (u[k] − u_h[k])ᵀ R[k] (u[k] − u_h[k])                       (4.25a), R[k] diagonal > 0
 //   s.t. y[k+1] = A_d y[k] + B_d u[k],  y[0] = x0                         (4.25b), (3.28)
 //        u_lower ≤ u[k] ≤ u_upper,        k = 0 … N−1                     (4.26)-(4.27), variable bounds
-//        v_lower ≤ v[k] ≤ v_upper,        k = 1 … N                       (4.28)
+//          (optionally u[0] in a box of its own: first_input_box, e.g. the safety filter's pinned command)
+//        v_lower + m_v[k] ≤ v[k] ≤ v_upper − m_v[k],  k = 1 … N         (4.28), (6.44) per-step margins
 //        A_p[k] p[k] ≤ b_p[k],            k = 1 … N  (per-step half-spaces) (5.16d)
 //        v[N] = 0                          if terminal_zero_velocity        (7.3c) (replaces the box at N)
 //
@@ -42,7 +43,9 @@ struct CondensedQpCapacity {
   void validate() const;             ///< throws InvalidArgument naming the field
 };
 
-enum class CondensedStatus : std::uint8_t { ok, invalid_input };
+/// ok; invalid_input (non-finite or inconsistent data); empty_velocity_box: the per-step velocity margin
+/// m_v[k] leaves no velocity at some stage (lower + m > upper − m), so no plan exists (Ch. 6, large W).
+enum class CondensedStatus : std::uint8_t { ok, invalid_input, empty_velocity_box };
 [[nodiscard]] const char* to_string(CondensedStatus status) noexcept;
 
 /// Inputs of one cycle. Sized by the builder's constructor; write the entries in place.
@@ -55,6 +58,14 @@ struct CondensedQpData {
   Vec3 input_upper = Vec3::Constant(2.0);               ///< (4.27) b_u[3:6]
   Vec3 velocity_lower = Vec3::Constant(-1.5);           ///< (4.28) ±kInfinity for none
   Vec3 velocity_upper = Vec3::Constant(1.5);
+  /// 3×N, column k−1: margin m_v[k] ≥ 0 [m/s] subtracted from both sides of the velocity box at stage k
+  /// ((6.44) per step; zero = nominal). Not applied to the terminal row v[N] = 0.
+  Eigen::Matrix<double, 3, Eigen::Dynamic> velocity_margin;
+  /// When true, u[0] is bounded by [first_input_lower, first_input_upper] instead of the input box
+  /// (equal bounds pin it); u[1 … N−1] keep the input box.
+  bool first_input_box = false;
+  Vec3 first_input_lower = Vec3::Zero();
+  Vec3 first_input_upper = Vec3::Zero();
   bool terminal_zero_velocity = false;  ///< (7.3c)
   /// Half-spaces of step k (1 … N) are rows (k−1)·M … (k−1)·M + count[k−1] − 1: a_jᵀ p[k] ≤ b_j.
   Eigen::Matrix<double, Eigen::Dynamic, 3> halfspace_A;  ///< (N·M)×3

@@ -10,6 +10,7 @@
 //   terminal  SVM planes                        none                       v[N] = 0  1000 I → I (7.4)
 //   tube      SVM planes at the nominal state   mRPI tube (7.27), u = ū − K e  v[N] = 0  1000 I → I (7.31)
 //   guarded   forward reach at the nominal      mRPI tube (when W ≠ {0})   v[N] = 0  1000 I → I
+//             + the safety filter on the first input (filter_first_input, while W = {0})
 //
 // reach, robust, terminal, tube and guarded also drop rows of obstacles that no admissible plan can
 // reach at that step (`reach_box_filter`, exact; beyond the thesis).
@@ -50,6 +51,13 @@ struct Formulation {
   /// (or, without one, the braking plan) feasible where its position is outside the obstacle, which
   /// restores the recursive feasibility of Ch. 7 Prop. 1 (region::ReachRegion::update, keep_W).
   bool keep_plan_in_region = false;
+  /// Beyond the thesis (the predictive safety filter): when obstacle rows exist, the operator's command
+  /// passes through exactly if it is the first input of some admissible plan whose later inputs stay
+  /// inside the comfort box (assist::Options::comfort_margin); otherwise the smallest correction of the
+  /// first input with that backup, then the formulation's own QP. Used only while the tightening is
+  /// inactive (W = {0}): with a disturbance set the tube's nominal plan, not the applied input, is what
+  /// the constraints hold for, so the formulation's own QP decides (docs/methods.md).
+  bool filter_first_input = false;
 
   [[nodiscard]] static Formulation none() noexcept { return {}; }
   [[nodiscard]] static Formulation svm() noexcept {
@@ -71,7 +79,7 @@ struct Formulation {
     return {RegionKind::svm, Robustness::tube, true, 1000.0, 1.0, true, true};  // (7.31)
   }
   [[nodiscard]] static Formulation guarded() noexcept {
-    return {RegionKind::reach, Robustness::tube, true, 1000.0, 1.0, true, true, true};
+    return {RegionKind::reach, Robustness::tube, true, 1000.0, 1.0, true, true, true, true};
   }
 };
 

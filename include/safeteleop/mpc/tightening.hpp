@@ -16,8 +16,11 @@
 // the velocity/input margins — plugs in; the formulation only calls row_margin(a, k) and reads the
 // box margins. Setup functions allocate; row_margin() is noexcept and allocation-free.
 //
-// Velocity margins use the largest step (the condensed QP has one velocity box for all steps):
-// conservative. A box that would be emptied by its margin is collapsed to its midpoint (never l > u).
+// Velocity margins are per step where the set grows with k (robust: velocity_margin_step[k]; the
+// condensed QP takes one margin per stage), constant for the tube; `velocity_margin` is the worst step.
+// A velocity box emptied by its margin at some step makes the QP infeasible by construction: the
+// condensed builder reports it (CondensedStatus::empty_velocity_box) and the assistant says so
+// (assist::Status::tightening_empty). tighten_box (inputs) collapses an emptied box to its midpoint.
 
 #include <algorithm>
 #include <cmath>
@@ -33,11 +36,12 @@ namespace safeteleop::mpc {
 [[nodiscard]] double ellipsoid_row_margin(const Vec3& a, const Vec3& q, const Mat3& Q) noexcept;
 
 struct Tightening {
-  bool active = false;                  ///< false: every margin is zero
-  std::vector<Vec3> position_center;    ///< q_k, k = 0..N
-  std::vector<Mat3> position_shape;     ///< Q_k, k = 0..N
-  Vec3 velocity_margin = Vec3::Zero();  ///< m_v [m/s]
-  Vec3 input_margin = Vec3::Zero();     ///< m_u [m/s²]
+  bool active = false;                     ///< false: every margin is zero
+  std::vector<Vec3> position_center;       ///< q_k, k = 0..N
+  std::vector<Mat3> position_shape;        ///< Q_k, k = 0..N
+  Vec3 velocity_margin = Vec3::Zero();     ///< m_v [m/s], the largest over the steps
+  std::vector<Vec3> velocity_margin_step;  ///< m_v[k], k = 0..N; empty = velocity_margin at every step
+  Vec3 input_margin = Vec3::Zero();        ///< m_u [m/s²]
 
   // Exact support-function margins (mpc/tightening_exact.hpp); when `exact`, row_margin is
   //   w_abs[k] sqrt(a' Q_w a) + w_signed[k] a' q_w  +  h_X0([a; x0_velocity_gain[k] a])  (if has_x0).
@@ -50,6 +54,11 @@ struct Tightening {
   Vec6 q_x0 = Vec6::Zero();
 
   [[nodiscard]] int horizon() const noexcept { return static_cast<int>(position_center.size()) - 1; }
+  /// Velocity margin of step k (0 ≤ k ≤ horizon()); zero when inactive.
+  [[nodiscard]] Vec3 velocity_margin_at(int k) const noexcept {
+    if (!active) return Vec3::Zero();
+    return velocity_margin_step.empty() ? velocity_margin : velocity_margin_step[static_cast<std::size_t>(k)];
+  }
   /// m_k(a) for a row of step k (0 when inactive). Precondition 0 ≤ k ≤ horizon().
   [[nodiscard]] double row_margin(const Vec3& a, int k) const noexcept {
     if (!active) return 0.0;

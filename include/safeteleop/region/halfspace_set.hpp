@@ -24,6 +24,7 @@ enum class HalfspaceSource {
   kReachOptimal,  ///< Algorithm 4, branch (5.8): optimal plane in the reach-set frame
   kReachFace,     ///< Algorithm 4, branch (5.9): visible face of the undesirable set nearest to E_k's centre
   kInsideObstacle,  ///< anchor inside the undesirable set: plane through the anchor, nearest-facet normal
+  kFacet,           ///< anchor inside a moving obstacle's predicted set U[k]: that set's nearest facet
 };
 
 [[nodiscard]] const char* to_string(HalfspaceSource source) noexcept;

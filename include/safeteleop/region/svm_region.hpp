@@ -97,8 +97,12 @@ struct BoxReachLimits {
 /// facet plane of U_i and its bounding box: conservative, never misses an intersection).
 [[nodiscard]] bool box_reachable(const ObstacleField& field, int i, const Vec6& x,
                                  const BoxReachLimits& limits) noexcept;
-/// May U(i, k) meet the box [lo_W, hi_W]? Bounding-box overlap and the box's support against every
-/// facet plane (conservative: false only if they are disjoint).
+/// A box that reaches no more than this into U [m] only touches it (floating-point rounding of the
+/// box edges): touching is not reaching, the clearance there is still d_s (4.5).
+inline constexpr double kTouchTolerance = 1e-9;
+/// May U(i, k) meet the box [lo_W, hi_W] with positive depth? Bounding-box overlap and the box's support
+/// against every facet plane (conservative: false only if they are disjoint or merely touch, to within
+/// kTouchTolerance).
 [[nodiscard]] bool undesirable_meets_box(const ObstacleField& field, int i, int k, const Vec3& lo_W,
                                          const Vec3& hi_W) noexcept;
 /// The box B(t) above (unpadded): every position reachable at time t from x = [p; v].
