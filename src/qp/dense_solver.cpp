@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 #include "dual_active_set.hpp"
 #include "safeteleop/core/clock.hpp"
@@ -10,90 +11,114 @@
 namespace safeteleop::qp {
 namespace {
 
+using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
 // Rows: [0, m_eq) equalities, [m_eq, m_eq + m) general rows, [m_eq + m, m_eq + m + n) bounds.
+//
+// The oracle owns a copy of the matrices, made by load() (the only pass that reads H, A_eq, A of the
+// caller): H column-major (for the objective of non-solved answers and the Cholesky), [A_eq; A]
+// row-major (every product the method does is by rows: a row's values, a column of M, Σ cᵢaᵢ), each
+// row with its Euclidean norm and its nonzero span [first, last] (condensed MPC rows are zero beyond
+// their stage: the products touch the span only). Validation, the diagonal test, the Cholesky
+// factor and the per-row "changed" flags (for keep_working_set) come out of the same pass.
 class DenseOracle final : public detail::RowOracle {
  public:
   DenseOracle(int n_cap, int rows_cap)
-      : chol_(MatX::Zero(n_cap, n_cap)),
+      : hc_(MatX::Zero(n_cap, n_cap)),
+        chol_(RowMat::Zero(n_cap, n_cap)),
         hinv_diag_(VecX::Zero(n_cap)),
         tmp_(VecX::Zero(n_cap)),
-        norms_(VecX::Zero(rows_cap)) {}
+        a_(RowMat::Zero(std::max(rows_cap, 1), n_cap)),
+        norms_(VecX::Ones(std::max(rows_cap, 1))),
+        first_(Eigen::VectorXi::Zero(rows_cap)),
+        len_(Eigen::VectorXi::Zero(rows_cap)),
+        changed_(Eigen::Matrix<std::uint8_t, Eigen::Dynamic, 1>::Ones(rows_cap)) {}
 
-  /// Factorises H (or detects a diagonal one). Returns false if H is not positive definite.
-  bool setup(const DenseProblem& p, bool refactor) noexcept {
-    p_ = &p;
-    n_ = static_cast<int>(p.H.rows());
-    me_ = static_cast<int>(p.A_eq.rows());
-    m_ = static_cast<int>(p.A.rows());
-    if (!refactor) return true;
-    diagonal_ = true;
-    for (int j = 0; j < n_ && diagonal_; ++j)
-      for (int i = 0; i < n_; ++i)
-        if (i != j && p.H(i, j) != 0.0) {
-          diagonal_ = false;
-          break;
-        }
-    if (diagonal_) {
-      for (int i = 0; i < n_; ++i) {
-        if (!(p.H(i, i) > 0.0)) return false;
-        hinv_diag_[i] = 1.0 / p.H(i, i);
+  int n() const noexcept { return n_; }
+  int me() const noexcept { return me_; }
+  int m() const noexcept { return m_; }
+  bool loaded() const noexcept { return loaded_; }
+
+  /// Copies H (unless `keep_hessian`) and [A_eq; A], checks finiteness, detects a diagonal H, factorises
+  /// it (skipped when it equals the previous copy), computes row norms and spans and marks the rows
+  /// that differ from the previous copy. False (and the copy is marked unusable) for non-finite
+  /// entries or H not positive definite.
+  bool load(const DenseProblem& p, bool keep_hessian) noexcept {
+    const int n = static_cast<int>(p.H.rows());
+    const int me = static_cast<int>(p.A_eq.rows());
+    const int m = static_cast<int>(p.A.rows());
+    const bool comparable = loaded_ && n == n_;
+    loaded_ = false;
+    if (!(keep_hessian && comparable)) {
+      hessian_same_ = comparable && factor_valid_;
+      if (!load_hessian(p.H, n)) {
+        factor_valid_ = false;
+        return false;
       }
     } else {
-      // Cholesky H = G Gᵀ (lower G) in the preallocated block; symmetric part of H is used.
-      for (int j = 0; j < n_; ++j) {
-        double d = p.H(j, j);
-        for (int k = 0; k < j; ++k) d -= chol_(j, k) * chol_(j, k);
-        if (!(d > 1e-300)) return false;
-        const double g = std::sqrt(d);
-        chol_(j, j) = g;
-        for (int i = j + 1; i < n_; ++i) {
-          double s = 0.5 * (p.H(i, j) + p.H(j, i));
-          for (int k = 0; k < j; ++k) s -= chol_(i, k) * chol_(j, k);
-          chol_(i, j) = s / g;
-        }
-      }
+      hessian_same_ = factor_valid_;
     }
-    for (int i = 0; i < me_; ++i) norms_[i] = p.A_eq.row(i).norm();
-    for (int i = 0; i < m_; ++i) norms_[me_ + i] = p.A.row(i).norm();
-    for (int i = 0; i < n_; ++i) norms_[me_ + m_ + i] = 1.0;
+    n_ = n;
+    const bool rows_comparable = comparable && hessian_same_;
+    if (!copy_rows(p.A_eq, 0, rows_comparable && me == me_) ||
+        !copy_rows(p.A, me, rows_comparable && me == me_ && m == m_)) {
+      factor_valid_ = false;
+      return false;
+    }
+    me_ = me;
+    m_ = m;
+    if (!hessian_same_ && !factorise()) {
+      factor_valid_ = false;
+      return false;
+    }
+    factor_valid_ = true;
+    loaded_ = true;
     return true;
   }
+
+  /// The matrices are those of the previous load (Changes::vectors): every row keeps its factorisation.
+  void keep_matrices() noexcept {
+    hessian_same_ = true;
+    for (int r = 0; r < me_ + m_; ++r) changed_[r] = 0;
+  }
+
+  void set_linear(const VecX& f) noexcept { f_ = f.data(); }
 
   void h_inv(double* v) const noexcept {
     if (diagonal_) {
       for (int i = 0; i < n_; ++i) v[i] *= hinv_diag_[i];
       return;
     }
-    for (int i = 0; i < n_; ++i) {  // G z = v
+    for (int i = 0; i < n_; ++i) {  // G z = v, G lower, row i contiguous
+      const double* Gi = chol_.row(i).data();
       double s = v[i];
-      for (int k = 0; k < i; ++k) s -= chol_(i, k) * v[k];
-      v[i] = s / chol_(i, i);
+      for (int k = 0; k < i; ++k) s -= Gi[k] * v[k];
+      v[i] = s / Gi[i];
     }
-    for (int i = n_ - 1; i >= 0; --i) {  // Gᵀ x = z
-      double s = v[i];
-      for (int k = i + 1; k < n_; ++k) s -= chol_(k, i) * v[k];
-      v[i] = s / chol_(i, i);
+    for (int i = n_ - 1; i >= 0; --i) {  // Gᵀ x = z, column-oriented (row i of G)
+      const double* Gi = chol_.row(i).data();
+      const double xi = v[i] / Gi[i];
+      v[i] = xi;
+      for (int k = 0; k < i; ++k) v[k] -= Gi[k] * xi;
     }
   }
 
   void unconstrained(double* x_u) noexcept override {
-    for (int i = 0; i < n_; ++i) x_u[i] = -p_->f[i];
+    for (int i = 0; i < n_; ++i) x_u[i] = -f_[i];
     h_inv(x_u);
   }
 
   void values(const double* x, double* v) noexcept override {
-    Eigen::Map<const VecX> xm(x, n_);
-    if (me_ > 0) Eigen::Map<VecX>(v, me_).noalias() = p_->A_eq * xm;
-    if (m_ > 0) Eigen::Map<VecX>(v + me_, m_).noalias() = p_->A * xm;
-    for (int i = 0; i < n_; ++i) v[me_ + m_ + i] = x[i];
+    const int rows = me_ + m_;
+    for (int r = 0; r < rows; ++r) v[r] = span_dot(r, x);
+    for (int i = 0; i < n_; ++i) v[rows + i] = x[i];
   }
 
-  double row_norm(int r) noexcept override { return norms_[r]; }
+  double row_norm(int r) noexcept override { return r < me_ + m_ ? norms_[r] : 1.0; }
 
-  double row_dot(int r, const double* w) const noexcept {
-    if (r < me_) return p_->A_eq.row(r).dot(Eigen::Map<const VecX>(w, n_).transpose());
-    if (r < me_ + m_) return p_->A.row(r - me_).dot(Eigen::Map<const VecX>(w, n_).transpose());
-    return w[r - me_ - m_];
+  bool row_unchanged(int r) noexcept override {
+    if (!hessian_same_) return false;
+    return r >= me_ + m_ || changed_[r] == 0;
   }
 
   void m_column(int r, const int* W, int w, double* out, double* m_rr) noexcept override {
@@ -103,21 +128,38 @@ class DenseOracle final : public detail::RowOracle {
       const double hk = hinv_diag_[k];
       for (int i = 0; i < w; ++i) {
         const int q = W[i];
-        if (q < me_)
-          out[i] = p_->A_eq(q, k) * hk;
-        else if (q < nb0)
-          out[i] = p_->A(q - me_, k) * hk;
-        else
-          out[i] = (q - nb0 == k) ? hk : 0.0;
+        out[i] = q < nb0 ? a_(q, k) * hk : ((q - nb0 == k) ? hk : 0.0);
       }
       *m_rr = hk;
       return;
     }
     double* t = tmp_.data();
-    if (r < me_) {
-      for (int i = 0; i < n_; ++i) t[i] = p_->A_eq(r, i);
-    } else if (r < nb0) {
-      for (int i = 0; i < n_; ++i) t[i] = p_->A(r - me_, i);
+    if (diagonal_) {  // t = H⁻¹ a_r on the span of row r; entries of M by the intersection of spans
+      const int f0 = first_[r], len = len_[r];
+      const double* ar = a_.row(r).data();
+      double mrr = 0.0;
+      for (int k = f0; k < f0 + len; ++k) {
+        t[k] = ar[k] * hinv_diag_[k];
+        mrr += ar[k] * t[k];
+      }
+      *m_rr = mrr;
+      for (int i = 0; i < w; ++i) {
+        const int q = W[i];
+        if (q >= nb0) {
+          const int k = q - nb0;
+          out[i] = (k >= f0 && k < f0 + len) ? t[k] : 0.0;
+          continue;
+        }
+        const int lo = std::max(f0, first_[q]);
+        const int hi = std::min(f0 + len, first_[q] + len_[q]);
+        out[i] = hi > lo ? Eigen::Map<const VecX>(a_.row(q).data() + lo, hi - lo)
+                               .dot(Eigen::Map<const VecX>(t + lo, hi - lo))
+                         : 0.0;
+      }
+      return;
+    }
+    if (r < nb0) {
+      for (int i = 0; i < n_; ++i) t[i] = a_(r, i);
     } else {
       for (int i = 0; i < n_; ++i) t[i] = 0.0;
       t[r - nb0] = 1.0;
@@ -140,35 +182,159 @@ class DenseOracle final : public detail::RowOracle {
     for (int i = 0; i < w; ++i) {
       const int q = W[i];
       const double c = coef[i];
-      if (q < me_)
-        for (int k = 0; k < n_; ++k) g[k] += c * p_->A_eq(q, k);
-      else if (q < nb0)
-        for (int k = 0; k < n_; ++k) g[k] += c * p_->A(q - me_, k);
-      else
+      if (q < nb0) {
+        const int f0 = first_[q], len = len_[q];
+        Eigen::Map<VecX>(g + f0, len) += c * Eigen::Map<const VecX>(a_.row(q).data() + f0, len);
+      } else {
         g[q - nb0] += c;
+      }
     }
   }
 
-  double gradient_scale() noexcept override {
-    double s = 0.0;
-    for (int i = 0; i < n_; ++i) s = std::max(s, std::abs(p_->H(i, i)));
-    return s;
+  double gradient_scale() noexcept override { return h_scale_; }
+
+  /// ½xᵀHx + fᵀx from the copy of H (O(n) for a diagonal H).
+  double objective(const double* x) const noexcept {
+    double obj = 0.0;
+    if (diagonal_) {
+      for (int i = 0; i < n_; ++i) obj += x[i] * (0.5 * hc_(i, i) * x[i] + f_[i]);
+      return obj;
+    }
+    for (int j = 0; j < n_; ++j) {
+      const double hx = Eigen::Map<const VecX>(hc_.col(j).data(), n_).dot(Eigen::Map<const VecX>(x, n_));
+      obj += x[j] * (0.5 * hx + f_[j]);
+    }
+    return obj;
   }
 
  private:
-  const DenseProblem* p_ = nullptr;
+  double span_dot(int r, const double* x) const noexcept {
+    const int f0 = first_[r], len = len_[r];
+    return Eigen::Map<const VecX>(a_.row(r).data() + f0, len).dot(Eigen::Map<const VecX>(x + f0, len));
+  }
+
+  double row_dot(int r, const double* w) const noexcept {
+    if (r < me_ + m_) return span_dot(r, w);
+    return w[r - me_ - m_];
+  }
+
+  // One pass over H: copy, finiteness, diagonal test, comparison with the previous copy.
+  bool load_hessian(const MatX& H, int n) noexcept {
+    double bad = 0.0;  // v − v is NaN for ±∞ and NaN
+    bool offdiag = false;
+    bool same = hessian_same_;
+    double scale = 0.0;
+    for (int j = 0; j < n; ++j) {
+      const double* src = H.col(j).data();
+      double* dst = hc_.col(j).data();
+      for (int i = 0; i < n; ++i) {
+        const double v = src[i];
+        bad += v - v;
+        same = same && dst[i] == v;
+        offdiag = offdiag || (v != 0.0 && i != j);
+        dst[i] = v;
+      }
+      scale = std::max(scale, std::abs(src[j]));
+    }
+    hessian_same_ = same && !std::isnan(bad);
+    diagonal_next_ = !offdiag;
+    h_scale_ = scale;
+    return !std::isnan(bad);
+  }
+
+  bool factorise() noexcept {
+    diagonal_ = diagonal_next_;
+    if (diagonal_) {
+      for (int i = 0; i < n_; ++i) {
+        if (!(hc_(i, i) > 0.0)) return false;
+        hinv_diag_[i] = 1.0 / hc_(i, i);
+      }
+      return true;
+    }
+    // Cholesky H = G Gᵀ (lower G, row-major: the inner products run along rows); symmetric part of H.
+    for (int j = 0; j < n_; ++j) {
+      double* Gj = chol_.row(j).data();
+      double d = hc_(j, j);
+      for (int k = 0; k < j; ++k) d -= Gj[k] * Gj[k];
+      if (!(d > 1e-300)) return false;
+      const double g = std::sqrt(d);
+      Gj[j] = g;
+      for (int i = j + 1; i < n_; ++i) {
+        double* Gi = chol_.row(i).data();
+        double s = 0.5 * (hc_(i, j) + hc_(j, i));
+        for (int k = 0; k < j; ++k) s -= Gi[k] * Gj[k];
+        Gi[j] = s / g;
+      }
+    }
+    return true;
+  }
+
+  // Copies the rows of S into a_ from row `off`, eight rows at a time (each column of S read as one
+  // contiguous run), with norms, spans, finiteness and the comparison with the previous copy.
+  bool copy_rows(const MatX& S, int off, bool comparable) noexcept {
+    const int rs = static_cast<int>(S.rows());
+    const int n = n_;
+    const Eigen::Index ld = S.rows();
+    double bad = 0.0;
+    constexpr int kBlock = 8;
+    for (int i0 = 0; i0 < rs; i0 += kBlock) {
+      const int bi = std::min(kBlock, rs - i0);
+      double nrm[kBlock] = {};
+      int first[kBlock], last[kBlock];
+      bool diff[kBlock];
+      for (int b = 0; b < kBlock; ++b) {
+        first[b] = n;
+        last[b] = -1;
+        diff[b] = !comparable;
+      }
+      const double* src = S.data() + i0;
+      for (int j = 0; j < n; ++j, src += ld) {
+        for (int b = 0; b < bi; ++b) {
+          const double v = src[b];
+          double& dst = a_(off + i0 + b, j);
+          bad += v - v;
+          diff[b] = diff[b] || dst != v;
+          dst = v;
+          nrm[b] += v * v;
+          if (v != 0.0) {
+            first[b] = std::min(first[b], j);
+            last[b] = j;
+          }
+        }
+      }
+      for (int b = 0; b < bi; ++b) {
+        const int r = off + i0 + b;
+        norms_[r] = std::sqrt(nrm[b]);
+        first_[r] = last[b] >= 0 ? first[b] : 0;
+        len_[r] = last[b] >= 0 ? last[b] - first[b] + 1 : 0;
+        changed_[r] = diff[b] ? 1 : 0;
+      }
+    }
+    return !std::isnan(bad);
+  }
+
+  MatX hc_;      // copy of H
+  RowMat chol_;  // lower Cholesky factor of H (general H)
+  VecX hinv_diag_, tmp_;
+  RowMat a_;                                                // [A_eq; A], row-major
+  VecX norms_;                                              // row norms (bounds: 1)
+  Eigen::VectorXi first_, len_;                             // nonzero span of each row
+  Eigen::Matrix<std::uint8_t, Eigen::Dynamic, 1> changed_;  // row differs from the previous copy
+  const double* f_ = nullptr;
   int n_ = 0, me_ = 0, m_ = 0;
-  bool diagonal_ = true;
-  MatX chol_;
-  VecX hinv_diag_, tmp_, norms_;
+  double h_scale_ = 0.0;
+  bool diagonal_ = true, diagonal_next_ = true;
+  bool hessian_same_ = false;  // H (and its factor) equal to the previous solve's
+  bool factor_valid_ = false;  // hinv_diag_ / chol_ factorise hc_
+  bool loaded_ = false;        // the copy is complete and valid (a later Changes::vectors may use it)
 };
 
 template <typename Derived>
 bool finite(const Eigen::DenseBase<Derived>& m) noexcept {
-  for (Eigen::Index j = 0; j < m.cols(); ++j)
-    for (Eigen::Index i = 0; i < m.rows(); ++i)
-      if (!std::isfinite(m(i, j))) return false;
-  return true;
+  double bad = 0.0;  // v − v is NaN for ±∞ and NaN; no early exit, so the loop vectorises
+  const auto* d = m.derived().data();
+  for (Eigen::Index i = 0; i < m.size(); ++i) bad += d[i] - d[i];
+  return !std::isnan(bad);
 }
 
 double clamp_bound(double v) noexcept {
@@ -186,7 +352,7 @@ struct DenseSolver::Impl {
         m_cap(m),
         settings(s),
         core(n, me + m + n),
-        oracle(n, me + m + n),
+        oracle(n, me + m),
         x(VecX::Zero(n)),
         y_eq(VecX::Zero(me)),
         y(VecX::Zero(m)),
@@ -209,7 +375,7 @@ struct DenseSolver::Impl {
     return s;
   }
 
-  Status solve(const DenseProblem& p, WarmStart warm) noexcept {
+  Status solve(const DenseProblem& p, WarmStart warm, DenseChanges changes) noexcept {
     const std::int64_t t0 = monotonic_ns();
     const auto nn = p.H.rows();
     const auto pm = p.A.rows();
@@ -220,30 +386,40 @@ struct DenseSolver::Impl {
         (pme > 0 && p.A_eq.cols() != nn) || p.b_eq.size() != pme ||
         (has_bounds && (p.lb.size() != nn || p.ub.size() != nn)))
       return fail(Status::invalid_input, t0);
-    if (!finite(p.H) || !finite(p.f) || !finite(p.A) || !finite(p.A_eq) || !finite(p.b_eq))
-      return fail(Status::invalid_input, t0);
-    n = static_cast<int>(nn);
-    m = static_cast<int>(pm);
-    me = static_cast<int>(pme);
-    const int rows = me + m + n;
-    core.set_sizes(n, rows);
+    if (!finite(p.f) || !finite(p.b_eq)) return fail(Status::invalid_input, t0);
+    const int n_new = static_cast<int>(nn);
+    const int m_new = static_cast<int>(pm);
+    const int me_new = static_cast<int>(pme);
+    // The vectors: O(n + m) per solve.
     double* lo = core.lo();
     double* up = core.up();
-    for (int i = 0; i < me; ++i) lo[i] = up[i] = p.b_eq[i];
-    for (int i = 0; i < m; ++i) {
+    for (int i = 0; i < me_new; ++i) lo[i] = up[i] = p.b_eq[i];
+    for (int i = 0; i < m_new; ++i) {
       if (std::isnan(p.l[i]) || std::isnan(p.u[i]) || p.l[i] > p.u[i]) return fail(Status::invalid_input, t0);
-      lo[me + i] = clamp_bound(p.l[i]);
-      up[me + i] = clamp_bound(p.u[i]);
+      lo[me_new + i] = clamp_bound(p.l[i]);
+      up[me_new + i] = clamp_bound(p.u[i]);
     }
-    for (int i = 0; i < n; ++i) {
+    for (int i = 0; i < n_new; ++i) {
       const double l = has_bounds ? p.lb[i] : -kInfinity;
       const double u = has_bounds ? p.ub[i] : kInfinity;
       if (std::isnan(l) || std::isnan(u) || l > u) return fail(Status::invalid_input, t0);
-      lo[me + m + i] = clamp_bound(l);
-      up[me + m + i] = clamp_bound(u);
+      lo[me_new + m_new + i] = clamp_bound(l);
+      up[me_new + m_new + i] = clamp_bound(u);
     }
-    const bool refactor = warm != WarmStart::keep;
-    if (!oracle.setup(p, refactor)) return fail(Status::invalid_input, t0);
+    // The matrices: one pass over what may have changed, nothing when the caller says nothing did.
+    bool reuse = changes == DenseChanges::vectors || warm == WarmStart::keep;
+    if (reuse && !(oracle.loaded() && oracle.n() == n_new && oracle.me() == me_new && oracle.m() == m_new))
+      reuse = false;
+    if (reuse)
+      oracle.keep_matrices();
+    else if (!oracle.load(p, changes == DenseChanges::no_hessian))
+      return fail(Status::invalid_input, t0);
+    oracle.set_linear(p.f);
+    n = n_new;
+    m = m_new;
+    me = me_new;
+    const int rows = me + m + n;
+    core.set_sizes(n, rows);
 
     const Status s = core.run(oracle, settings, warm);
     const double* xs = core.x();
@@ -265,13 +441,17 @@ struct DenseSolver::Impl {
     info.status = s;
     info.iterations = core.iterations();
     info.active_constraints = core.working_set_size();
-    double obj = 0.0;
-    for (int j = 0; j < n; ++j) {
-      double hx = 0.0;
-      for (int i = 0; i < n; ++i) hx += p.H(i, j) * x[i];
-      obj += x[j] * (0.5 * hx + p.f[j]);
+    if (s == Status::solved) {
+      // Stationarity Hx = −f − Σ y_r a_r gives ½xᵀHx + fᵀx = ½(fᵀx − Σ y_r a_rᵀx), with a_rᵀx the row
+      // values the method already holds: O(n + rows) instead of O(n²).
+      const double* v = core.values();
+      double fx = 0.0, yv = 0.0;
+      for (int i = 0; i < n; ++i) fx += p.f[i] * xs[i];
+      for (int r = 0; r < rows; ++r) yv += ys[r] * v[r];
+      info.objective = 0.5 * (fx - yv);
+    } else {
+      info.objective = oracle.objective(xs);
     }
-    info.objective = obj;
     info.solve_us = 1e-3 * static_cast<double>(monotonic_ns() - t0);
     return s;
   }
@@ -288,8 +468,8 @@ DenseSolver::~DenseSolver() = default;
 DenseSolver::DenseSolver(DenseSolver&&) noexcept = default;
 DenseSolver& DenseSolver::operator=(DenseSolver&&) noexcept = default;
 
-Status DenseSolver::solve(const DenseProblem& problem, WarmStart warm_start) noexcept {
-  return impl_->solve(problem, warm_start);
+Status DenseSolver::solve(const DenseProblem& problem, WarmStart warm_start, DenseChanges changes) noexcept {
+  return impl_->solve(problem, warm_start, changes);
 }
 Eigen::Ref<const VecX> DenseSolver::x() const noexcept { return impl_->x.head(impl_->n); }
 Eigen::Ref<const VecX> DenseSolver::y_eq() const noexcept { return impl_->y_eq.head(impl_->me); }

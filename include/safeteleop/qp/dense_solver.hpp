@@ -21,7 +21,14 @@
 //
 // Setup (constructor) allocates for the capacities; solve() is noexcept and allocation-free for any
 // problem with n ≤ n_capacity, m_eq ≤ m_eq_capacity, m ≤ m_capacity.
+//
+// Cost per call: the solver keeps its own copy of the matrices (H, and [A_eq; A] row-major with each
+// row's norm and nonzero span), made in one pass by a solve with DenseChanges::all. What the caller
+// changed since the previous solve is declared with DenseChanges (the contract below); with
+// DenseChanges::vectors a solve reads only f, b_eq, l, u, lb, ub (O(n + m) validation) and its cost is
+// the method's work: x_u, the row values over the spans, the scan, the working-set updates.
 
+#include <cstdint>
 #include <memory>
 
 #include <Eigen/Core>
@@ -31,6 +38,23 @@
 #include "safeteleop/qp/settings.hpp"
 
 namespace safeteleop::qp {
+
+/// What changed in the problem since the previous solve() of the same solver: the caller's promise.
+/// It is not checked entry by entry (that would cost the pass it saves); a false promise gives the
+/// answer for the matrices of the previous solve, never undefined behaviour (the solver reads only its
+/// own copy). Whatever is declared, a solve whose sizes (n, m_eq, m) differ from the previous one's, or
+/// that follows an invalid_input, reads everything (as `all`).
+enum class DenseChanges : std::uint8_t {
+  /// Anything may have changed: H, A_eq, A are read once each (copy, finiteness, diagonal test, row
+  /// norms and spans in the same pass, O(n² + (m_eq + m)·n)); H is refactorised only if it differs from
+  /// the previous copy; rows equal to the previous copy keep their factorisation with keep_working_set.
+  all,
+  /// H is identical to the previous solve's (A_eq, A and the vectors may change): H is not read.
+  no_hessian,
+  /// Only f, b_eq, l, u, lb, ub changed (values; the presence of lb/ub may change too): no matrix is
+  /// read. Implied by WarmStart::keep.
+  vectors,
+};
 
 class DenseSolver {
  public:
@@ -44,8 +68,10 @@ class DenseSolver {
 
   /// Solves `problem`. Empty lb/ub mean no variable bounds; empty A_eq/A mean none.
   /// Returns invalid_input (and changes nothing else) for sizes beyond capacity, inconsistent sizes,
-  /// non-finite H, f, A, A_eq, b_eq, NaN bounds, l > u, lb > ub, or H not positive definite.
-  Status solve(const DenseProblem& problem, WarmStart warm_start = WarmStart::cold) noexcept;
+  /// non-finite H, f, A, A_eq, b_eq, NaN bounds, l > u, lb > ub, or H not positive definite (the
+  /// matrices are checked when they are read, see DenseChanges).
+  Status solve(const DenseProblem& problem, WarmStart warm_start = WarmStart::cold,
+               DenseChanges changes = DenseChanges::all) noexcept;
 
   [[nodiscard]] Eigen::Ref<const VecX> x() const noexcept;         ///< n
   [[nodiscard]] Eigen::Ref<const VecX> y_eq() const noexcept;      ///< m_eq
