@@ -8,3 +8,14 @@ foreach(src ${bench_sources})
   target_link_libraries(bench_${name} PRIVATE safeteleop::safeteleop benchmark::benchmark_main
                                               safeteleop_build_flags)
 endforeach()
+
+# DenseSolver against DAQP on the same problems (bench/peers/qp_dense_daqp.cpp). Off by default; DAQP is
+# not part of this project: build and install it elsewhere and point CMake at it (-Ddaqp_DIR=<prefix>/cmake).
+option(SAFETELEOP_BENCH_DAQP "Build bench_qp_dense_daqp against an externally installed DAQP" OFF)
+if(SAFETELEOP_BENCH_DAQP)
+  find_package(daqp CONFIG REQUIRED)
+  add_executable(bench_qp_dense_daqp ${CMAKE_CURRENT_SOURCE_DIR}/peers/qp_dense_daqp.cpp)
+  target_include_directories(bench_qp_dense_daqp PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(bench_qp_dense_daqp PRIVATE safeteleop::safeteleop daqpstat benchmark::benchmark_main
+                                                    safeteleop_build_flags)
+endif()

@@ -23,6 +23,7 @@ namespace {
 struct SolveArgs {
   std::string problem;
   int repeat = 1;
+  bool reread = false;  // every repeat reads the matrices (DenseChanges::all), not only the first
 };
 
 struct MpcArgs {
@@ -42,9 +43,13 @@ int run_solve(const SolveArgs& args) {
   qp::DenseSolver solver(n, static_cast<int>(problem.A_eq.rows()), static_cast<int>(problem.A.rows()));
   std::vector<double> times_us;
   times_us.reserve(static_cast<std::size_t>(args.repeat));
-  for (int r = 0; r < args.repeat; ++r) {  // K cold solves, no warm start between repeats
+  // K cold solves (empty working set each time). The problem does not change between them, so after the
+  // first (which reads, validates and copies the matrices) the solver is told so (DenseChanges::vectors)
+  // unless --reread; every solve still validates the vectors and runs the method from scratch.
+  for (int r = 0; r < args.repeat; ++r) {
+    const auto changes = r == 0 || args.reread ? qp::DenseChanges::all : qp::DenseChanges::vectors;
     const std::int64_t t0 = monotonic_ns();
-    (void)solver.solve(problem, qp::WarmStart::cold);
+    (void)solver.solve(problem, qp::WarmStart::cold, changes);
     const std::int64_t t1 = monotonic_ns();
     times_us.push_back(static_cast<double>(t1 - t0) * 1e-3);
   }
@@ -63,6 +68,7 @@ int run_solve(const SolveArgs& args) {
   report.kkt =
       qp::kkt_residuals(problem, report.x, VecX(solver.y_eq()), VecX(solver.y()),
                         problem.lb.size() > 0 || problem.ub.size() > 0 ? VecX(solver.y_bounds()) : VecX());
+  report.solve_us_first = times_us.front();
   std::sort(times_us.begin(), times_us.end());
   report.repeats = args.repeat;
   report.solve_us_median = times_us[times_us.size() / 2];
@@ -130,6 +136,8 @@ void add_qp_command(CLI::App& app, int& exit_code) {
   solve->add_option("problem", solve_args->problem, "QP file (JSON)")->required();
   solve->add_option("--repeat", solve_args->repeat, "number of cold solves timed (median, p99)")
       ->check(CLI::Range(1, 1000000));
+  solve->add_flag("--reread", solve_args->reread,
+                  "every repeat reads and validates the matrices (DenseChanges::all), not only the first");
   solve->callback([solve_args, &exit_code] { exit_code = run_solve(*solve_args); });
 
   auto mpc_args = std::make_shared<MpcArgs>();

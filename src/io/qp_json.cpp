@@ -246,7 +246,8 @@ std::string report_to_json(const QpSolveReport& report) {
                  {"stationarity", finite_or_null(report.kkt.stationarity)}};
   root["solve_us"] = {{"median", finite_or_null(report.solve_us_median)},
                       {"p99", finite_or_null(report.solve_us_p99)},
-                      {"repeats", report.repeats}};
+                      {"repeats", report.repeats},
+                      {"first", finite_or_null(report.solve_us_first)}};
   return root.dump(2);
 }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 
 #include "dual_active_set.hpp"
 #include "safeteleop/core/clock.hpp"
@@ -12,41 +13,47 @@ namespace safeteleop::qp {
 namespace {
 
 using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using Idx = Eigen::Matrix<std::int64_t, Eigen::Dynamic, 1>;
 
 // Rows: [0, m_eq) equalities, [m_eq, m_eq + m) general rows, [m_eq + m, m_eq + m + n) bounds.
 //
-// The oracle owns a copy of the matrices, made by load() (the only pass that reads H, A_eq, A of the
-// caller): H column-major (for the objective of non-solved answers and the Cholesky), [A_eq; A]
-// row-major (every product the method does is by rows: a row's values, a column of M, Σ cᵢaᵢ), each
-// row with its Euclidean norm and its nonzero span [first, last] (condensed MPC rows are zero beyond
-// their stage: the products touch the span only). Validation, the diagonal test, the Cholesky
-// factor and the per-row "changed" flags (for keep_working_set) come out of the same pass.
+// load() is the only pass over the caller's matrices (DenseChanges::all / no_hessian): one read-only
+// pass over [A_eq; A] gives every row's norm, nonzero span [first, last] and finiteness (the matrix
+// itself is not copied: the caller passes it to every solve and promises, with `vectors`, that it did
+// not change); one pass over H gives finiteness, the diagonal test and the comparison with the
+// previous H (kept: its diagonal, or a copy of a general H, whose Cholesky factor is only recomputed
+// when it changed). The method's two kinds of access use two layouts: the values of all rows, A x,
+// column by column from the caller's column-major matrix over each column's row range (the rows whose
+// span covers it), and the rows the method works with (a column of M, Σ cᵢaᵢ over the working set)
+// row-major, gathered over their span the first time they are used after a load. Condensed MPC rows
+// are zero beyond their stage, so every product touches about half of the entries.
 class DenseOracle final : public detail::RowOracle {
  public:
   DenseOracle(int n_cap, int rows_cap)
       : hc_(MatX::Zero(n_cap, n_cap)),
+        hdiag_(VecX::Zero(n_cap)),
         chol_(RowMat::Zero(n_cap, n_cap)),
         hinv_diag_(VecX::Zero(n_cap)),
         tmp_(VecX::Zero(n_cap)),
         a_(RowMat::Zero(std::max(rows_cap, 1), n_cap)),
         norms_(VecX::Ones(std::max(rows_cap, 1))),
-        first_(Eigen::VectorXi::Zero(rows_cap)),
-        len_(Eigen::VectorXi::Zero(rows_cap)),
-        changed_(Eigen::Matrix<std::uint8_t, Eigen::Dynamic, 1>::Ones(rows_cap)) {}
+        norm_ready_(Eigen::Matrix<std::uint32_t, Eigen::Dynamic, 1>::Zero(std::max(rows_cap, 1))),
+        first_(Eigen::VectorXi::Zero(std::max(rows_cap, 1))),
+        len_(Eigen::VectorXi::Zero(std::max(rows_cap, 1))),
+        ready_(Eigen::Matrix<std::uint32_t, Eigen::Dynamic, 1>::Zero(std::max(rows_cap, 1))),
+        cfirst_(Eigen::VectorXi::Zero(2 * n_cap)),
+        clast_(Eigen::VectorXi::Zero(2 * n_cap)) {}
 
   int n() const noexcept { return n_; }
   int me() const noexcept { return me_; }
   int m() const noexcept { return m_; }
   bool loaded() const noexcept { return loaded_; }
 
-  /// Copies H (unless `keep_hessian`) and [A_eq; A], checks finiteness, detects a diagonal H, factorises
-  /// it (skipped when it equals the previous copy), computes row norms and spans and marks the rows
-  /// that differ from the previous copy. False (and the copy is marked unusable) for non-finite
-  /// entries or H not positive definite.
+  /// Validates and analyses H (unless `keep_hessian`) and [A_eq; A] (see the class comment).
+  /// False (and nothing is taken from a later `vectors` solve) for non-finite entries or H not
+  /// positive definite.
   bool load(const DenseProblem& p, bool keep_hessian) noexcept {
     const int n = static_cast<int>(p.H.rows());
-    const int me = static_cast<int>(p.A_eq.rows());
-    const int m = static_cast<int>(p.A.rows());
     const bool comparable = loaded_ && n == n_;
     loaded_ = false;
     if (!(keep_hessian && comparable)) {
@@ -59,14 +66,18 @@ class DenseOracle final : public detail::RowOracle {
       hessian_same_ = factor_valid_;
     }
     n_ = n;
-    const bool rows_comparable = comparable && hessian_same_;
-    if (!copy_rows(p.A_eq, 0, rows_comparable && me == me_) ||
-        !copy_rows(p.A, me, rows_comparable && me == me_ && m == m_)) {
+    me_ = static_cast<int>(p.A_eq.rows());
+    m_ = static_cast<int>(p.A.rows());
+    rows_same_ = false;
+    if (!analyse_rows(p.A_eq, 0) || !analyse_rows(p.A, n_)) {
       factor_valid_ = false;
       return false;
     }
-    me_ = me;
-    m_ = m;
+    if (++epoch_ == 0) {  // gathered rows and norms are stale after a load
+      ready_.setZero();
+      norm_ready_.setZero();
+      epoch_ = 1;
+    }
     if (!hessian_same_ && !factorise()) {
       factor_valid_ = false;
       return false;
@@ -76,13 +87,19 @@ class DenseOracle final : public detail::RowOracle {
     return true;
   }
 
-  /// The matrices are those of the previous load (Changes::vectors): every row keeps its factorisation.
+  /// DenseChanges::vectors: the matrices are those of the previous load; every row keeps its part of
+  /// the factorisation under keep_working_set.
   void keep_matrices() noexcept {
     hessian_same_ = true;
-    for (int r = 0; r < me_ + m_; ++r) changed_[r] = 0;
+    rows_same_ = true;
   }
 
-  void set_linear(const VecX& f) noexcept { f_ = f.data(); }
+  /// The caller's arrays of this solve (also after keep_matrices: the addresses may differ).
+  void set_sources(const DenseProblem& p) noexcept {
+    f_ = p.f.data();
+    aeq_ = p.A_eq.data();
+    ag_ = p.A.data();
+  }
 
   void h_inv(double* v) const noexcept {
     if (diagonal_) {
@@ -110,16 +127,24 @@ class DenseOracle final : public detail::RowOracle {
 
   void values(const double* x, double* v) noexcept override {
     const int rows = me_ + m_;
-    for (int r = 0; r < rows; ++r) v[r] = span_dot(r, x);
+    for (int r = 0; r < rows; ++r) v[r] = 0.0;
+    block_values(aeq_, me_, 0, x, v);
+    block_values(ag_, m_, n_, x, v + me_);
     for (int i = 0; i < n_; ++i) v[rows + i] = x[i];
   }
 
-  double row_norm(int r) noexcept override { return r < me_ + m_ ? norms_[r] : 1.0; }
-
-  bool row_unchanged(int r) noexcept override {
-    if (!hessian_same_) return false;
-    return r >= me_ + m_ || changed_[r] == 0;
+  double row_norm(int r) noexcept override {
+    if (r >= me_ + m_) return 1.0;
+    if (norm_ready_[r] != epoch_) {  // first use after a load: over the row's span
+      const double* ar = row(r);
+      const int f0 = first_[r], len = len_[r];
+      norms_[r] = Eigen::Map<const VecX>(ar + f0, len).norm();
+      norm_ready_[r] = epoch_;
+    }
+    return norms_[r];
   }
+
+  bool row_unchanged(int r) noexcept override { return hessian_same_ && (rows_same_ || r >= me_ + m_); }
 
   void m_column(int r, const int* W, int w, double* out, double* m_rr) noexcept override {
     const int nb0 = me_ + m_;
@@ -128,15 +153,15 @@ class DenseOracle final : public detail::RowOracle {
       const double hk = hinv_diag_[k];
       for (int i = 0; i < w; ++i) {
         const int q = W[i];
-        out[i] = q < nb0 ? a_(q, k) * hk : ((q - nb0 == k) ? hk : 0.0);
+        out[i] = q < nb0 ? entry(q, k) * hk : ((q - nb0 == k) ? hk : 0.0);
       }
       *m_rr = hk;
       return;
     }
     double* t = tmp_.data();
     if (diagonal_) {  // t = H⁻¹ a_r on the span of row r; entries of M by the intersection of spans
+      const double* ar = row(r);
       const int f0 = first_[r], len = len_[r];
-      const double* ar = a_.row(r).data();
       double mrr = 0.0;
       for (int k = f0; k < f0 + len; ++k) {
         t[k] = ar[k] * hinv_diag_[k];
@@ -150,16 +175,19 @@ class DenseOracle final : public detail::RowOracle {
           out[i] = (k >= f0 && k < f0 + len) ? t[k] : 0.0;
           continue;
         }
+        const double* aq = row(q);
         const int lo = std::max(f0, first_[q]);
         const int hi = std::min(f0 + len, first_[q] + len_[q]);
-        out[i] = hi > lo ? Eigen::Map<const VecX>(a_.row(q).data() + lo, hi - lo)
-                               .dot(Eigen::Map<const VecX>(t + lo, hi - lo))
-                         : 0.0;
+        out[i] = hi > lo
+                     ? Eigen::Map<const VecX>(aq + lo, hi - lo).dot(Eigen::Map<const VecX>(t + lo, hi - lo))
+                     : 0.0;
       }
       return;
     }
     if (r < nb0) {
-      for (int i = 0; i < n_; ++i) t[i] = a_(r, i);
+      const double* ar = row(r);
+      const int f0 = first_[r], f1 = first_[r] + len_[r];
+      for (int i = 0; i < n_; ++i) t[i] = i >= f0 && i < f1 ? ar[i] : 0.0;
     } else {
       for (int i = 0; i < n_; ++i) t[i] = 0.0;
       t[r - nb0] = 1.0;
@@ -183,8 +211,9 @@ class DenseOracle final : public detail::RowOracle {
       const int q = W[i];
       const double c = coef[i];
       if (q < nb0) {
+        const double* aq = row(q);
         const int f0 = first_[q], len = len_[q];
-        Eigen::Map<VecX>(g + f0, len) += c * Eigen::Map<const VecX>(a_.row(q).data() + f0, len);
+        Eigen::Map<VecX>(g + f0, len) += c * Eigen::Map<const VecX>(aq + f0, len);
       } else {
         g[q - nb0] += c;
       }
@@ -193,11 +222,11 @@ class DenseOracle final : public detail::RowOracle {
 
   double gradient_scale() noexcept override { return h_scale_; }
 
-  /// ½xᵀHx + fᵀx from the copy of H (O(n) for a diagonal H).
+  /// ½xᵀHx + fᵀx from the kept H (O(n) for a diagonal H).
   double objective(const double* x) const noexcept {
     double obj = 0.0;
     if (diagonal_) {
-      for (int i = 0; i < n_; ++i) obj += x[i] * (0.5 * hc_(i, i) * x[i] + f_[i]);
+      for (int i = 0; i < n_; ++i) obj += x[i] * (0.5 * hdiag_[i] * x[i] + f_[i]);
       return obj;
     }
     for (int j = 0; j < n_; ++j) {
@@ -208,46 +237,93 @@ class DenseOracle final : public detail::RowOracle {
   }
 
  private:
-  double span_dot(int r, const double* x) const noexcept {
-    const int f0 = first_[r], len = len_[r];
-    return Eigen::Map<const VecX>(a_.row(r).data() + f0, len).dot(Eigen::Map<const VecX>(x + f0, len));
+  double entry(int r, int j) const noexcept {
+    return r < me_ ? aeq_[r + static_cast<std::ptrdiff_t>(j) * me_]
+                   : ag_[(r - me_) + static_cast<std::ptrdiff_t>(j) * m_];
   }
 
-  double row_dot(int r, const double* w) const noexcept {
-    if (r < me_ + m_) return span_dot(r, w);
-    return w[r - me_ - m_];
-  }
-
-  // One pass over H: copy, finiteness, diagonal test, comparison with the previous copy.
-  bool load_hessian(const MatX& H, int n) noexcept {
-    double bad = 0.0;  // v − v is NaN for ±∞ and NaN
-    bool offdiag = false;
-    bool same = hessian_same_;
-    double scale = 0.0;
-    for (int j = 0; j < n; ++j) {
-      const double* src = H.col(j).data();
-      double* dst = hc_.col(j).data();
-      for (int i = 0; i < n; ++i) {
-        const double v = src[i];
-        bad += v - v;
-        same = same && dst[i] == v;
-        offdiag = offdiag || (v != 0.0 && i != j);
-        dst[i] = v;
+  /// Row r of [A_eq; A], row-major, with its nonzero span first_[r], len_[r]: gathered (O(n)) the first
+  /// time the row is used after a load. Call before reading first_[r], len_[r].
+  const double* row(int r) noexcept {
+    double* dst = a_.row(r).data();
+    if (ready_[r] != epoch_) {
+      int f0 = n_, f1 = -1;
+      for (int j = 0; j < n_; ++j) {
+        const double v = entry(r, j);
+        dst[j] = v;
+        if (v != 0.0) {
+          f0 = std::min(f0, j);
+          f1 = j;
+        }
       }
-      scale = std::max(scale, std::abs(src[j]));
+      first_[r] = f1 >= 0 ? f0 : 0;
+      len_[r] = f1 >= 0 ? f1 - f0 + 1 : 0;
+      ready_[r] = epoch_;
     }
-    hessian_same_ = same && !std::isnan(bad);
-    diagonal_next_ = !offdiag;
+    return dst;
+  }
+
+  double row_dot(int r, const double* w) noexcept {
+    if (r >= me_ + m_) return w[r - me_ - m_];
+    const double* ar = row(r);
+    const int f0 = first_[r], len = len_[r];
+    return Eigen::Map<const VecX>(ar + f0, len).dot(Eigen::Map<const VecX>(w + f0, len));
+  }
+
+  // v += S x over each column's row range (S column-major, rs rows; ranges at cfirst_[c0 + j]).
+  void block_values(const double* S, int rs, int c0, const double* x, double* v) const noexcept {
+    if (rs == 0) return;
+    for (int j = 0; j < n_; ++j) {
+      const int lo = cfirst_[c0 + j], hi = clast_[c0 + j];
+      if (hi < lo || x[j] == 0.0) continue;
+      Eigen::Map<VecX>(v + lo, hi - lo + 1) +=
+          x[j] * Eigen::Map<const VecX>(S + static_cast<std::ptrdiff_t>(j) * rs + lo, hi - lo + 1);
+    }
+  }
+
+  // Read-only over H: finiteness (Eigen's vectorised sum of 0·H: NaN after any ±∞ or NaN), the exact
+  // diagonal test (vectorised max |off-diagonal| per column), comparison with the kept H.
+  bool load_hessian(const MatX& H, int n) noexcept {
+    const bool finite = (H.array() * 0.0).sum() == 0.0;
+    double scale = 0.0, off = 0.0;
+    for (int j = 0; j < n && finite; ++j) {
+      if (j > 0) off = std::max(off, H.col(j).head(j).cwiseAbs().maxCoeff());
+      if (j + 1 < n) off = std::max(off, H.col(j).tail(n - j - 1).cwiseAbs().maxCoeff());
+      scale = std::max(scale, std::abs(H(j, j)));
+    }
+    const double nonzeros = off, diagonal_nonzeros = 0.0;
+    if (!finite) return false;
+    const bool diagonal = !(nonzeros > diagonal_nonzeros);  // every off-diagonal entry exactly 0
+    bool same = hessian_same_ && diagonal == diagonal_;
+    if (diagonal) {  // keep the diagonal: O(n)
+      for (int i = 0; i < n; ++i) {
+        same = same && hdiag_[i] == H(i, i);
+        hdiag_[i] = H(i, i);
+      }
+    } else {  // keep a copy (the Cholesky factor, O(n³), is only recomputed when H changed)
+      for (int j = 0; j < n; ++j) {
+        const double* src = H.col(j).data();
+        double* dst = hc_.col(j).data();
+        double diff = 0.0;
+        for (int i = 0; i < n; ++i) {
+          diff += dst[i] != src[i] ? 1.0 : 0.0;
+          dst[i] = src[i];
+        }
+        same = same && diff == 0.0;
+      }
+    }
+    hessian_same_ = same;
+    diagonal_next_ = diagonal;
     h_scale_ = scale;
-    return !std::isnan(bad);
+    return true;
   }
 
   bool factorise() noexcept {
     diagonal_ = diagonal_next_;
     if (diagonal_) {
       for (int i = 0; i < n_; ++i) {
-        if (!(hc_(i, i) > 0.0)) return false;
-        hinv_diag_[i] = 1.0 / hc_(i, i);
+        if (!(hdiag_[i] > 0.0)) return false;
+        hinv_diag_[i] = 1.0 / hdiag_[i];
       }
       return true;
     }
@@ -269,72 +345,69 @@ class DenseOracle final : public detail::RowOracle {
     return true;
   }
 
-  // Copies the rows of S into a_ from row `off`, eight rows at a time (each column of S read as one
-  // contiguous run), with norms, spans, finiteness and the comparison with the previous copy.
-  bool copy_rows(const MatX& S, int off, bool comparable) noexcept {
+  // Finiteness of S (vectorised sum of 0·S: NaN after any ±∞ or NaN) and, per column, the range of
+  // its nonzero rows (block-local): contiguous scans from both ends that skip 8 zeros at a time, so
+  // the cost is about the zeros at the column ends / 8 (condensed MPC columns are zero above their
+  // stage). Row spans and norms are found when a row is first used (row()).
+  bool analyse_rows(const MatX& S, int c0) noexcept {
     const int rs = static_cast<int>(S.rows());
-    const int n = n_;
-    const Eigen::Index ld = S.rows();
-    double bad = 0.0;
-    constexpr int kBlock = 8;
-    for (int i0 = 0; i0 < rs; i0 += kBlock) {
-      const int bi = std::min(kBlock, rs - i0);
-      double nrm[kBlock] = {};
-      int first[kBlock], last[kBlock];
-      bool diff[kBlock];
-      for (int b = 0; b < kBlock; ++b) {
-        first[b] = n;
-        last[b] = -1;
-        diff[b] = !comparable;
+    if (rs == 0) return true;
+    if (!((S.array() * 0.0).sum() == 0.0)) return false;
+    for (int j = 0; j < n_; ++j) {
+      const double* col = S.data() + static_cast<std::ptrdiff_t>(j) * rs;
+      int lo = 0;
+      while (lo + 8 <= rs && zero8(col + lo)) lo += 8;
+      while (lo < rs && col[lo] == 0.0) ++lo;
+      int hi = rs - 1;
+      if (lo < rs) {
+        while (hi - 7 > lo && zero8(col + hi - 7)) hi -= 8;
+        while (col[hi] == 0.0) --hi;
       }
-      const double* src = S.data() + i0;
-      for (int j = 0; j < n; ++j, src += ld) {
-        for (int b = 0; b < bi; ++b) {
-          const double v = src[b];
-          double& dst = a_(off + i0 + b, j);
-          bad += v - v;
-          diff[b] = diff[b] || dst != v;
-          dst = v;
-          nrm[b] += v * v;
-          if (v != 0.0) {
-            first[b] = std::min(first[b], j);
-            last[b] = j;
-          }
-        }
-      }
-      for (int b = 0; b < bi; ++b) {
-        const int r = off + i0 + b;
-        norms_[r] = std::sqrt(nrm[b]);
-        first_[r] = last[b] >= 0 ? first[b] : 0;
-        len_[r] = last[b] >= 0 ? last[b] - first[b] + 1 : 0;
-        changed_[r] = diff[b] ? 1 : 0;
-      }
+      cfirst_[c0 + j] = lo;
+      clast_[c0 + j] = lo < rs ? hi : -1;
     }
-    return !std::isnan(bad);
+    return true;
   }
 
-  MatX hc_;      // copy of H
-  RowMat chol_;  // lower Cholesky factor of H (general H)
+  static bool zero8(const double* p) noexcept {  // all of p[0..7] are ±0
+    std::uint64_t bits = 0;
+    for (int k = 0; k < 8; ++k) {
+      std::uint64_t b;
+      std::memcpy(&b, p + k, sizeof b);
+      bits |= b << 1;  // drop the sign: −0 counts as 0
+    }
+    return bits == 0;
+  }
+
+  MatX hc_;      // copy of a general H
+  VecX hdiag_;   // diagonal of H
+  RowMat chol_;  // lower Cholesky factor of a general H
   VecX hinv_diag_, tmp_;
-  RowMat a_;                                                // [A_eq; A], row-major
-  VecX norms_;                                              // row norms (bounds: 1)
-  Eigen::VectorXi first_, len_;                             // nonzero span of each row
-  Eigen::Matrix<std::uint8_t, Eigen::Dynamic, 1> changed_;  // row differs from the previous copy
+  RowMat a_;  // rows of [A_eq; A] gathered row-major (valid where ready_ == epoch_)
+  VecX norms_;
+  Eigen::Matrix<std::uint32_t, Eigen::Dynamic, 1> norm_ready_;  // norms_[r] valid where == epoch_
+  Eigen::VectorXi first_, len_;                                 // nonzero span of each row
+  Eigen::Matrix<std::uint32_t, Eigen::Dynamic, 1> ready_;
+  Eigen::VectorXi cfirst_, clast_;  // nonzero row range of each column (A_eq block, then A), block-local
   const double* f_ = nullptr;
+  const double* aeq_ = nullptr;
+  const double* ag_ = nullptr;
+  std::uint32_t epoch_ = 1;
   int n_ = 0, me_ = 0, m_ = 0;
   double h_scale_ = 0.0;
   bool diagonal_ = true, diagonal_next_ = true;
   bool hessian_same_ = false;  // H (and its factor) equal to the previous solve's
-  bool factor_valid_ = false;  // hinv_diag_ / chol_ factorise hc_
-  bool loaded_ = false;        // the copy is complete and valid (a later Changes::vectors may use it)
+  bool rows_same_ = false;     // A_eq, A equal to the previous solve's (DenseChanges::vectors)
+  bool factor_valid_ = false;  // hinv_diag_ / chol_ factorise the kept H
+  bool loaded_ = false;        // the last load completed (a later `vectors` solve may rely on it)
 };
 
 template <typename Derived>
 bool finite(const Eigen::DenseBase<Derived>& m) noexcept {
-  double bad = 0.0;  // v − v is NaN for ±∞ and NaN; no early exit, so the loop vectorises
+  unsigned ok = 1;  // v − v == 0 fails for ±∞ and NaN; no early exit, no dependency chain
   const auto* d = m.derived().data();
-  for (Eigen::Index i = 0; i < m.size(); ++i) bad += d[i] - d[i];
-  return !std::isnan(bad);
+  for (Eigen::Index i = 0; i < m.size(); ++i) ok &= static_cast<unsigned>(d[i] - d[i] == 0.0);
+  return ok != 0;
 }
 
 double clamp_bound(double v) noexcept {
@@ -414,7 +487,7 @@ struct DenseSolver::Impl {
       oracle.keep_matrices();
     else if (!oracle.load(p, changes == DenseChanges::no_hessian))
       return fail(Status::invalid_input, t0);
-    oracle.set_linear(p.f);
+    oracle.set_sources(p);
     n = n_new;
     m = m_new;
     me = me_new;

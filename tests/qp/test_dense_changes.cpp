@@ -197,22 +197,25 @@ TEST(DenseChanges, RowsWithZeroHeadsAndTailsSatisfyKkt) {
   }
 }
 
-TEST(DenseChanges, AFalsePromiseAnswersForThePreviousMatrices) {
-  // The contract is not checked: declared `vectors` with a changed A answers for the copy of the
-  // previous A (memory-safe, defined), i.e. what a fresh solver gives on (old matrices, new vectors).
+TEST(DenseChanges, AFalsePromiseIsMemorySafeAndTheNextFullSolveRecovers) {
+  // The contract is not checked: `vectors` with a changed A (same sizes) mixes the new entries with the
+  // old norms, spans and factorisation. That answer means nothing, but the solve stays within the
+  // arrays (sizes are checked on every call; the sanitizer build runs this) and returns a status; the
+  // next solve that declares the change is exact.
   std::mt19937_64 rng(1806);
   const DenseProblem p1 = random_feasible_qp(rng, 10, 1, 20, true, false);
-  DenseProblem p2 = p1;
-  p2.A = random_matrix(rng, 20, 10);
-  p2.f = 3.0 * random_matrix(rng, 10, 1);
+  DenseProblem p2 = random_feasible_qp(rng, 10, 1, 20, true, false);
+  for (Eigen::Index i = 0; i < p2.A.rows(); ++i) p2.A(i, 9) = 0.0;  // spans of p2 shorter than p1's
   DenseSolver solver(10, 1, 20);
   ASSERT_EQ(solver.solve(p1), Status::solved);
-  const Status s = solver.solve(p2, WarmStart::cold, DenseChanges::vectors);
-  DenseProblem expected = p1;
-  expected.f = p2.f;
+  const Status s = solver.solve(p2, WarmStart::keep_working_set, DenseChanges::vectors);
+  EXPECT_NE(s, Status::invalid_input);
+  EXPECT_NE(s, Status::not_solved);
+  ASSERT_EQ(solver.solve(p2, WarmStart::keep_working_set, DenseChanges::all), Status::solved);
+  expect_kkt(p2, solver, 0);
   DenseSolver fresh(10, 1, 20);
-  ASSERT_EQ(fresh.solve(expected), s);
-  EXPECT_EQ((solver.x() - fresh.x()).cwiseAbs().maxCoeff(), 0.0);
+  ASSERT_EQ(fresh.solve(p2), Status::solved);
+  expect_same_x(solver, fresh, 0);
 }
 
 TEST(DenseChanges, InvalidDataIsRejectedWhereItIsRead) {

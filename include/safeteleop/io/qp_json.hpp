@@ -42,11 +42,12 @@ struct QpSolveReport {
   int repeats = 0;
   double solve_us_median = 0.0;
   double solve_us_p99 = 0.0;
+  double solve_us_first = 0.0;  ///< the first solve (reads, validates and copies the matrices)
 };
 
 /// {"status", "x", "objective", "iterations", "active_constraints",
 ///  "kkt": {"primal", "dual", "complementarity", "stationarity"},
-///  "solve_us": {"median", "p99", "repeats"}}; non-finite numbers are written as null.
+///  "solve_us": {"median", "p99", "repeats", "first"}}; non-finite numbers are written as null.
 [[nodiscard]] std::string report_to_json(const QpSolveReport& report);
 
 }  // namespace safeteleop::io

@@ -22,11 +22,11 @@
 // Setup (constructor) allocates for the capacities; solve() is noexcept and allocation-free for any
 // problem with n ≤ n_capacity, m_eq ≤ m_eq_capacity, m ≤ m_capacity.
 //
-// Cost per call: the solver keeps its own copy of the matrices (H, and [A_eq; A] row-major with each
-// row's norm and nonzero span), made in one pass by a solve with DenseChanges::all. What the caller
+// Cost per call: a solve with DenseChanges::all makes one read-only pass over each matrix (finiteness,
+// diagonal test, row norms and nonzero spans; H refactorised only if it changed). What the caller
 // changed since the previous solve is declared with DenseChanges (the contract below); with
-// DenseChanges::vectors a solve reads only f, b_eq, l, u, lb, ub (O(n + m) validation) and its cost is
-// the method's work: x_u, the row values over the spans, the scan, the working-set updates.
+// DenseChanges::vectors a solve validates only f, b_eq, l, u, lb, ub (O(n + m)) and its cost is the
+// method's work: x_u, the row values over the spans, the scan, the working-set updates.
 
 #include <cstdint>
 #include <memory>
@@ -40,19 +40,21 @@
 namespace safeteleop::qp {
 
 /// What changed in the problem since the previous solve() of the same solver: the caller's promise.
-/// It is not checked entry by entry (that would cost the pass it saves); a false promise gives the
-/// answer for the matrices of the previous solve, never undefined behaviour (the solver reads only its
-/// own copy). Whatever is declared, a solve whose sizes (n, m_eq, m) differ from the previous one's, or
-/// that follows an invalid_input, reads everything (as `all`).
+/// It is not checked entry by entry (that would cost the pass it saves): after a false promise the
+/// answer is meaningless (stale row norms, spans, factorisation), but the solve stays memory-safe (the
+/// sizes are checked on every call) and the next solve that declares the change is exact. Whatever is
+/// declared, a solve whose sizes (n, m_eq, m) differ from the previous one's, or that follows an
+/// invalid_input, reads everything (as `all`). The matrices are not copied: the solver reads the
+/// caller's H, A_eq, A (those passed to this solve) in the products.
 enum class DenseChanges : std::uint8_t {
-  /// Anything may have changed: H, A_eq, A are read once each (copy, finiteness, diagonal test, row
-  /// norms and spans in the same pass, O(n² + (m_eq + m)·n)); H is refactorised only if it differs from
-  /// the previous copy; rows equal to the previous copy keep their factorisation with keep_working_set.
+  /// Anything may have changed: H, A_eq, A are read once each (finiteness, diagonal test, row norms
+  /// and spans, O(n² + (m_eq + m)·n)); H is refactorised only if it differs from the previous one.
   all,
   /// H is identical to the previous solve's (A_eq, A and the vectors may change): H is not read.
   no_hessian,
   /// Only f, b_eq, l, u, lb, ub changed (values; the presence of lb/ub may change too): no matrix is
-  /// read. Implied by WarmStart::keep.
+  /// validated or analysed, and keep_working_set keeps the whole factorisation. Implied by
+  /// WarmStart::keep.
   vectors,
 };
 
