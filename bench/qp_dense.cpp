@@ -173,7 +173,8 @@ void BM_DenseSequence(benchmark::State& state) {
   out.report(state);
 }
 
-/// Random set: 16 problems per (n, m, kind), cycled, cold, DenseChanges::all (every problem is new).
+/// Random set: 16 problems per (n, m, kind); one benchmark iteration = one pass over the 16, each solved
+/// cold with DenseChanges::all (every problem is new); KKT / Farkas checks on the first pass.
 void BM_DenseSet(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
   const int m = static_cast<int>(state.range(1));
@@ -181,12 +182,12 @@ void BM_DenseSet(benchmark::State& state) {
   const auto problems = st::bench::random_dense_set(n, m, kind, 16);
   qp::DenseSolver solver(n, n / 10, m);
   SolveSamples out;
-  std::size_t i = 0;
+  bool first_pass = true;
   for (auto _ : state) {
-    const qp::DenseProblem& p = problems[i % problems.size()];
-    sample(
-        out, p, solver, [&] { return solver.solve(p); }, i < problems.size());
-    ++i;
+    for (const qp::DenseProblem& p : problems)
+      sample(
+          out, p, solver, [&] { return solver.solve(p); }, first_pass);
+    first_pass = false;
   }
   out.report(state);
 }
@@ -221,4 +222,4 @@ BENCHMARK(BM_DenseSequence)
     ->Args({1, 0, 1})
     ->Args({1, 1, 1})
     ->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_DenseSet)->Apply(dense_set_args)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_DenseSet)->Apply(dense_set_args)->Unit(benchmark::kMillisecond);

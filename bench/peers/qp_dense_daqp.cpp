@@ -280,7 +280,7 @@ void BM_Peer_Sequence(benchmark::State& state) {
   out.report(state);
 }
 
-/// Random set: 16 problems per (n, m, kind), cycled, cold, everything new each solve.
+/// Random set: 16 problems per (n, m, kind); one iteration = one pass, cold, everything new each solve.
 void BM_Peer_Set(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
   const int m = static_cast<int>(state.range(1));
@@ -291,12 +291,12 @@ void BM_Peer_Set(benchmark::State& state) {
   qp::DenseSolver ours(n, n / 10, m);
   Daqp daqp;
   Pair out;
-  std::size_t i = 0;
+  bool first_pass = true;
   for (auto _ : state) {
-    const std::size_t k = i % problems.size();
-    run_pair(out, problems[k], data[k], ours, daqp, qp::WarmStart::cold, qp::DenseChanges::all, kFull,
-             i < problems.size());
-    ++i;
+    for (std::size_t k = 0; k < problems.size(); ++k)
+      run_pair(out, problems[k], data[k], ours, daqp, qp::WarmStart::cold, qp::DenseChanges::all, kFull,
+               first_pass);
+    first_pass = false;
   }
   out.report(state);
 }
@@ -322,4 +322,4 @@ BENCHMARK(BM_Peer_Sequence)
     ->Args({1, 0, 1})
     ->Args({1, 1, 1})
     ->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Peer_Set)->Apply(set_args)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Peer_Set)->Apply(set_args)->Unit(benchmark::kMillisecond);

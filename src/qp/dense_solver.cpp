@@ -270,14 +270,24 @@ class DenseOracle final : public detail::RowOracle {
     return Eigen::Map<const VecX>(ar + f0, len).dot(Eigen::Map<const VecX>(w + f0, len));
   }
 
-  // v += S x over each column's row range (S column-major, rs rows; ranges at cfirst_[c0 + j]).
+  // v += S x (S column-major, rs rows), in chunks of 8 columns over the union of their nonzero row
+  // ranges (cfirst_/clast_ at c0 + j): Eigen's gemv kernel on each chunk, so v is loaded and stored
+  // once per chunk, not once per column, and the zero rows above / below a chunk are skipped.
   void block_values(const double* S, int rs, int c0, const double* x, double* v) const noexcept {
     if (rs == 0) return;
-    for (int j = 0; j < n_; ++j) {
-      const int lo = cfirst_[c0 + j], hi = clast_[c0 + j];
-      if (hi < lo || x[j] == 0.0) continue;
-      Eigen::Map<VecX>(v + lo, hi - lo + 1) +=
-          x[j] * Eigen::Map<const VecX>(S + static_cast<std::ptrdiff_t>(j) * rs + lo, hi - lo + 1);
+    constexpr int kChunk = 8;
+    for (int j0 = 0; j0 < n_; j0 += kChunk) {
+      const int w = std::min(kChunk, n_ - j0);
+      int lo = rs, hi = -1;
+      for (int j = j0; j < j0 + w; ++j) {
+        if (clast_[c0 + j] < cfirst_[c0 + j]) continue;
+        lo = std::min(lo, cfirst_[c0 + j]);
+        hi = std::max(hi, clast_[c0 + j]);
+      }
+      if (hi < lo) continue;
+      const Eigen::Map<const MatX, 0, Eigen::OuterStride<>> block(
+          S + static_cast<std::ptrdiff_t>(j0) * rs + lo, hi - lo + 1, w, Eigen::OuterStride<>(rs));
+      Eigen::Map<VecX>(v + lo, hi - lo + 1).noalias() += block * Eigen::Map<const VecX>(x + j0, w);
     }
   }
 

@@ -234,13 +234,13 @@ TEST(DenseChanges, InvalidDataIsRejectedWhereItIsRead) {
   bad.H(2, 2) = -1.0;
   EXPECT_EQ(solver.solve(bad, WarmStart::cold, DenseChanges::no_hessian), Status::solved);  // H not read
   EXPECT_EQ(solver.solve(bad), Status::invalid_input);
-  // After that invalid_input nothing is taken from the copy: no_hessian reads H again.
+  // After that invalid_input nothing is taken from the previous analysis: no_hessian reads H again.
   EXPECT_EQ(solver.solve(bad, WarmStart::cold, DenseChanges::no_hessian), Status::invalid_input);
   bad = p;
   bad.A(5, 7) = std::numeric_limits<double>::infinity();
   EXPECT_EQ(solver.solve(bad), Status::invalid_input);
   EXPECT_EQ((solver.x() - x_before).cwiseAbs().maxCoeff(), 0.0);  // invalid_input changes no output
-  // After an invalid_input the copy is incomplete: a `vectors` solve reads everything again.
+  // After an invalid_input the analysis is incomplete: a `vectors` solve reads everything again.
   DenseSolver fresh(8, 1, 16);
   ASSERT_EQ(fresh.solve(p), Status::solved);
   ASSERT_EQ(solver.solve(p, WarmStart::keep, DenseChanges::vectors), Status::solved);
