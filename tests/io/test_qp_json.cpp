@@ -114,11 +114,12 @@ TEST(QpJson, ReportHasEveryField) {
   r.repeats = 3;
   r.solve_us_median = 10.5;
   r.solve_us_p99 = 12.0;
+  r.solve_us_first = 80.5;
   const std::string text = io::report_to_json(r);
   for (const char* key :
        {"\"status\": \"solved\"", "\"x\"", "1.5", "\"objective\": -3.25", "\"iterations\": 4",
         "\"primal\": 1e-12", "\"stationarity\": null", "\"complementarity\"", "\"dual\"", "\"median\": 10.5",
-        "\"p99\": 12.0", "\"repeats\": 3"}) {
+        "\"p99\": 12.0", "\"repeats\": 3", "\"first\": 80.5"}) {
     EXPECT_NE(text.find(key), std::string::npos) << key << " not in " << text;
   }
 }
