@@ -23,7 +23,8 @@
 // problem with n ≤ n_capacity, m_eq ≤ m_eq_capacity, m ≤ m_capacity.
 //
 // Cost per call: a solve with DenseChanges::all makes one read-only pass over each matrix (finiteness,
-// diagonal test, row norms and nonzero spans; H refactorised only if it changed). What the caller
+// diagonal test, each column's nonzero row range; H refactorised only if it changed); a row's span and
+// norm are found when the method first uses it. What the caller
 // changed since the previous solve is declared with DenseChanges (the contract below); with
 // DenseChanges::vectors a solve validates only f, b_eq, l, u, lb, ub (O(n + m)) and its cost is the
 // method's work: x_u, the row values over the spans, the scan, the working-set updates.
@@ -41,14 +42,14 @@ namespace safeteleop::qp {
 
 /// What changed in the problem since the previous solve() of the same solver: the caller's promise.
 /// It is not checked entry by entry (that would cost the pass it saves): after a false promise the
-/// answer is meaningless (stale row norms, spans, factorisation), but the solve stays memory-safe (the
+/// answer is meaningless (stale ranges, spans, norms, factorisation), but the solve stays memory-safe (the
 /// sizes are checked on every call) and the next solve that declares the change is exact. Whatever is
 /// declared, a solve whose sizes (n, m_eq, m) differ from the previous one's, or that follows an
 /// invalid_input, reads everything (as `all`). The matrices are not copied: the solver reads the
 /// caller's H, A_eq, A (those passed to this solve) in the products.
 enum class DenseChanges : std::uint8_t {
-  /// Anything may have changed: H, A_eq, A are read once each (finiteness, diagonal test, row norms
-  /// and spans, O(n² + (m_eq + m)·n)); H is refactorised only if it differs from the previous one.
+  /// Anything may have changed: H, A_eq, A are analysed once each (finiteness, diagonal test, column
+  /// ranges, O(n² + (m_eq + m)·n) at most); H is refactorised only if it differs from the previous one.
   all,
   /// H is identical to the previous solve's (A_eq, A and the vectors may change): H is not read.
   no_hessian,
