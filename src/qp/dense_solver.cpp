@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 
 #include "dual_active_set.hpp"
 #include "safeteleop/core/clock.hpp"
@@ -10,53 +12,93 @@
 namespace safeteleop::qp {
 namespace {
 
+using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using Idx = Eigen::Matrix<std::int64_t, Eigen::Dynamic, 1>;
+
 // Rows: [0, m_eq) equalities, [m_eq, m_eq + m) general rows, [m_eq + m, m_eq + m + n) bounds.
+//
+// load() is the only pass over the caller's matrices (DenseChanges::all / no_hessian): one read-only
+// pass over [A_eq; A] gives every row's norm, nonzero span [first, last] and finiteness (the matrix
+// itself is not copied: the caller passes it to every solve and promises, with `vectors`, that it did
+// not change); one pass over H gives finiteness, the diagonal test and the comparison with the
+// previous H (kept: its diagonal, or a copy of a general H, whose Cholesky factor is only recomputed
+// when it changed). The method's two kinds of access use two layouts: the values of all rows, A x,
+// column by column from the caller's column-major matrix over each column's row range (the rows whose
+// span covers it), and the rows the method works with (a column of M, Σ cᵢaᵢ over the working set)
+// row-major, gathered over their span the first time they are used after a load. Condensed MPC rows
+// are zero beyond their stage, so every product touches about half of the entries.
 class DenseOracle final : public detail::RowOracle {
  public:
   DenseOracle(int n_cap, int rows_cap)
-      : chol_(MatX::Zero(n_cap, n_cap)),
+      : hc_(MatX::Zero(n_cap, n_cap)),
+        hdiag_(VecX::Zero(n_cap)),
+        chol_(RowMat::Zero(n_cap, n_cap)),
         hinv_diag_(VecX::Zero(n_cap)),
         tmp_(VecX::Zero(n_cap)),
-        norms_(VecX::Zero(rows_cap)) {}
+        a_(RowMat::Zero(std::max(rows_cap, 1), n_cap)),
+        norms_(VecX::Ones(std::max(rows_cap, 1))),
+        norm_ready_(Eigen::Matrix<std::uint32_t, Eigen::Dynamic, 1>::Zero(std::max(rows_cap, 1))),
+        first_(Eigen::VectorXi::Zero(std::max(rows_cap, 1))),
+        len_(Eigen::VectorXi::Zero(std::max(rows_cap, 1))),
+        ready_(Eigen::Matrix<std::uint32_t, Eigen::Dynamic, 1>::Zero(std::max(rows_cap, 1))),
+        cfirst_(Eigen::VectorXi::Zero(2 * n_cap)),
+        clast_(Eigen::VectorXi::Zero(2 * n_cap)) {}
 
-  /// Factorises H (or detects a diagonal one). Returns false if H is not positive definite.
-  bool setup(const DenseProblem& p, bool refactor) noexcept {
-    p_ = &p;
-    n_ = static_cast<int>(p.H.rows());
-    me_ = static_cast<int>(p.A_eq.rows());
-    m_ = static_cast<int>(p.A.rows());
-    if (!refactor) return true;
-    diagonal_ = true;
-    for (int j = 0; j < n_ && diagonal_; ++j)
-      for (int i = 0; i < n_; ++i)
-        if (i != j && p.H(i, j) != 0.0) {
-          diagonal_ = false;
-          break;
-        }
-    if (diagonal_) {
-      for (int i = 0; i < n_; ++i) {
-        if (!(p.H(i, i) > 0.0)) return false;
-        hinv_diag_[i] = 1.0 / p.H(i, i);
+  int n() const noexcept { return n_; }
+  int me() const noexcept { return me_; }
+  int m() const noexcept { return m_; }
+  bool loaded() const noexcept { return loaded_; }
+
+  /// Validates and analyses H (unless `keep_hessian`) and [A_eq; A] (see the class comment).
+  /// False (and nothing is taken from a later `vectors` solve) for non-finite entries or H not
+  /// positive definite.
+  bool load(const DenseProblem& p, bool keep_hessian) noexcept {
+    const int n = static_cast<int>(p.H.rows());
+    const bool comparable = loaded_ && n == n_;
+    loaded_ = false;
+    if (!(keep_hessian && comparable)) {
+      hessian_same_ = comparable && factor_valid_;
+      if (!load_hessian(p.H, n)) {
+        factor_valid_ = false;
+        return false;
       }
     } else {
-      // Cholesky H = G Gᵀ (lower G) in the preallocated block; symmetric part of H is used.
-      for (int j = 0; j < n_; ++j) {
-        double d = p.H(j, j);
-        for (int k = 0; k < j; ++k) d -= chol_(j, k) * chol_(j, k);
-        if (!(d > 1e-300)) return false;
-        const double g = std::sqrt(d);
-        chol_(j, j) = g;
-        for (int i = j + 1; i < n_; ++i) {
-          double s = 0.5 * (p.H(i, j) + p.H(j, i));
-          for (int k = 0; k < j; ++k) s -= chol_(i, k) * chol_(j, k);
-          chol_(i, j) = s / g;
-        }
-      }
+      hessian_same_ = factor_valid_;
     }
-    for (int i = 0; i < me_; ++i) norms_[i] = p.A_eq.row(i).norm();
-    for (int i = 0; i < m_; ++i) norms_[me_ + i] = p.A.row(i).norm();
-    for (int i = 0; i < n_; ++i) norms_[me_ + m_ + i] = 1.0;
+    n_ = n;
+    me_ = static_cast<int>(p.A_eq.rows());
+    m_ = static_cast<int>(p.A.rows());
+    rows_same_ = false;
+    if (!analyse_rows(p.A_eq, 0) || !analyse_rows(p.A, n_)) {
+      factor_valid_ = false;
+      return false;
+    }
+    if (++epoch_ == 0) {  // gathered rows and norms are stale after a load
+      ready_.setZero();
+      norm_ready_.setZero();
+      epoch_ = 1;
+    }
+    if (!hessian_same_ && !factorise()) {
+      factor_valid_ = false;
+      return false;
+    }
+    factor_valid_ = true;
+    loaded_ = true;
     return true;
+  }
+
+  /// DenseChanges::vectors: the matrices are those of the previous load; every row keeps its part of
+  /// the factorisation under keep_working_set.
+  void keep_matrices() noexcept {
+    hessian_same_ = true;
+    rows_same_ = true;
+  }
+
+  /// The caller's arrays of this solve (also after keep_matrices: the addresses may differ).
+  void set_sources(const DenseProblem& p) noexcept {
+    f_ = p.f.data();
+    aeq_ = p.A_eq.data();
+    ag_ = p.A.data();
   }
 
   void h_inv(double* v) const noexcept {
@@ -64,37 +106,45 @@ class DenseOracle final : public detail::RowOracle {
       for (int i = 0; i < n_; ++i) v[i] *= hinv_diag_[i];
       return;
     }
-    for (int i = 0; i < n_; ++i) {  // G z = v
+    for (int i = 0; i < n_; ++i) {  // G z = v, G lower, row i contiguous
+      const double* Gi = chol_.row(i).data();
       double s = v[i];
-      for (int k = 0; k < i; ++k) s -= chol_(i, k) * v[k];
-      v[i] = s / chol_(i, i);
+      for (int k = 0; k < i; ++k) s -= Gi[k] * v[k];
+      v[i] = s / Gi[i];
     }
-    for (int i = n_ - 1; i >= 0; --i) {  // Gᵀ x = z
-      double s = v[i];
-      for (int k = i + 1; k < n_; ++k) s -= chol_(k, i) * v[k];
-      v[i] = s / chol_(i, i);
+    for (int i = n_ - 1; i >= 0; --i) {  // Gᵀ x = z, column-oriented (row i of G)
+      const double* Gi = chol_.row(i).data();
+      const double xi = v[i] / Gi[i];
+      v[i] = xi;
+      for (int k = 0; k < i; ++k) v[k] -= Gi[k] * xi;
     }
   }
 
   void unconstrained(double* x_u) noexcept override {
-    for (int i = 0; i < n_; ++i) x_u[i] = -p_->f[i];
+    for (int i = 0; i < n_; ++i) x_u[i] = -f_[i];
     h_inv(x_u);
   }
 
   void values(const double* x, double* v) noexcept override {
-    Eigen::Map<const VecX> xm(x, n_);
-    if (me_ > 0) Eigen::Map<VecX>(v, me_).noalias() = p_->A_eq * xm;
-    if (m_ > 0) Eigen::Map<VecX>(v + me_, m_).noalias() = p_->A * xm;
-    for (int i = 0; i < n_; ++i) v[me_ + m_ + i] = x[i];
+    const int rows = me_ + m_;
+    for (int r = 0; r < rows; ++r) v[r] = 0.0;
+    block_values(aeq_, me_, 0, x, v);
+    block_values(ag_, m_, n_, x, v + me_);
+    for (int i = 0; i < n_; ++i) v[rows + i] = x[i];
   }
 
-  double row_norm(int r) noexcept override { return norms_[r]; }
-
-  double row_dot(int r, const double* w) const noexcept {
-    if (r < me_) return p_->A_eq.row(r).dot(Eigen::Map<const VecX>(w, n_).transpose());
-    if (r < me_ + m_) return p_->A.row(r - me_).dot(Eigen::Map<const VecX>(w, n_).transpose());
-    return w[r - me_ - m_];
+  double row_norm(int r) noexcept override {
+    if (r >= me_ + m_) return 1.0;
+    if (norm_ready_[r] != epoch_) {  // first use after a load: over the row's span
+      const double* ar = row(r);
+      const int f0 = first_[r], len = len_[r];
+      norms_[r] = Eigen::Map<const VecX>(ar + f0, len).norm();
+      norm_ready_[r] = epoch_;
+    }
+    return norms_[r];
   }
+
+  bool row_unchanged(int r) noexcept override { return hessian_same_ && (rows_same_ || r >= me_ + m_); }
 
   void m_column(int r, const int* W, int w, double* out, double* m_rr) noexcept override {
     const int nb0 = me_ + m_;
@@ -103,21 +153,41 @@ class DenseOracle final : public detail::RowOracle {
       const double hk = hinv_diag_[k];
       for (int i = 0; i < w; ++i) {
         const int q = W[i];
-        if (q < me_)
-          out[i] = p_->A_eq(q, k) * hk;
-        else if (q < nb0)
-          out[i] = p_->A(q - me_, k) * hk;
-        else
-          out[i] = (q - nb0 == k) ? hk : 0.0;
+        out[i] = q < nb0 ? entry(q, k) * hk : ((q - nb0 == k) ? hk : 0.0);
       }
       *m_rr = hk;
       return;
     }
     double* t = tmp_.data();
-    if (r < me_) {
-      for (int i = 0; i < n_; ++i) t[i] = p_->A_eq(r, i);
-    } else if (r < nb0) {
-      for (int i = 0; i < n_; ++i) t[i] = p_->A(r - me_, i);
+    if (diagonal_) {  // t = H⁻¹ a_r on the span of row r; entries of M by the intersection of spans
+      const double* ar = row(r);
+      const int f0 = first_[r], len = len_[r];
+      double mrr = 0.0;
+      for (int k = f0; k < f0 + len; ++k) {
+        t[k] = ar[k] * hinv_diag_[k];
+        mrr += ar[k] * t[k];
+      }
+      *m_rr = mrr;
+      for (int i = 0; i < w; ++i) {
+        const int q = W[i];
+        if (q >= nb0) {
+          const int k = q - nb0;
+          out[i] = (k >= f0 && k < f0 + len) ? t[k] : 0.0;
+          continue;
+        }
+        const double* aq = row(q);
+        const int lo = std::max(f0, first_[q]);
+        const int hi = std::min(f0 + len, first_[q] + len_[q]);
+        out[i] = hi > lo
+                     ? Eigen::Map<const VecX>(aq + lo, hi - lo).dot(Eigen::Map<const VecX>(t + lo, hi - lo))
+                     : 0.0;
+      }
+      return;
+    }
+    if (r < nb0) {
+      const double* ar = row(r);
+      const int f0 = first_[r], f1 = first_[r] + len_[r];
+      for (int i = 0; i < n_; ++i) t[i] = i >= f0 && i < f1 ? ar[i] : 0.0;
     } else {
       for (int i = 0; i < n_; ++i) t[i] = 0.0;
       t[r - nb0] = 1.0;
@@ -140,35 +210,214 @@ class DenseOracle final : public detail::RowOracle {
     for (int i = 0; i < w; ++i) {
       const int q = W[i];
       const double c = coef[i];
-      if (q < me_)
-        for (int k = 0; k < n_; ++k) g[k] += c * p_->A_eq(q, k);
-      else if (q < nb0)
-        for (int k = 0; k < n_; ++k) g[k] += c * p_->A(q - me_, k);
-      else
+      if (q < nb0) {
+        const double* aq = row(q);
+        const int f0 = first_[q], len = len_[q];
+        Eigen::Map<VecX>(g + f0, len) += c * Eigen::Map<const VecX>(aq + f0, len);
+      } else {
         g[q - nb0] += c;
+      }
     }
   }
 
-  double gradient_scale() noexcept override {
-    double s = 0.0;
-    for (int i = 0; i < n_; ++i) s = std::max(s, std::abs(p_->H(i, i)));
-    return s;
+  double gradient_scale() noexcept override { return h_scale_; }
+
+  /// ½xᵀHx + fᵀx from the kept H (O(n) for a diagonal H).
+  double objective(const double* x) const noexcept {
+    double obj = 0.0;
+    if (diagonal_) {
+      for (int i = 0; i < n_; ++i) obj += x[i] * (0.5 * hdiag_[i] * x[i] + f_[i]);
+      return obj;
+    }
+    for (int j = 0; j < n_; ++j) {
+      const double hx = Eigen::Map<const VecX>(hc_.col(j).data(), n_).dot(Eigen::Map<const VecX>(x, n_));
+      obj += x[j] * (0.5 * hx + f_[j]);
+    }
+    return obj;
   }
 
  private:
-  const DenseProblem* p_ = nullptr;
+  double entry(int r, int j) const noexcept {
+    return r < me_ ? aeq_[r + static_cast<std::ptrdiff_t>(j) * me_]
+                   : ag_[(r - me_) + static_cast<std::ptrdiff_t>(j) * m_];
+  }
+
+  /// Row r of [A_eq; A], row-major, with its nonzero span first_[r], len_[r]: gathered (O(n)) the first
+  /// time the row is used after a load. Call before reading first_[r], len_[r].
+  const double* row(int r) noexcept {
+    double* dst = a_.row(r).data();
+    if (ready_[r] != epoch_) {
+      int f0 = n_, f1 = -1;
+      for (int j = 0; j < n_; ++j) {
+        const double v = entry(r, j);
+        dst[j] = v;
+        if (v != 0.0) {
+          f0 = std::min(f0, j);
+          f1 = j;
+        }
+      }
+      first_[r] = f1 >= 0 ? f0 : 0;
+      len_[r] = f1 >= 0 ? f1 - f0 + 1 : 0;
+      ready_[r] = epoch_;
+    }
+    return dst;
+  }
+
+  double row_dot(int r, const double* w) noexcept {
+    if (r >= me_ + m_) return w[r - me_ - m_];
+    const double* ar = row(r);
+    const int f0 = first_[r], len = len_[r];
+    return Eigen::Map<const VecX>(ar + f0, len).dot(Eigen::Map<const VecX>(w + f0, len));
+  }
+
+  // v += S x (S column-major, rs rows), in chunks of 8 columns over the union of their nonzero row
+  // ranges (cfirst_/clast_ at c0 + j): Eigen's gemv kernel on each chunk, so v is loaded and stored
+  // once per chunk, not once per column, and the zero rows above / below a chunk are skipped.
+  void block_values(const double* S, int rs, int c0, const double* x, double* v) const noexcept {
+    if (rs == 0) return;
+    constexpr int kChunk = 8;
+    for (int j0 = 0; j0 < n_; j0 += kChunk) {
+      const int w = std::min(kChunk, n_ - j0);
+      int lo = rs, hi = -1;
+      for (int j = j0; j < j0 + w; ++j) {
+        if (clast_[c0 + j] < cfirst_[c0 + j]) continue;
+        lo = std::min(lo, cfirst_[c0 + j]);
+        hi = std::max(hi, clast_[c0 + j]);
+      }
+      if (hi < lo) continue;
+      const Eigen::Map<const MatX, 0, Eigen::OuterStride<>> block(
+          S + static_cast<std::ptrdiff_t>(j0) * rs + lo, hi - lo + 1, w, Eigen::OuterStride<>(rs));
+      Eigen::Map<VecX>(v + lo, hi - lo + 1).noalias() += block * Eigen::Map<const VecX>(x + j0, w);
+    }
+  }
+
+  // Read-only over H: finiteness (Eigen's vectorised sum of 0·H: NaN after any ±∞ or NaN), the exact
+  // diagonal test (vectorised max |off-diagonal| per column), comparison with the kept H.
+  bool load_hessian(const MatX& H, int n) noexcept {
+    const bool finite = (H.array() * 0.0).sum() == 0.0;
+    double scale = 0.0, off = 0.0;
+    for (int j = 0; j < n && finite; ++j) {
+      if (j > 0) off = std::max(off, H.col(j).head(j).cwiseAbs().maxCoeff());
+      if (j + 1 < n) off = std::max(off, H.col(j).tail(n - j - 1).cwiseAbs().maxCoeff());
+      scale = std::max(scale, std::abs(H(j, j)));
+    }
+    const double nonzeros = off, diagonal_nonzeros = 0.0;
+    if (!finite) return false;
+    const bool diagonal = !(nonzeros > diagonal_nonzeros);  // every off-diagonal entry exactly 0
+    bool same = hessian_same_ && diagonal == diagonal_;
+    if (diagonal) {  // keep the diagonal: O(n)
+      for (int i = 0; i < n; ++i) {
+        same = same && hdiag_[i] == H(i, i);
+        hdiag_[i] = H(i, i);
+      }
+    } else {  // keep a copy (the Cholesky factor, O(n³), is only recomputed when H changed)
+      for (int j = 0; j < n; ++j) {
+        const double* src = H.col(j).data();
+        double* dst = hc_.col(j).data();
+        double diff = 0.0;
+        for (int i = 0; i < n; ++i) {
+          diff += dst[i] != src[i] ? 1.0 : 0.0;
+          dst[i] = src[i];
+        }
+        same = same && diff == 0.0;
+      }
+    }
+    hessian_same_ = same;
+    diagonal_next_ = diagonal;
+    h_scale_ = scale;
+    return true;
+  }
+
+  bool factorise() noexcept {
+    diagonal_ = diagonal_next_;
+    if (diagonal_) {
+      for (int i = 0; i < n_; ++i) {
+        if (!(hdiag_[i] > 0.0)) return false;
+        hinv_diag_[i] = 1.0 / hdiag_[i];
+      }
+      return true;
+    }
+    // Cholesky H = G Gᵀ (lower G, row-major: the inner products run along rows); symmetric part of H.
+    for (int j = 0; j < n_; ++j) {
+      double* Gj = chol_.row(j).data();
+      double d = hc_(j, j);
+      for (int k = 0; k < j; ++k) d -= Gj[k] * Gj[k];
+      if (!(d > 1e-300)) return false;
+      const double g = std::sqrt(d);
+      Gj[j] = g;
+      for (int i = j + 1; i < n_; ++i) {
+        double* Gi = chol_.row(i).data();
+        double s = 0.5 * (hc_(i, j) + hc_(j, i));
+        for (int k = 0; k < j; ++k) s -= Gi[k] * Gj[k];
+        Gi[j] = s / g;
+      }
+    }
+    return true;
+  }
+
+  // Finiteness of S (vectorised sum of 0·S: NaN after any ±∞ or NaN) and, per column, the range of
+  // its nonzero rows (block-local): contiguous scans from both ends that skip 8 zeros at a time, so
+  // the cost is about the zeros at the column ends / 8 (condensed MPC columns are zero above their
+  // stage). Row spans and norms are found when a row is first used (row()).
+  bool analyse_rows(const MatX& S, int c0) noexcept {
+    const int rs = static_cast<int>(S.rows());
+    if (rs == 0) return true;
+    if (!((S.array() * 0.0).sum() == 0.0)) return false;
+    for (int j = 0; j < n_; ++j) {
+      const double* col = S.data() + static_cast<std::ptrdiff_t>(j) * rs;
+      int lo = 0;
+      while (lo + 8 <= rs && zero8(col + lo)) lo += 8;
+      while (lo < rs && col[lo] == 0.0) ++lo;
+      int hi = rs - 1;
+      if (lo < rs) {
+        while (hi - 7 > lo && zero8(col + hi - 7)) hi -= 8;
+        while (col[hi] == 0.0) --hi;
+      }
+      cfirst_[c0 + j] = lo;
+      clast_[c0 + j] = lo < rs ? hi : -1;
+    }
+    return true;
+  }
+
+  static bool zero8(const double* p) noexcept {  // all of p[0..7] are ±0
+    std::uint64_t bits = 0;
+    for (int k = 0; k < 8; ++k) {
+      std::uint64_t b;
+      std::memcpy(&b, p + k, sizeof b);
+      bits |= b << 1;  // drop the sign: −0 counts as 0
+    }
+    return bits == 0;
+  }
+
+  MatX hc_;      // copy of a general H
+  VecX hdiag_;   // diagonal of H
+  RowMat chol_;  // lower Cholesky factor of a general H
+  VecX hinv_diag_, tmp_;
+  RowMat a_;  // rows of [A_eq; A] gathered row-major (valid where ready_ == epoch_)
+  VecX norms_;
+  Eigen::Matrix<std::uint32_t, Eigen::Dynamic, 1> norm_ready_;  // norms_[r] valid where == epoch_
+  Eigen::VectorXi first_, len_;                                 // nonzero span of each row
+  Eigen::Matrix<std::uint32_t, Eigen::Dynamic, 1> ready_;
+  Eigen::VectorXi cfirst_, clast_;  // nonzero row range of each column (A_eq block, then A), block-local
+  const double* f_ = nullptr;
+  const double* aeq_ = nullptr;
+  const double* ag_ = nullptr;
+  std::uint32_t epoch_ = 1;
   int n_ = 0, me_ = 0, m_ = 0;
-  bool diagonal_ = true;
-  MatX chol_;
-  VecX hinv_diag_, tmp_, norms_;
+  double h_scale_ = 0.0;
+  bool diagonal_ = true, diagonal_next_ = true;
+  bool hessian_same_ = false;  // H (and its factor) equal to the previous solve's
+  bool rows_same_ = false;     // A_eq, A equal to the previous solve's (DenseChanges::vectors)
+  bool factor_valid_ = false;  // hinv_diag_ / chol_ factorise the kept H
+  bool loaded_ = false;        // the last load completed (a later `vectors` solve may rely on it)
 };
 
 template <typename Derived>
 bool finite(const Eigen::DenseBase<Derived>& m) noexcept {
-  for (Eigen::Index j = 0; j < m.cols(); ++j)
-    for (Eigen::Index i = 0; i < m.rows(); ++i)
-      if (!std::isfinite(m(i, j))) return false;
-  return true;
+  unsigned ok = 1;  // v − v == 0 fails for ±∞ and NaN; no early exit, no dependency chain
+  const auto* d = m.derived().data();
+  for (Eigen::Index i = 0; i < m.size(); ++i) ok &= static_cast<unsigned>(d[i] - d[i] == 0.0);
+  return ok != 0;
 }
 
 double clamp_bound(double v) noexcept {
@@ -186,7 +435,7 @@ struct DenseSolver::Impl {
         m_cap(m),
         settings(s),
         core(n, me + m + n),
-        oracle(n, me + m + n),
+        oracle(n, me + m),
         x(VecX::Zero(n)),
         y_eq(VecX::Zero(me)),
         y(VecX::Zero(m)),
@@ -209,7 +458,7 @@ struct DenseSolver::Impl {
     return s;
   }
 
-  Status solve(const DenseProblem& p, WarmStart warm) noexcept {
+  Status solve(const DenseProblem& p, WarmStart warm, DenseChanges changes) noexcept {
     const std::int64_t t0 = monotonic_ns();
     const auto nn = p.H.rows();
     const auto pm = p.A.rows();
@@ -220,30 +469,40 @@ struct DenseSolver::Impl {
         (pme > 0 && p.A_eq.cols() != nn) || p.b_eq.size() != pme ||
         (has_bounds && (p.lb.size() != nn || p.ub.size() != nn)))
       return fail(Status::invalid_input, t0);
-    if (!finite(p.H) || !finite(p.f) || !finite(p.A) || !finite(p.A_eq) || !finite(p.b_eq))
-      return fail(Status::invalid_input, t0);
-    n = static_cast<int>(nn);
-    m = static_cast<int>(pm);
-    me = static_cast<int>(pme);
-    const int rows = me + m + n;
-    core.set_sizes(n, rows);
+    if (!finite(p.f) || !finite(p.b_eq)) return fail(Status::invalid_input, t0);
+    const int n_new = static_cast<int>(nn);
+    const int m_new = static_cast<int>(pm);
+    const int me_new = static_cast<int>(pme);
+    // The vectors: O(n + m) per solve.
     double* lo = core.lo();
     double* up = core.up();
-    for (int i = 0; i < me; ++i) lo[i] = up[i] = p.b_eq[i];
-    for (int i = 0; i < m; ++i) {
+    for (int i = 0; i < me_new; ++i) lo[i] = up[i] = p.b_eq[i];
+    for (int i = 0; i < m_new; ++i) {
       if (std::isnan(p.l[i]) || std::isnan(p.u[i]) || p.l[i] > p.u[i]) return fail(Status::invalid_input, t0);
-      lo[me + i] = clamp_bound(p.l[i]);
-      up[me + i] = clamp_bound(p.u[i]);
+      lo[me_new + i] = clamp_bound(p.l[i]);
+      up[me_new + i] = clamp_bound(p.u[i]);
     }
-    for (int i = 0; i < n; ++i) {
+    for (int i = 0; i < n_new; ++i) {
       const double l = has_bounds ? p.lb[i] : -kInfinity;
       const double u = has_bounds ? p.ub[i] : kInfinity;
       if (std::isnan(l) || std::isnan(u) || l > u) return fail(Status::invalid_input, t0);
-      lo[me + m + i] = clamp_bound(l);
-      up[me + m + i] = clamp_bound(u);
+      lo[me_new + m_new + i] = clamp_bound(l);
+      up[me_new + m_new + i] = clamp_bound(u);
     }
-    const bool refactor = warm != WarmStart::keep;
-    if (!oracle.setup(p, refactor)) return fail(Status::invalid_input, t0);
+    // The matrices: one pass over what may have changed, nothing when the caller says nothing did.
+    bool reuse = changes == DenseChanges::vectors || warm == WarmStart::keep;
+    if (reuse && !(oracle.loaded() && oracle.n() == n_new && oracle.me() == me_new && oracle.m() == m_new))
+      reuse = false;
+    if (reuse)
+      oracle.keep_matrices();
+    else if (!oracle.load(p, changes == DenseChanges::no_hessian))
+      return fail(Status::invalid_input, t0);
+    oracle.set_sources(p);
+    n = n_new;
+    m = m_new;
+    me = me_new;
+    const int rows = me + m + n;
+    core.set_sizes(n, rows);
 
     const Status s = core.run(oracle, settings, warm);
     const double* xs = core.x();
@@ -265,13 +524,17 @@ struct DenseSolver::Impl {
     info.status = s;
     info.iterations = core.iterations();
     info.active_constraints = core.working_set_size();
-    double obj = 0.0;
-    for (int j = 0; j < n; ++j) {
-      double hx = 0.0;
-      for (int i = 0; i < n; ++i) hx += p.H(i, j) * x[i];
-      obj += x[j] * (0.5 * hx + p.f[j]);
+    if (s == Status::solved) {
+      // Stationarity Hx = −f − Σ y_r a_r gives ½xᵀHx + fᵀx = ½(fᵀx − Σ y_r a_rᵀx), with a_rᵀx the row
+      // values the method already holds: O(n + rows) instead of O(n²).
+      const double* v = core.values();
+      double fx = 0.0, yv = 0.0;
+      for (int i = 0; i < n; ++i) fx += p.f[i] * xs[i];
+      for (int r = 0; r < rows; ++r) yv += ys[r] * v[r];
+      info.objective = 0.5 * (fx - yv);
+    } else {
+      info.objective = oracle.objective(xs);
     }
-    info.objective = obj;
     info.solve_us = 1e-3 * static_cast<double>(monotonic_ns() - t0);
     return s;
   }
@@ -288,8 +551,8 @@ DenseSolver::~DenseSolver() = default;
 DenseSolver::DenseSolver(DenseSolver&&) noexcept = default;
 DenseSolver& DenseSolver::operator=(DenseSolver&&) noexcept = default;
 
-Status DenseSolver::solve(const DenseProblem& problem, WarmStart warm_start) noexcept {
-  return impl_->solve(problem, warm_start);
+Status DenseSolver::solve(const DenseProblem& problem, WarmStart warm_start, DenseChanges changes) noexcept {
+  return impl_->solve(problem, warm_start, changes);
 }
 Eigen::Ref<const VecX> DenseSolver::x() const noexcept { return impl_->x.head(impl_->n); }
 Eigen::Ref<const VecX> DenseSolver::y_eq() const noexcept { return impl_->y_eq.head(impl_->me); }
