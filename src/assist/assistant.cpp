@@ -273,9 +273,10 @@ struct Assistant::Impl {
 
   // safety filter (Formulation::filter_first_input) and tightening checks, fixed at construction
   bool filter_enabled = false;
-  Vec3 comfort_lower, comfort_upper;  // input box of the backup plan u[1 … N−1]
-  bool tightening_empty = false;      // a tightened box is empty at some step (Status::tightening_empty)
-  bool any_moving = false;            // this cycle: a present obstacle moves
+  Vec3 comfort_lower, comfort_upper;      // input box of the backup plan u[1 … N−1]
+  bool tightening_empty = false;          // a tightened box is empty at some step (Status::tightening_empty)
+  bool any_moving = false;                // this cycle: a present obstacle moves
+  Vec3 disturbance_bound = Vec3::Zero();  // per axis |q_w| + √(Q_w)_ii [m/s²]
 
   // tube nominal
   Vec6 x_nominal = Vec6::Zero();
@@ -419,6 +420,8 @@ struct Assistant::Impl {
     // comfort box of the safety filter: (1 − comfort_margin) of each side, but at least what stops the
     // axis from the velocity limit within N − 1 steps (Options::validate guarantees that the full box does)
     filter_enabled = form.filter_first_input && !tightening.active;
+    disturbance_bound =
+        opt.disturbance.center().cwiseAbs() + opt.disturbance.shape().diagonal().cwiseMax(0.0).cwiseSqrt();
     for (int i = 0; i < 3; ++i) {
       const double keep = 1.0 - opt.comfort_margin;
       const double need_lo = opt.velocity.upper(i) > 0.0 ? opt.velocity.upper(i) / ((N - 1) * Ts) : 0.0;
@@ -512,6 +515,28 @@ struct Assistant::Impl {
       reach_region.reset();
       reach_region.emplace(field, N);
     }
+  }
+
+  /// Under a disturbance set the rows come from the nominal x̄ padded by the tube set, which can reach
+  /// farther than the vehicle itself: true if no obstacle with a row this cycle can be reached from the
+  /// TRUE state x within the horizon under any input in the box widened by the disturbance bound and no
+  /// velocity cap (exact per-axis boxes; then the cycle is free and the command passes, step 6).
+  bool unreachable_from_true_state(const Vec6& x) const noexcept {
+    region::BoxReachLimits lim = reach_limits;
+    lim.a_lower = opt.acceleration.lower - disturbance_bound;
+    lim.a_upper = opt.acceleration.upper + disturbance_bound;
+    lim.v_lower = Vec3::Constant(-1e30);
+    lim.v_upper = Vec3::Constant(1e30);
+    for (int k = 1; k <= N; ++k) {
+      Vec3 lo, hi;
+      region::reachable_box(x, lim, k * Ts, lo, hi);
+      for (std::size_t i = 0; i < registry.size(); ++i) {
+        if (!has_row[i] || !present[i]) continue;
+        if (region::undesirable_meets_box(field, static_cast<int>(i), registry[i].moving ? k : 0, lo, hi))
+          return false;
+      }
+    }
+    return true;
   }
 
   /// Upper bound of tightening.row_margin(a, k) over unit a: |a' q| ≤ |q|, √(a' Q a) ≤ √tr Q (6.44).
@@ -948,7 +973,7 @@ struct Assistant::Impl {
       return clip_input(a_h.cwiseMax((v_lo - v) / Ts).cwiseMin((v_hi - v) / Ts));
     }();
     if (a_limited != a_h) r.notes |= kNoteVelocityLimited;
-    if (total == 0) {
+    if (total == 0 || (tightening.active && form.reach_box_filter && unreachable_from_true_state(x))) {
       r.a_assisted = a_limited;
       r.status = a_limited == a_operator ? Status::inactive : Status::limited;
       prev_plan_valid = false;
