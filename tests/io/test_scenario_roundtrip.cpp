@@ -57,6 +57,13 @@ Scenario random_scenario(Rng& rng, int index) {
   o.acceleration.upper = uniform3(rng, 0.1, 5.0);
   o.velocity.lower = -uniform3(rng, 0.6, 3.0);
   o.velocity.upper = uniform3(rng, 0.6, 3.0);
+  // the loader requires every axis to stop within the horizon less one step (assist::Options::validate)
+  const double stop_time = std::max((o.velocity.upper.cwiseQuotient(-o.acceleration.lower)).maxCoeff(),
+                                    (o.velocity.lower.cwiseQuotient(-o.acceleration.upper)).maxCoeff());
+  o.horizon = std::min(std::max(o.horizon, stop_time + 3.0 / o.rate), 900.0 / o.rate);
+  const double stop_within = o.horizon - 3.0 / o.rate;
+  o.acceleration.lower = o.acceleration.lower.cwiseMin(-o.velocity.upper / stop_within);
+  o.acceleration.upper = o.acceleration.upper.cwiseMax(-o.velocity.lower / stop_within);
   o.vehicle_radius = s.vehicle.radius;
   o.safety_distance = uniform(rng, 0.0, 0.2);
   o.disturbance = geometry::Ellipsoid3(uniform3(rng, -0.1, 0.1), random_psd<3>(rng, rng() % 2 == 0));
