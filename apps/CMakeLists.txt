@@ -27,7 +27,7 @@ if(SAFETELEOP_BUILD_TESTS)
            COMMAND ${CMAKE_COMMAND} -DCLI=$<TARGET_FILE:safeteleop_cli> -DCASE=bad -DWORK=${work}/bad -P ${cli_check})
   set_tests_properties(cli.qp_bad_input PROPERTIES LABELS "unit;cli")
   # `safeteleop run` / `safeteleop compare`: exit codes, files, determinism, compare table rows.
-  foreach(case run determinism bad compare)
+  foreach(case run determinism bad compare edges)
     add_test(NAME cli.run_${case}
              COMMAND ${CMAKE_COMMAND} -DCLI=$<TARGET_FILE:safeteleop_cli> -DSRC=${PROJECT_SOURCE_DIR} -DCASE=${case}
                      -DWORK=${work}/run_${case} -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/check_run_cli.cmake)

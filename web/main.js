@@ -9,15 +9,20 @@ const S = (window.safeteleop = {
   connected: false, client: null, hello: null, frame: null, frames: 0, statusCounts: {},
   startP: null, maxTravel: 0, maxCorrective: 0, minClearance: Infinity, latencies: [], latencyParts: [], errors: [], saved: null,
   webgl: false, renderMs: 0, loopLagMs: 0, noRender: false, input: { h: [0, 0, 0], seq: 0, source: 'keyboard' }, rumble: { count: 0, last: 0 },
-  gamepad: null,
+  gamepad: null, closeReason: '', lost: false, warnings: [], assistOff: false,
 });
 
 // ---------------------------------------------------------------- WebSocket
 let ws = null;
 function connect() {
   ws = new WebSocket((location.protocol === 'https:' ? 'wss://' : 'ws://') + location.host + '/ws');
-  ws.onopen = () => { S.connected = true; setText('hud-link', 'connected'); };
-  ws.onclose = () => { S.connected = false; setText('hud-link', 'disconnected, retrying…'); setTimeout(connect, 1000); };
+  ws.onopen = () => { S.connected = true; lastFrameAt = performance.now(); setText('hud-link', 'connected'); };
+  ws.onclose = (ev) => {
+    S.connected = false;
+    S.closeReason = ev.reason || (ev.code === 1006 ? 'the server is not reachable' : `closed (${ev.code})`);
+    setLost(true, S.closeReason);
+    setTimeout(connect, 1000);
+  };
   ws.onmessage = (ev) => {
     let m;
     try { m = JSON.parse(ev.data); } catch { return; }
@@ -29,6 +34,27 @@ function connect() {
   };
 }
 function send(obj) { if (ws && ws.readyState === WebSocket.OPEN) ws.send(JSON.stringify(obj)); }
+
+// A lost connection must not look like a live flight: the HUD's values and the cue are cleared and
+// a red overlay says so, also when the socket is open but no state frame came for 1.5 s.
+let lastFrameAt = performance.now();
+function setLost(lost, why) {
+  if (lost === S.lost && !why) return;
+  S.lost = lost;
+  document.body.classList.toggle('lost', lost);
+  $('lost').hidden = !lost;
+  if (!lost) return;
+  setText('lost-reason', why || '');
+  setText('hud-link', 'LOST — retrying…');
+  for (const id of ['hud-status', 'hud-clearance', 'hud-speed', 'hud-cycle', 'hud-t', 'hud-input']) setText(id, '—');
+  $('hud-status').className = 'status';
+  $('banner').hidden = true;
+  document.body.classList.remove('correcting', 'fallback', 'braking');
+}
+setInterval(() => {
+  if (S.connected && !(S.frame && S.frame.paused) && performance.now() - lastFrameAt > 1500)
+    setLost(true, 'no state from the server for ' + ((performance.now() - lastFrameAt) / 1000).toFixed(1) + ' s');
+}, 250);
 
 // ---------------------------------------------------------------- input: keyboard + gamepad
 // Stick deflection h in [-1, 1]^3: x forward, y left, z up (the server maps it to a_operator, Ch. 3).
@@ -58,20 +84,25 @@ function setInput(h, source, stop = false) {
   sendInput(true, stop);
   return true;
 }
-function typing(ev) { const t = ev.target; return t && (t.tagName === 'INPUT' || t.tagName === 'SELECT'); }
+// Keys always fly, wherever the focus is (a dropdown or button just clicked keeps it): the page's keys
+// are taken in the capture phase, before a focused <select> can use them to change its value.
+function typing(ev) { const t = ev.target; return t && t.tagName === 'INPUT' && /^(text|number|search)$/.test(t.type); }
+const PAGE_KEYS = new Set([...Object.keys(KEYS), 'Space', 'KeyP', 'KeyN']);
 window.addEventListener('keydown', (ev) => {
-  if (typing(ev)) return;
+  if (typing(ev) || ev.ctrlKey || ev.metaKey || ev.altKey) return;
+  if (PAGE_KEYS.has(ev.code)) ev.preventDefault();
   if (KEYS[ev.code]) {
     ev.preventDefault();
     if (ev.repeat || held.has(ev.code)) return;
     held.add(ev.code);
     if (setInput(keyboardH(), 'keyboard')) pendingPresses.push({ seq: S.input.seq, t: ev.timeStamp });
   } else if (ev.code === 'Space') { ev.preventDefault(); setInput(keyboardH(), 'keyboard', true); }
-  else if (ev.code === 'KeyP') togglePause();
-  else if (ev.code === 'KeyN') send({ type: 'reset' });
-});
+  else if (ev.code === 'KeyP' && !ev.repeat) togglePause();
+  else if (ev.code === 'KeyN' && !ev.repeat) send({ type: 'reset' });
+}, { capture: true });
 window.addEventListener('keyup', (ev) => {
   if (!KEYS[ev.code]) return;
+  ev.preventDefault();
   held.delete(ev.code);
   setInput(keyboardH(), 'keyboard');
 });
@@ -126,15 +157,24 @@ $('pause').onclick = togglePause;
 $('reset').onclick = () => send({ type: 'reset' });
 $('save').onclick = () => send({ type: 'save' });
 $('load').onclick = () => send({ type: 'load', scenario: $('scenario').value });
-$('method').onchange = () => send({ type: 'method', method: $('method').value });
-$('mapping').onchange = () => send({ type: 'mapping', mapping: $('mapping').value });
+// Switching the assistant off is deliberate: a confirmation, and the page says so in red while it is off.
+$('method').onchange = () => {
+  const sel = $('method');
+  const value = sel.value;
+  sel.blur();
+  if (value === 'none' && !window.confirm('Switch the assistant OFF?\n\nNothing will keep the vehicle off the obstacles.')) {
+    sel.value = S.hello ? S.hello.method : 'guarded';
+    return;
+  }
+  send({ type: 'method', method: value });
+};
+$('mapping').onchange = () => { $('mapping').blur(); send({ type: 'mapping', mapping: $('mapping').value }); };
+$('scenario').onchange = () => $('scenario').blur();
+for (const b of document.querySelectorAll('#controls button')) b.addEventListener('click', () => b.blur());
 const layers = {};
 for (const box of document.querySelectorAll('#layers input[data-layer]')) {
   layers[box.dataset.layer] = box.checked;
   box.onchange = () => { layers[box.dataset.layer] = box.checked; applyLayers(); };
-}
-for (const el of document.querySelectorAll('#controls select, #controls button')) {
-  el.addEventListener('keydown', (ev) => { if (KEYS[ev.code] || ev.code === 'Space') ev.preventDefault(); });
 }
 
 // ---------------------------------------------------------------- 3-D view
@@ -234,8 +274,10 @@ function onHello(h) {
   world.vehicle = new THREE.Mesh(new THREE.SphereGeometry(h.radius, 32, 16),
     new THREE.MeshStandardMaterial({ color: 0x3d8bff, roughness: 0.4 }));
   world.vehicle.position.copy(v3(h.initial));
-  world.plan = new THREE.Line(new THREE.BufferGeometry(), new THREE.LineBasicMaterial({ color: 0xff9a20 }));
-  world.trail = new THREE.Line(new THREE.BufferGeometry(), new THREE.LineBasicMaterial({ color: 0x5aa9ff }));
+  world.plan = new THREE.Line(lineGeometry(PLAN_CAPACITY), new THREE.LineBasicMaterial({ color: 0xff9a20 }));
+  world.trail = new THREE.Line(lineGeometry(TRAIL), new THREE.LineBasicMaterial({ color: 0x5aa9ff }));
+  world.plan.frustumCulled = false;
+  world.trail.frustumCulled = false;
   world.planes = new THREE.Group();
   world.reach = new THREE.Group();
   world.rpi = new THREE.Group();
@@ -280,6 +322,25 @@ function setArrow(arrow, origin, a, scale) {
   arrow.setDirection(v3(a).normalize());
   arrow.setLength(len, Math.min(0.15, 0.4 * len), Math.min(0.08, 0.25 * len));
 }
+// Lines keep one buffer of fixed capacity and draw a range of it (setFromPoints on a geometry sized by
+// the first frame would leave later, longer lines undrawn and warn on every frame).
+const TRAIL = 900, PLAN_CAPACITY = 512;
+function lineGeometry(capacity) {
+  const g = new THREE.BufferGeometry();
+  const attr = new THREE.BufferAttribute(new Float32Array(3 * capacity), 3);
+  attr.setUsage(THREE.DynamicDrawUsage);
+  g.setAttribute('position', attr);
+  g.setDrawRange(0, 0);
+  return g;
+}
+function setLine(line, points) {
+  let attr = line.geometry.getAttribute('position');
+  if (points.length > attr.count) { line.geometry.dispose(); line.geometry = lineGeometry(2 * points.length); attr = line.geometry.getAttribute('position'); }
+  for (let i = 0; i < points.length; i++) attr.setXYZ(i, points[i][0], points[i][1], points[i][2]);
+  attr.needsUpdate = true;
+  line.geometry.setDrawRange(0, points.length);
+  line.userData.points = points.length;
+}
 const trail = [];
 function drawFrame(f) {
   if (!world.vehicle) return;
@@ -290,10 +351,11 @@ function drawFrame(f) {
   if (f.obstacle_offsets && world.obstacleGroups) {
     f.obstacle_offsets.forEach((d, i) => { for (const g of world.obstacleGroups[i] || []) g.position.copy(v3(d)); });
   }
-  world.plan.geometry.setFromPoints(f.plan.map(v3));
-  trail.push(p);
-  if (trail.length > 900) trail.shift();
-  world.trail.geometry.setFromPoints(trail);
+  setLine(world.plan, f.plan);
+  trail.push(f.p);
+  if (trail.length > TRAIL) trail.shift();
+  setLine(world.trail, trail);
+  S.drawn = { trail: world.trail.userData.points, plan: world.plan.userData.points };
   const planes = pool(world.planes, f.planes.length, () => new THREE.Mesh(planeGeometry, planeMaterial));
   f.planes.forEach((pl, i) => {
     const a = v3(pl.a);
@@ -328,6 +390,9 @@ const history = [];
 function onState(f) {
   S.frame = f;
   S.frames += 1;
+  lastFrameAt = performance.now();
+  if (S.lost) setLost(false);
+  setText('hud-link', 'connected');
   S.statusCounts[f.status] = (S.statusCounts[f.status] || 0) + 1;
   if (!S.startP) S.startP = f.p;
   S.maxTravel = Math.max(S.maxTravel, Math.hypot(f.p[0] - S.startP[0], f.p[1] - S.startP[1], f.p[2] - S.startP[2]));
@@ -344,9 +409,15 @@ function onState(f) {
       in_server: f.frame_unix_ms - f.input_received_unix_ms, to_page: unix(now) - f.frame_unix_ms });
     return false;
   });
-  setText('hud-method', f.method + (f.paused ? ' (paused)' : ''));
+  setText('hud-method', (f.method === 'none' ? 'none — ASSISTANT OFF' : f.method) + (f.paused ? ' (paused)' : ''));
+  S.assistOff = f.method === 'none';
+  document.body.classList.toggle('assist-off', S.assistOff);
+  $('off-banner').hidden = !S.assistOff;
   const st = $('hud-status');
-  st.textContent = f.hud_status === f.status ? f.status : `${f.hud_status} (${f.status})`;
+  // The QP ran but left the command as it was: the assistant is watching, not correcting.
+  st.textContent = f.hud_status === f.status ? f.status
+    : f.hud_status === 'inactive' && f.status === 'correcting' ? 'watching (command unchanged)'
+    : `${f.hud_status} (${f.status})`;
   st.className = 'status ' + f.hud_status;
   setText('hud-clearance', f.clearance === null ? '∞ (no obstacle)' : f.clearance.toFixed(3) + ' m');
   setText('hud-speed', f.speed.toFixed(2) + ' m/s');

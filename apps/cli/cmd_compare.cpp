@@ -32,6 +32,7 @@ struct CompareArgs {
 
 int run_compare(const CompareArgs& args) {
   const io::Scenario scenario = io::load_scenario(args.scenario);
+  print_warnings(scenario, args.scenario);
   std::vector<assist::Method> methods;
   std::stringstream list(args.methods);
   std::string item;
@@ -57,7 +58,7 @@ int run_compare(const CompareArgs& args) {
                                    .string());
       summaries.push_back(run.summary);
       if (k == 0) {
-        trajectories.push_back({io::method_name(method), run.physics_positions_W});
+        trajectories.push_back(io::labelled_trajectory(run, io::method_name(method)));
         obstacles = run.obstacles;
         inflation = run.scenario.vehicle.radius + run.scenario.assist.safety_distance;
       }
@@ -86,7 +87,8 @@ void add_compare_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--seeds", args->seeds, "seeds per method (scenario seed + 0..K-1)")
       ->check(CLI::Range(1, 1000));
   cmd->add_option("--out", args->out, "output directory (default runs/<name>-compare)");
-  cmd->add_option("--duration", args->duration, "simulated duration [s]")->check(CLI::PositiveNumber);
+  cmd->add_option("--duration", args->duration, "simulated duration [s] (default: the scenario's)")
+      ->check(duration_check);
   cmd->add_flag("--no-timing", args->no_timing, "write cycle_us = 0");
   cmd->callback([args, &exit_code] { exit_code = run_compare(*args); });
 }

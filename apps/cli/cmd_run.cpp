@@ -33,24 +33,37 @@ struct RunArgs {
 
 int run_run(const RunArgs& args) {
   const io::Scenario scenario = io::load_scenario(args.scenario);
+  print_warnings(scenario, args.scenario);
   io::RunOptions options;
   if (!args.method.empty()) options.method = parse_method_arg(args.method, "--method");
   if (args.seed_set) options.seed = args.seed;
   if (args.duration != 0.0) options.duration = args.duration;
   options.dump_steps = args.dump_steps;
   options.record_timing = !args.no_timing;
-  if (args.progress || ::isatty(STDERR_FILENO) == 1) {
-    options.progress = [](double t, double duration) {
-      std::cerr << "\r[run] t = " << t << " / " << duration << " s" << std::flush;
+  const bool terminal = ::isatty(STDERR_FILENO) == 1;
+  const double duration = args.duration != 0.0 ? args.duration : scenario.duration;
+  if (args.progress || terminal) {
+    options.progress = [](double t, double total) {
+      std::cerr << "\r[run] t = " << t << " / " << total << " s" << std::flush;
+    };
+  } else if (duration >= kLongRun) {
+    // Off a terminal (a log file, CI): a line at every tenth of a long run.
+    auto next = std::make_shared<double>(0.1 * duration);
+    options.progress = [next](double t, double total) {
+      if (t + 1e-9 < *next) return;
+      std::cerr << "[run] t = " << t << " / " << total << " s (" << static_cast<int>(100.0 * t / total + 0.5)
+                << " %)\n";
+      *next += 0.1 * total;
     };
   }
   const io::RunOutput run = io::run_scenario(scenario, options);
-  if (options.progress) std::cerr << '\n';
+  if (options.progress && (args.progress || terminal)) std::cerr << '\n';
   const std::string dir =
       args.out.empty() ? "runs/" + run.scenario.name + "-" + io::method_name(run.scenario.assist.method)
                        : args.out;
   (void)io::write_run(run, dir);
-  std::cout << io::summary_table(run.summary);
+  std::cout << io::summary_table(run.summary, run.scenario.goal.has_value());
+  for (const std::string& note : io::run_notes(run)) std::cout << "  note: " << note << '\n';
   if (run.vehicle_failures > 0) {
     std::cout << "  vehicle step failures  " << run.vehicle_failures << '\n';
   }
@@ -73,11 +86,12 @@ void add_run_command(CLI::App& app, int& exit_code) {
       "--method", args->method,
       "assistance method: none | svm | brod | reach | robust | terminal | tube | guarded | default");
   run->add_option("--seed", args->seed, "run seed (default: the scenario's seed)")
+      ->check(non_negative_integer)
       ->each([args](const std::string&) { args->seed_set = true; });
   run->add_option("--out", args->out, "output directory (default runs/<name>-<method>)");
   run->add_flag("--dump-steps", args->dump_steps, "write steps.jsonl (per-cycle regions and sets)");
   run->add_option("--duration", args->duration, "simulated duration [s] (default: the scenario's)")
-      ->check(CLI::PositiveNumber);
+      ->check(duration_check);
   run->add_flag("--progress", args->progress, "progress line on stderr even when it is not a terminal");
   run->add_flag("--no-timing", args->no_timing, "write cycle_us = 0 (byte-identical logs for a seed)");
   run->callback([args, &exit_code] { exit_code = run_run(*args); });

@@ -3,6 +3,8 @@
 
 #include <exception>
 #include <iostream>
+#include <string>
+#include <string_view>
 
 #include <CLI/CLI.hpp>
 
@@ -22,12 +24,28 @@ int main(int argc, char** argv) {
   CLI::App app{"safeteleop: collision-avoidance assistance for UAV teleoperation"};
   app.set_version_flag("--version", std::string(safeteleop::version()));
   app.require_subcommand(1);
+  app.footer("Commands: run, compare, campaign, serve, qp. `safeteleop COMMAND --help` lists its options.");
+  // Every option's help shows its default ([...]); the subcommands inherit this.
+  app.option_defaults()->always_capture_default();
   int exit_code = cli::kExitOk;
   cli::add_qp_command(app, exit_code);
   cli::add_run_command(app, exit_code);
   cli::add_compare_command(app, exit_code);
   cli::add_campaign_command(app, exit_code);
   cli::add_serve_command(app, exit_code);
+  if (argc > 1 && argv[1][0] != '-') {
+    const std::string_view first = argv[1];
+    bool known = false;
+    for (const CLI::App* sub : app.get_subcommands({})) known = known || sub->check_name(std::string(first));
+    if (!known) {
+      std::string names;
+      for (const CLI::App* sub : app.get_subcommands({}))
+        names += (names.empty() ? "" : ", ") + sub->get_name();
+      std::cerr << "error: unknown command '" << first << "'; the commands are " << names
+                << " (safeteleop --help)\n";
+      return cli::kExitBadInput;
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -7,6 +7,7 @@
 #include <memory>
 #include <string>
 #include <system_error>
+#include <vector>
 
 #include <unistd.h>
 
@@ -33,6 +34,7 @@ struct ServeArgs {
   std::string web_root;
   std::string out = "runs/serve";
   bool log_requests = false;
+  std::vector<std::string> allow_hosts;
 };
 
 /// --web-root, else <dir of the executable>/../web (the build tree), else the build-time path.
@@ -56,6 +58,7 @@ int run_serve(const ServeArgs& args) {
   options.web_root = args.web_root.empty() ? default_web_root() : fs::path(args.web_root);
   options.handle_signals = true;
   options.log_requests = args.log_requests;
+  options.allowed_hosts = args.allow_hosts;
   if (!fs::exists(options.web_root / "vendor" / "three" / "three.module.js", ec)) {
     throw InvalidArgument("--web-root: " + options.web_root.string() +
                           " lacks vendor/three/three.module.js (three.js from npm): run scripts/web-deps.sh "
@@ -67,6 +70,14 @@ int run_serve(const ServeArgs& args) {
   serve::Server server(options, live);
   const std::string host =
       options.host.find(':') != std::string::npos ? "[" + options.host + "]" : options.host;
+  if (server.exposed()) {
+    std::string names;
+    for (const std::string& n : server.allowed_hosts()) names += (names.empty() ? "" : ", ") + n;
+    std::cerr << "warning: --host " << options.host
+              << " serves the network: anyone who can reach this machine can fly the vehicle (there is no "
+                 "authentication). Pages must address it as one of: "
+              << names << " (add a name with --allow-host)\n";
+  }
   std::cout << "serving http://" << host << ":" << server.port() << "/  (scenario " << args.scenario
             << "; web root " << options.web_root.string() << "; Ctrl-C stops)" << std::endl;
   server.run();
@@ -83,7 +94,13 @@ void add_serve_command(CLI::App& app, int& exit_code) {
       ->add_option("scenario", args->scenario, "scenario file (YAML); the page can load the others beside it")
       ->required();
   serve->add_option("--port", args->port, "TCP port (0 = any free port)")->check(CLI::Range(0, 65535));
-  serve->add_option("--host", args->host, "address to bind (default 127.0.0.1: this machine only)");
+  serve->add_option("--host", args->host,
+                    "address to bind (127.0.0.1: this machine only; 0.0.0.0: the network)");
+  serve
+      ->add_option("--allow-host", args->allow_hosts,
+                   "a further Host name pages may use, e.g. pilot.lan (repeatable; the Host check stays on)")
+      ->expected(1)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   serve->add_option("--web-root", args->web_root, "directory of the page (default: the build tree's web/)");
   serve->add_option("--out", args->out, "where the page's \"save\" writes runs (default runs/serve)");
   serve->add_flag("--log-requests", args->log_requests, "one stderr line per HTTP request");

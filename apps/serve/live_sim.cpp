@@ -89,11 +89,24 @@ std::shared_ptr<const std::string> shared(std::string s) {
   return std::make_shared<const std::string>(std::move(s));
 }
 
+/// JSON text of `j`; a string that is not UTF-8 (the loader refuses them, this is the last line of
+/// defence) is written with U+FFFD instead of throwing on the sim thread.
+std::string dump(const json& j) { return j.dump(-1, ' ', false, json::error_handler_t::replace); }
+
+/// |a_c| above which the assistant counts as changing the command (the page's cue uses the same).
+constexpr double kCorrectingThreshold = 0.02;  // m/s²
+
+void print_warnings(const io::Scenario& scenario, const std::string& file) {
+  for (const std::string& w : scenario.warnings)
+    std::cerr << "[serve] warning: " << file << ": " << w << '\n';
+}
+
 }  // namespace
 
 LiveSim::LiveSim(LiveOptions options, Broadcast broadcast, Reply reply)
     : options_(std::move(options)), broadcast_(std::move(broadcast)), reply_(std::move(reply)) {
   const io::Scenario scenario = io::load_scenario(options_.scenario_path);
+  print_warnings(scenario, options_.scenario_path);
   flight_ = std::make_unique<io::Flight>(scenario, live_flight_options());
   scenario_name_ = fs::path(options_.scenario_path).stem().string();
   restart_mapping();
@@ -170,14 +183,14 @@ std::string LiveSim::summary_json() const {
     std::lock_guard lock(flight_mutex_);
     s = flight_->summary();
   }
-  return io::summary_to_json(s).dump(2) + "\n";
+  return io::summary_to_json(s).dump(2, ' ', false, json::error_handler_t::replace) + "\n";
 }
 
 LiveStats LiveSim::stats() const { return {cycles_.load(), overruns_.load(), commands_applied_.load()}; }
 
 void LiveSim::send_error(std::uint64_t client, const std::string& reason) {
   std::cerr << "[serve] command from client " << client << " failed: " << reason << '\n';
-  reply_(client, shared(json{{"type", "error"}, {"reason", reason}}.dump()));
+  reply_(client, shared(dump(json{{"type", "error"}, {"reason", reason}})));
 }
 
 // Called with flight_mutex_ held.
@@ -226,7 +239,7 @@ void LiveSim::rebuild_hello() {
   } else {
     j["goal"] = nullptr;
   }
-  hello_ = shared(j.dump());
+  hello_ = shared(dump(j));
 }
 
 // Called with flight_mutex_ held.
@@ -258,6 +271,7 @@ void LiveSim::apply(const Command& command) {
       }
       try {
         const io::Scenario scenario = io::load_scenario(it->second);
+        print_warnings(scenario, it->second);
         auto flight = std::make_unique<io::Flight>(scenario, live_flight_options());
         flight_ = std::move(flight);
         scenario_name_ = it->first;
@@ -265,7 +279,12 @@ void LiveSim::apply(const Command& command) {
         restart_mapping();
         std::cerr << "[serve] loaded scenario " << it->first << '\n';
       } catch (const std::exception& e) {
-        send_error(command.client, std::string("load: ") + e.what());
+        // The page gets no part of the message: it may quote the file (a symlink to any file).
+        std::cerr << "[serve] load " << it->first << " failed: " << e.what() << '\n';
+        send_error(command.client,
+                   "load: scenario '" + it->first +
+                       "' is not a valid scenario file (the reason is printed on the server's "
+                       "console); the current flight goes on");
       }
       break;
     }
@@ -298,7 +317,7 @@ void LiveSim::apply(const Command& command) {
         try {
           const std::vector<std::string> files = io::write_run(*run, dir);
           std::cerr << "[serve] saved " << run->log.size() << " cycles to " << dir << '\n';
-          reply_(client, shared(json{{"type", "saved"}, {"dir", dir}, {"files", files}}.dump()));
+          reply_(client, shared(dump(json{{"type", "saved"}, {"dir", dir}, {"files", files}})));
         } catch (const std::exception& e) {
           send_error(client, std::string("save: ") + e.what());
         }
@@ -392,7 +411,11 @@ std::string LiveSim::frame(const Input& input) const {
   } else {
     const io::LogRow& row = f.log().back();
     j["status"] = io::status_name(row.status);
-    j["hud_status"] = hud_status(row.status);
+    // "correcting" only while the command is changed: a QP whose answer equals the operator's
+    // command is the assistant watching, not correcting.
+    const bool changes = (row.a_assisted - row.a_operator).norm() > kCorrectingThreshold;
+    j["hud_status"] =
+        row.status == assist::Status::correcting && !changes ? "inactive" : hud_status(row.status);
     j["a_operator"] = vec(row.a_operator);
     j["a_assisted"] = vec(row.a_assisted);
     j["a_corrective"] = vec(row.a_assisted - row.a_operator);
@@ -432,7 +455,7 @@ std::string LiveSim::frame(const Input& input) const {
   j["reach"] = reach;
   j["rpi"] = rpi;
   j["overruns"] = overruns_.load();
-  return j.dump();
+  return dump(j);
 }
 
 void LiveSim::run() {
@@ -451,10 +474,16 @@ void LiveSim::run() {
     double Ts = 1.0 / 30.0;
     {
       std::lock_guard lock(flight_mutex_);
-      for (const Command& c : commands) apply(c);
-      if (!commands.empty()) {
-        rebuild_hello();
-        hello = hello_;
+      // Nothing a page sends or a file holds may end the sim thread (std::terminate): a failed
+      // command is reported and the flight goes on.
+      try {
+        for (const Command& c : commands) apply(c);
+        if (!commands.empty()) {
+          rebuild_hello();
+          hello = hello_;
+        }
+      } catch (const std::exception& e) {
+        std::cerr << "[serve] command failed: " << e.what() << '\n';
       }
       if (!paused_) {
         const Vec3 a_operator = operator_command(input);
@@ -462,11 +491,15 @@ void LiveSim::run() {
         min_clearance_ = std::min(min_clearance_, row.clearance_min);
         ++cycles_;
       }
-      state = shared(frame(input));
+      try {
+        state = shared(frame(input));
+      } catch (const std::exception& e) {
+        std::cerr << "[serve] state frame failed: " << e.what() << '\n';
+      }
       Ts = flight_->Ts();
     }
     if (hello) broadcast_(hello, false);
-    broadcast_(state, true);
+    if (state) broadcast_(state, true);
 
     next += std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(Ts));
     const auto now = clock::now();

@@ -3,6 +3,8 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstdio>
+#include <cstring>
 #include <deque>
 #include <fstream>
 #include <iostream>
@@ -16,11 +18,20 @@
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/post.hpp>
 #include <boost/asio/signal_set.hpp>
+#include <boost/asio/steady_timer.hpp>
 #include <boost/asio/strand.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 #include <nlohmann/json.hpp>
+
+#include <ifaddrs.h>
+#include <net/if.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cctype>
+#include <set>
 
 #include "safeteleop/core/error.hpp"
 #include "web_root.hpp"
@@ -36,8 +47,8 @@ using error_code = boost::system::error_code;
 
 namespace {
 
-constexpr std::size_t kMaxClients = 32;
 constexpr std::size_t kMaxHeaderBytes = 8192;
+constexpr std::size_t kMaxQueuedErrors = 16;  // error replies queued for one page; beyond, not sent
 
 std::mutex log_mutex;
 void log_line(const std::string& line) {
@@ -54,14 +65,127 @@ std::string peer_name(const tcp::socket& socket) {
   return s.str();
 }
 
-/// "host:port" / "[v6]:port" / "host" → the host part.
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return s;
+}
+
+/// "host:port" / "[v6]:port" / "host" → the host part, lower case.
 std::string host_part(std::string_view host_header) {
   if (!host_header.empty() && host_header.front() == '[') {
     const std::size_t close = host_header.find(']');
-    return std::string(
-        host_header.substr(0, close == std::string_view::npos ? host_header.size() : close + 1));
+    return lower(
+        std::string(host_header.substr(0, close == std::string_view::npos ? host_header.size() : close + 1)));
   }
-  return std::string(host_header.substr(0, host_header.find(':')));
+  return lower(std::string(host_header.substr(0, host_header.find(':'))));
+}
+
+}  // namespace
+
+std::vector<std::string> local_host_names() {
+  std::vector<std::string> names;
+  ifaddrs* list = nullptr;
+  if (::getifaddrs(&list) == 0) {
+    for (const ifaddrs* i = list; i != nullptr; i = i->ifa_next) {
+      if (i->ifa_addr == nullptr || (i->ifa_flags & IFF_UP) == 0) continue;
+      if (i->ifa_addr->sa_family == AF_INET) {
+        const auto* in = reinterpret_cast<const sockaddr_in*>(i->ifa_addr);
+        net::ip::address_v4::bytes_type b;
+        std::memcpy(b.data(), &in->sin_addr, 4);
+        names.push_back(net::ip::address_v4(b).to_string());
+      } else if (i->ifa_addr->sa_family == AF_INET6) {
+        const auto* in6 = reinterpret_cast<const sockaddr_in6*>(i->ifa_addr);
+        net::ip::address_v6::bytes_type b;
+        std::memcpy(b.data(), &in6->sin6_addr, 16);
+        const net::ip::address_v6 v6(b);
+        if (!v6.is_link_local()) names.push_back("[" + v6.to_string() + "]");
+      }
+    }
+    ::freeifaddrs(list);
+  }
+  char host[256] = {};
+  if (::gethostname(host, sizeof host - 1) == 0 && host[0] != '\0') names.push_back(lower(host));
+  return names;
+}
+
+std::vector<std::string> allowed_host_names(const std::string& bind_address,
+                                            const std::vector<std::string>& interface_names,
+                                            const std::vector<std::string>& extra) {
+  std::set<std::string> allowed = {"127.0.0.1", "localhost", "[::1]"};
+  error_code ec;
+  const net::ip::address address =
+      net::ip::make_address(bind_address == "localhost" ? std::string("127.0.0.1") : bind_address, ec);
+  if (!ec) {
+    allowed.insert(lower(address.is_v6() ? "[" + address.to_string() + "]" : address.to_string()));
+    if (address.is_unspecified()) {
+      for (const std::string& name : interface_names) allowed.insert(host_part(name));
+    }
+  }
+  for (const std::string& name : extra) {
+    const std::string h = host_part(name);
+    if (h.empty()) throw InvalidArgument("--allow-host: empty host name");
+    allowed.insert(h);
+  }
+  return {allowed.begin(), allowed.end()};
+}
+
+bool host_header_allowed(const std::vector<std::string>& allowed, std::string_view host_header) {
+  const std::string host = host_part(host_header);
+  return !host.empty() && std::find(allowed.begin(), allowed.end(), host) != allowed.end();
+}
+
+bool exposed_address(const std::string& bind_address) {
+  error_code ec;
+  const net::ip::address a =
+      net::ip::make_address(bind_address == "localhost" ? std::string("127.0.0.1") : bind_address, ec);
+  return ec || !a.is_loopback();
+}
+
+namespace {
+
+/// Rejection log lines: a token bucket (burst, rate per second); suppressed lines are counted and
+/// the next printed line says how many were left out.
+class RateLimitedLog {
+ public:
+  RateLimitedLog(double rate_per_s, double burst) : rate_(rate_per_s), burst_(burst), tokens_(burst) {}
+  void line(const std::string& text) {
+    std::string prefix;
+    {
+      std::lock_guard lock(mutex_);
+      const auto now = std::chrono::steady_clock::now();
+      if (started_)
+        tokens_ = std::min(burst_, tokens_ + rate_ * std::chrono::duration<double>(now - last_).count());
+      started_ = true;
+      last_ = now;
+      if (tokens_ < 1.0) {
+        ++pending_;
+        ++suppressed_total_;
+        return;
+      }
+      tokens_ -= 1.0;
+      if (pending_ > 0) prefix = "(" + std::to_string(pending_) + " similar lines not logged) ";
+      pending_ = 0;
+    }
+    log_line(prefix + text);
+  }
+  [[nodiscard]] std::uint64_t suppressed() const {
+    std::lock_guard lock(mutex_);
+    return suppressed_total_;
+  }
+
+ private:
+  mutable std::mutex mutex_;
+  double rate_, burst_, tokens_;
+  bool started_ = false;
+  std::chrono::steady_clock::time_point last_{};
+  std::uint64_t pending_ = 0, suppressed_total_ = 0;
+};
+
+std::int64_t now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
 }
 
 }  // namespace
@@ -75,14 +199,16 @@ struct Server::Impl {
   WebRoot web_root;
   std::unique_ptr<LiveSim> live;
   std::optional<net::signal_set> signals;
-  std::string bound_host;
+  std::vector<std::string> allowed;  // Host names (host_part form)
+  RateLimitedLog rejections;
+  net::steady_timer sweep{ioc};
 
   std::mutex sessions_mutex;
   std::map<std::uint64_t, std::weak_ptr<WsSession>> sessions;
   std::atomic<std::uint64_t> next_client{1};
 
   std::atomic<std::uint64_t> http_requests{0}, http_rejected{0}, ws_accepted{0}, ws_closed{0},
-      messages_rejected{0}, frames_sent{0}, frames_dropped{0};
+      messages_rejected{0}, frames_sent{0}, frames_dropped{0}, ws_evicted{0};
 
   Impl(const ServerOptions& o, const LiveOptions& live_options);
   void do_accept();
@@ -91,6 +217,9 @@ struct Server::Impl {
   void add(std::uint64_t id, const std::shared_ptr<WsSession>& s);
   void remove(std::uint64_t id);
   std::size_t open_sessions();
+  /// Full server: closes the page silent longest if silent >= evict_after_s; true if a slot is free.
+  bool evict_for_new_client();
+  void sweep_idle();
   [[nodiscard]] bool host_allowed(std::string_view host_header) const;
   [[nodiscard]] std::string status_json();
 };
@@ -102,15 +231,34 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
       : ws_(std::move(socket)),
         server_(server),
         id_(id),
-        peer_(peer_name(beast::get_lowest_layer(ws_).socket())) {}
+        peer_(peer_name(beast::get_lowest_layer(ws_).socket())),
+        last_received_ns_(now_ns()) {}
+
+  /// Seconds since this page last sent a message (or connected).
+  [[nodiscard]] double silent_s(std::int64_t now) const {
+    return static_cast<double>(now - last_received_ns_.load()) * 1e-9;
+  }
+  [[nodiscard]] std::uint64_t id() const noexcept { return id_; }
+
+  /// Thread-safe: close this page with `code` and `reason` (idle timeout, eviction).
+  void close_from_server(websocket::close_code code, std::string reason) {
+    net::post(ws_.get_executor(), [self = shared_from_this(), code, reason = std::move(reason)] {
+      self->close_with(code, reason);
+    });
+  }
 
   void start(http::request<http::empty_body> request) {
     request_ = std::move(request);
     beast::get_lowest_layer(ws_).expires_never();
-    ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
+    // Pings every 15 s; a peer that answers nothing for 30 s is gone (the page's browser answers).
+    websocket::stream_base::timeout timeouts =
+        websocket::stream_base::timeout::suggested(beast::role_type::server);
+    timeouts.idle_timeout = std::chrono::seconds(30);
+    timeouts.keep_alive_pings = true;
+    ws_.set_option(timeouts);
     ws_.set_option(websocket::stream_base::decorator(
         [](websocket::response_type& res) { res.set(http::field::server, "safeteleop"); }));
-    ws_.read_message_max(server_.options.max_message_bytes);
+    ws_.read_message_max(0);  // the limit is ours (on_read), so that the close carries a reason
     ws_.async_accept(request_, beast::bind_front_handler(&WsSession::on_accept, shared_from_this()));
   }
 
@@ -124,6 +272,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   struct Item {
     std::shared_ptr<const std::string> message;
     bool droppable = false;
+    bool error = false;
   };
 
   void on_accept(error_code ec) {
@@ -144,32 +293,67 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   }
 
   void do_read() {
-    ws_.async_read(buffer_, beast::bind_front_handler(&WsSession::on_read, shared_from_this()));
+    // At most max_message_bytes + 1 bytes of one message are ever buffered.
+    const std::size_t limit =
+        server_.options.max_message_bytes + 1 - std::min(buffer_.size(), server_.options.max_message_bytes);
+    ws_.async_read_some(buffer_, limit, beast::bind_front_handler(&WsSession::on_read, shared_from_this()));
   }
 
   void reject(const std::string& reason) {
     ++server_.messages_rejected;
-    log_line("rejected message from client " + std::to_string(id_) + " (" + peer_ + "): " + reason);
-    enqueue(std::make_shared<const std::string>(nlohmann::json{{"type", "error"}, {"reason", reason}}.dump()),
-            false);
+    server_.rejections.line("rejected message from client " + std::to_string(id_) + " (" + peer_ +
+                            "): " + reason);
+    if (queued_errors_ >= kMaxQueuedErrors)
+      return;  // a page that floods and never reads gets no more replies
+    ++queued_errors_;
+    enqueue(std::make_shared<const std::string>(nlohmann::json{{"type", "error"}, {"reason", reason}}.dump(
+                -1, ' ', false, nlohmann::json::error_handler_t::replace)),
+            false, true);
+  }
+
+  void close_with(websocket::close_code code, const std::string& reason) {
+    if (closing_ || finished_) return;
+    closing_ = true;
+    closed_ = true;
+    queue_.erase(queue_.begin() + (writing_ ? 1 : 0), queue_.end());
+    ws_.async_close(websocket::close_reason(code, reason), [self = shared_from_this(), reason](error_code) {
+      self->finish("closed by the server: " + reason);
+    });
+  }
+
+  /// Once per session: the slot, the pilot's input and the counters.
+  void finish(const std::string& why) {
+    if (finished_) return;
+    finished_ = true;
+    closed_ = true;
+    log_line("client " + std::to_string(id_) + " " + why);
+    ++server_.ws_closed;
+    server_.remove(id_);
+    server_.live->on_disconnect(id_);
   }
 
   void on_read(error_code ec, std::size_t) {
     if (ec) {
-      if (ec == websocket::error::message_too_big) {
-        ++server_.messages_rejected;
-        log_line("rejected message from client " + std::to_string(id_) + " (" + peer_ + "): larger than " +
-                 std::to_string(server_.options.max_message_bytes) + " bytes; connection closed (1009)");
-      } else if (ec == websocket::error::closed) {
-        log_line("client " + std::to_string(id_) + " closed the connection");
-      } else {
-        log_line("client " + std::to_string(id_) + " gone: " + ec.message());
-      }
-      closed_ = true;
-      queue_.clear();
-      ++server_.ws_closed;
-      server_.remove(id_);
-      server_.live->on_disconnect(id_);
+      queue_.erase(queue_.begin() + (writing_ ? 1 : 0), queue_.end());
+      if (finished_) return;
+      if (closing_) return;  // close_with's handler finishes
+      finish(ec == websocket::error::closed ? std::string("closed the connection") : "gone: " + ec.message());
+      return;
+    }
+    last_received_ns_ = now_ns();
+    if (buffer_.size() > server_.options.max_message_bytes) {
+      ++server_.messages_rejected;
+      server_.rejections.line("rejected message from client " + std::to_string(id_) + " (" + peer_ +
+                              "): larger than " + std::to_string(server_.options.max_message_bytes) +
+                              " bytes; connection closed (1009)");
+      buffer_.consume(buffer_.size());
+      close_with(
+          websocket::close_code::too_big,
+          "message too big (more than " + std::to_string(server_.options.max_message_bytes) + " bytes)");
+      return;
+    }
+    if (!ws_.is_message_done()) {
+      do_read();
       return;
     }
     if (!ws_.got_text()) {
@@ -192,8 +376,11 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     do_read();
   }
 
-  void enqueue(std::shared_ptr<const std::string> message, bool droppable) {
-    if (closed_ || !message) return;
+  void enqueue(std::shared_ptr<const std::string> message, bool droppable, bool error = false) {
+    if (closed_ || !message) {
+      if (error) --queued_errors_;
+      return;
+    }
     if (droppable) {
       // The frame being written (front, while writing_) stays; beyond the limit the oldest queued
       // state frame goes.
@@ -209,7 +396,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
         }
       }
     }
-    queue_.push_back({std::move(message), droppable});
+    queue_.push_back({std::move(message), droppable, error});
     if (!writing_) do_write();
   }
 
@@ -222,14 +409,16 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
 
   void on_write(error_code ec, std::size_t) {
     writing_ = false;
+    if (!queue_.empty() && queue_.front().error) --queued_errors_;
     if (ec) {
       closed_ = true;
       queue_.clear();
       return;  // the read side sees the failure too and cleans up
     }
+    if (queue_.empty()) return;
     if (queue_.front().droppable) ++server_.frames_sent;
     queue_.pop_front();
-    if (!queue_.empty()) do_write();
+    if (!queue_.empty() && !closed_) do_write();
   }
 
   websocket::stream<beast::tcp_stream> ws_;
@@ -241,6 +430,10 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   std::deque<Item> queue_;
   bool writing_ = false;
   bool closed_ = false;
+  bool finished_ = false;
+  bool closing_ = false;  // close_with() started the close handshake
+  std::size_t queued_errors_ = 0;
+  std::atomic<std::int64_t> last_received_ns_;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -273,7 +466,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     }
     if (ec) {
       ++server_.http_rejected;
-      log_line("rejected HTTP request from " + peer_ + ": " + ec.message());
+      server_.rejections.line("rejected HTTP request from " + peer_ + ": " + ec.message());
       respond_error(ec == http::error::header_limit ? http::status::request_header_fields_too_large
                                                     : http::status::bad_request,
                     11, "bad request: " + ec.message(), true);
@@ -285,7 +478,9 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     if (server_.options.log_requests)
       log_line(std::string(req.method_string()) + " " + target + " from " + peer_);
     if (!server_.host_allowed(req[http::field::host])) {
-      reject(req, http::status::forbidden, "Host '" + std::string(req[http::field::host]) + "' not allowed");
+      reject(req, http::status::forbidden,
+             "Host '" + std::string(req[http::field::host]).substr(0, 64) +
+                 "' not allowed (--allow-host adds a name)");
       return;
     }
     if (websocket::is_upgrade(req)) {
@@ -299,7 +494,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
         reject(req, http::status::forbidden, "WebSocket from origin '" + origin.substr(0, 64) + "'");
         return;
       }
-      if (server_.open_sessions() >= kMaxClients) {
+      if (server_.open_sessions() >= server_.options.max_clients && !server_.evict_for_new_client()) {
         reject(req, http::status::service_unavailable, "too many clients");
         return;
       }
@@ -338,8 +533,8 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
 
   void reject(const http::request<http::empty_body>& req, http::status status, const std::string& reason) {
     ++server_.http_rejected;
-    log_line("rejected HTTP request from " + peer_ + ": " + std::to_string(static_cast<int>(status)) + " " +
-             reason);
+    server_.rejections.line("rejected HTTP request from " + peer_ + ": " +
+                            std::to_string(static_cast<int>(status)) + " " + reason);
     // A rejected request ends its connection.
     respond_error(status, req.version(), std::string(http::obsolete_reason(status)) + "\n", true);
   }
@@ -395,14 +590,16 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
 
 // ---------------------------------------------------------------------------------------------
 Server::Impl::Impl(const ServerOptions& o, const LiveOptions& live_options)
-    : options(o), web_root(o.web_root) {
+    : options(o), web_root(o.web_root), rejections(o.log_rate_per_s, o.log_burst) {
   if (!std::filesystem::exists(web_root.root() / "index.html"))
     throw InvalidArgument("--web-root: no index.html in " + web_root.root().string());
   std::string host = options.host == "localhost" ? "127.0.0.1" : options.host;
   error_code ec;
   const net::ip::address address = net::ip::make_address(host, ec);
   if (ec) throw InvalidArgument("--host: not an IP address: '" + options.host + "'");
-  bound_host = host;
+  allowed =
+      allowed_host_names(host, address.is_unspecified() ? local_host_names() : std::vector<std::string>{},
+                         options.allowed_hosts);
   live = std::make_unique<LiveSim>(
       live_options, [this](std::shared_ptr<const std::string> m, bool droppable) { broadcast(m, droppable); },
       [this](std::uint64_t client, std::shared_ptr<const std::string> m) { send_to(client, m); });
@@ -463,10 +660,65 @@ std::size_t Server::Impl::open_sessions() {
 }
 
 bool Server::Impl::host_allowed(std::string_view host_header) const {
-  if (bound_host == "0.0.0.0" || bound_host == "::") return true;  // the user chose to serve the network
-  const std::string host = host_part(host_header);
-  return host == "127.0.0.1" || host == "localhost" || host == "[::1]" || host == bound_host ||
-         host == "[" + bound_host + "]";
+  // Also on a wildcard bind: a rebound DNS name (Host and Origin both foreign) is refused.
+  return host_header_allowed(allowed, host_header);
+}
+
+bool Server::Impl::evict_for_new_client() {
+  std::shared_ptr<WsSession> victim;
+  double silent = -1.0;
+  {
+    std::lock_guard lock(sessions_mutex);
+    const std::int64_t now = now_ns();
+    for (auto& [id, weak] : sessions) {
+      if (auto s = weak.lock()) {
+        const double q = s->silent_s(now);
+        if (q > silent) {
+          silent = q;
+          victim = s;
+        }
+      }
+    }
+    if (!victim || silent < options.evict_after_s) return false;
+    sessions.erase(victim->id());
+  }
+  ++ws_evicted;
+  char text[32];
+  std::snprintf(text, sizeof text, "%.0f", silent);
+  victim->close_from_server(websocket::close_code::going_away,
+                            std::string("idle: replaced by a new page after ") + text + " s without input");
+  return true;
+}
+
+void Server::Impl::sweep_idle() {
+  sweep.expires_after(std::chrono::seconds(1));
+  sweep.async_wait([this](error_code ec) {
+    if (ec) return;
+    if (options.idle_timeout_s > 0.0) {
+      std::vector<std::shared_ptr<WsSession>> idle;
+      {
+        std::lock_guard lock(sessions_mutex);
+        const std::int64_t now = now_ns();
+        for (auto it = sessions.begin(); it != sessions.end();) {
+          auto s = it->second.lock();
+          if (s && s->silent_s(now) >= options.idle_timeout_s) {
+            idle.push_back(s);
+            it = sessions.erase(it);
+          } else {
+            ++it;
+          }
+        }
+      }
+      for (const auto& s : idle) {
+        ++ws_evicted;
+        char text[32];
+        std::snprintf(text, sizeof text, "%.0f", options.idle_timeout_s);
+        s->close_from_server(websocket::close_code::going_away,
+                             std::string("idle: no input for ") + text + " s (reload the page)");
+      }
+    }
+    sweep_idle();
+  });
 }
 
 std::string Server::Impl::status_json() {
@@ -479,6 +731,8 @@ std::string Server::Impl::status_json() {
                    {"messages_rejected", messages_rejected.load()},
                    {"frames_sent", frames_sent.load()},
                    {"frames_dropped", frames_dropped.load()},
+                   {"ws_evicted", ws_evicted.load()},
+                   {"log_suppressed", rejections.suppressed()},
                    {"cycles", l.cycles},
                    {"overruns", l.overruns},
                    {"commands", l.commands}};
@@ -511,6 +765,7 @@ void Server::run() {
     });
   }
   impl_->do_accept();
+  impl_->sweep_idle();
   impl_->live->start();
   impl_->ioc.run();
   impl_->live->stop();
@@ -520,6 +775,7 @@ void Server::stop() {
   net::post(impl_->ioc, [this] {
     error_code ignored;
     impl_->acceptor.close(ignored);
+    impl_->sweep.cancel();
     impl_->ioc.stop();
   });
 }
@@ -535,8 +791,14 @@ ServerStats Server::stats() const {
   out.messages_rejected = s.messages_rejected.load();
   out.frames_sent = s.frames_sent.load();
   out.frames_dropped = s.frames_dropped.load();
+  out.ws_evicted = s.ws_evicted.load();
+  out.log_suppressed = s.rejections.suppressed();
   return out;
 }
+
+std::vector<std::string> Server::allowed_hosts() const { return impl_->allowed; }
+
+bool Server::exposed() const { return exposed_address(impl_->options.host); }
 
 LiveStats Server::live_stats() const { return impl_->live->stats(); }
 

@@ -1,11 +1,15 @@
 // Run output files and tables: see include/safeteleop/io/report.hpp.
 #include "safeteleop/io/report.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <sstream>
+
+#include <nlohmann/json.hpp>
 
 #include "safeteleop/core/error.hpp"
 #include "safeteleop/io/svg.hpp"
@@ -62,7 +66,11 @@ std::vector<std::string> write_run(const RunOutput& run, const std::string& dir)
   };
   emit("log.csv", log_csv(run.log));
   if (run.obstacles_move) emit("obstacles.csv", obstacles_csv(run.obstacle_log, run.obstacle_names));
-  emit("summary.json", summary_to_json(run.summary).dump(2) + "\n");
+  nlohmann::json summary = summary_to_json(run.summary);
+  const std::vector<std::string> notes = run_notes(run);
+  if (!notes.empty()) summary["notes"] = notes;
+  // Strings are valid UTF-8 (the loader checks); replace keeps a bad byte from losing the run.
+  emit("summary.json", summary.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n");
   if (!run.steps_jsonl.empty()) {
     std::string text;
     for (const std::string& line : run.steps_jsonl) text += line + "\n";
@@ -75,7 +83,44 @@ std::vector<std::string> write_run(const RunOutput& run, const std::string& dir)
   return written;
 }
 
-std::string summary_table(const Summary& s) {
+std::vector<std::string> run_notes(const RunOutput& run) {
+  std::vector<std::string> notes;
+  if (run.log.empty()) return notes;
+  const Vec3 p0 = run.log.front().state.p_W;
+  double travelled = 0.0, commanded = 0.0;
+  int no_plan = 0;
+  for (const LogRow& r : run.log) {
+    travelled = std::max(travelled, (r.state.p_W - p0).norm());
+    commanded = std::max(commanded, r.a_operator.norm());
+    if (r.status == assist::Status::braking || r.status == assist::Status::invalid_input ||
+        r.status == assist::Status::fallback_previous_plan ||
+        r.status == assist::Status::fallback_previous_region)
+      ++no_plan;
+  }
+  const auto n = static_cast<int>(run.log.size());
+  const bool stuck = travelled < 0.3 && commanded > 0.05;
+  if (!stuck && 2 * no_plan < n) return notes;
+  std::string why;
+  if (stuck) {
+    why = "the vehicle never moved (at most " + fmt(travelled, "%.2g") +
+          " m from its start) although the operator commanded up to " + fmt(commanded, "%.3g") + " m/s^2";
+  } else {
+    why = "the assistant (" + run.summary.method + ") found no feasible plan in most cycles";
+  }
+  why += ": in " + std::to_string(no_plan) + " of " + std::to_string(n) + " cycles the " +
+         run.summary.method + " QP had no feasible plan and the assistant fell back or braked";
+  if (run.scenario.assist.method == assist::Method::robust) {
+    why +=
+        ". `robust` (Ch. 6) tightens each horizon step by the open-loop deviation set of the disturbance "
+        "assist.disturbance, which grows with the step (about 1 m after 1.5 s for the thesis's W): no "
+        "plan fits the free space. This is the conservatism that motivates Ch. 7; fly the file with "
+        "--method tube or guarded (docs/experiments.md)";
+  }
+  notes.push_back(why);
+  return notes;
+}
+
+std::string summary_table(const Summary& s, bool has_goal) {
   std::ostringstream o;
   auto row = [&](const char* key, const std::string& value) {
     char buf[64];
@@ -94,7 +139,9 @@ std::string summary_table(const Summary& s) {
   row("correcting cycles", std::to_string(s.correcting_steps));
   row("fallback cycles", std::to_string(s.fallback_steps));
   row("infeasible cycles", std::to_string(s.infeasible_steps));
-  row("reached goal", s.reached_goal ? "yes at t = " + fmt(*s.time_to_goal_s) + " s" : "no");
+  row("reached goal", !has_goal        ? std::string("- (the scenario has no goal)")
+                      : s.reached_goal ? "yes at t = " + fmt(*s.time_to_goal_s) + " s"
+                                       : std::string("no"));
   row("cycle time [us]",
       "median " + fmt(s.cycle_us.median) + ", p99 " + fmt(s.cycle_us.p99) + ", max " + fmt(s.cycle_us.max));
   return o.str();

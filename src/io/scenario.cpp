@@ -8,6 +8,7 @@
 #include <limits>
 #include <sstream>
 #include <system_error>
+#include <unordered_set>
 
 #include <yaml-cpp/yaml.h>
 #include <Eigen/Eigenvalues>
@@ -122,6 +123,54 @@ std::string closest_key(std::string_view key, const std::vector<std::string_view
   return best;
 }
 
+bool valid_utf8(std::string_view text) noexcept {
+  std::size_t i = 0;
+  const std::size_t n = text.size();
+  while (i < n) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    std::size_t len = 0;
+    std::uint32_t cp = 0;
+    if (c < 0x80) {
+      ++i;
+      continue;
+    } else if ((c & 0xE0) == 0xC0) {
+      len = 2;
+      cp = c & 0x1F;
+    } else if ((c & 0xF0) == 0xE0) {
+      len = 3;
+      cp = c & 0x0F;
+    } else if ((c & 0xF8) == 0xF0) {
+      len = 4;
+      cp = c & 0x07;
+    } else {
+      return false;
+    }
+    if (i + len > n) return false;
+    for (std::size_t k = 1; k < len; ++k) {
+      const auto d = static_cast<unsigned char>(text[i + k]);
+      if ((d & 0xC0) != 0x80) return false;
+      cp = (cp << 6) | (d & 0x3F);
+    }
+    // Overlong forms, surrogates, beyond U+10FFFF.
+    if ((len == 2 && cp < 0x80) || (len == 3 && cp < 0x800) || (len == 4 && cp < 0x10000) || cp > 0x10FFFF ||
+        (cp >= 0xD800 && cp <= 0xDFFF)) {
+      return false;
+    }
+    i += len;
+  }
+  return true;
+}
+
+bool valid_output_name(std::string_view name) noexcept {
+  if (name.empty() || name.size() > kMaxNameBytes || name == "." || name == ".." || !valid_utf8(name))
+    return false;
+  for (const char c : name) {
+    const auto u = static_cast<unsigned char>(c);
+    if (c == '/' || c == '\\' || u < 0x20 || u == 0x7f) return false;
+  }
+  return true;
+}
+
 geometry::Polytope make_polytope(const ObstacleSpec& obstacle) {
   switch (obstacle.kind) {
     case GeometryKind::box:
@@ -233,6 +282,8 @@ struct Field {
 
   [[nodiscard]] std::string as_string() const {
     if (!node.IsScalar()) fail("must be a string, not " + kind_name(node));
+    if (!valid_utf8(node.Scalar()))
+      fail_no_value("must be valid UTF-8 text (the file has a byte that is not)");
     return node.Scalar();
   }
 
@@ -683,8 +734,17 @@ Scenario parse_root(const Context& ctx, const YAML::Node& root) {
   const Field name_field = m.required("name");
   s.name = name_field.as_string();
   if (s.name.empty()) name_field.fail("must not be empty");
+  if (!valid_output_name(s.name)) {
+    name_field.fail("is used as a directory name: at most " + std::to_string(kMaxNameBytes) +
+                    " bytes, no '/', '\\' or control characters, not '.' or '..'");
+  }
   if (auto f = m.optional("description")) s.description = f->as_string();
-  s.duration = m.required("duration").as_positive();
+  const Field duration_field = m.required("duration");
+  s.duration = duration_field.as_positive();
+  if (s.duration > kMaxDuration) {
+    duration_field.fail("must be <= " + fmt_double(kMaxDuration) +
+                        " s (a run keeps its log in memory; fly longer flights in pieces)");
+  }
   if (auto f = m.optional("seed")) s.seed = f->as_uint64();
 
   const Field vehicle_field = m.required("vehicle");
@@ -702,20 +762,21 @@ Scenario parse_root(const Context& ctx, const YAML::Node& root) {
   if (auto f = m.optional("obstacles")) {
     if (!f->node.IsNull()) {
       f->expect_sequence(0);
+      // The capacity first: a file with 10^5 obstacles is refused before any of them is parsed.
+      if (f->node.size() > static_cast<std::size_t>(s.assist.max_obstacles)) {
+        f->fail_no_value(std::to_string(f->node.size()) + " obstacles exceed assist.max_obstacles (" +
+                         std::to_string(s.assist.max_obstacles) + ")");
+      }
+      std::unordered_set<std::string> names;
+      s.obstacles.reserve(f->node.size());
       for (std::size_t i = 0; i < f->node.size(); ++i) {
         const Field of = f->at(i);
         ObstacleSpec o = parse_obstacle(of);
-        for (const ObstacleSpec& other : s.obstacles) {
-          if (other.name == o.name) {
-            fail(ctx, of.node.Mark(), of.path + ".name", "duplicate obstacle name", o.name);
-          }
+        if (!names.insert(o.name).second) {
+          fail(ctx, of.node.Mark(), of.path + ".name", "duplicate obstacle name", o.name);
         }
         s.obstacles.push_back(std::move(o));
         obstacle_marks.push_back(of.node.Mark());
-      }
-      if (s.obstacles.size() > static_cast<std::size_t>(s.assist.max_obstacles)) {
-        f->fail_no_value(std::to_string(s.obstacles.size()) + " obstacles exceed assist.max_obstacles (" +
-                         std::to_string(s.assist.max_obstacles) + ")");
       }
     }
   }
@@ -732,7 +793,20 @@ Scenario parse_root(const Context& ctx, const YAML::Node& root) {
     if (auto r = p.optional("rate")) {
       s.physics.rate = r->as_positive();
       if (s.physics.rate < 500.0) r->fail("must be >= 500 Hz (the vehicle models need a step <= 2 ms)");
+      if (s.physics.rate > kMaxPhysicsRate) r->fail("must be <= " + fmt_double(kMaxPhysicsRate) + " Hz");
+      if (s.duration * s.physics.rate > kMaxPhysicsSteps) {
+        r->fail("with duration " + fmt_double(s.duration) + " s gives " +
+                fmt_double(s.duration * s.physics.rate) + " physics steps, more than " +
+                fmt_double(kMaxPhysicsSteps) +
+                " (one hour at 1 kHz): shorten duration or lower physics.rate");
+      }
     }
+  }
+  if (s.assist.rate > s.physics.rate) {
+    fail(ctx, root.Mark(), "assist.rate",
+         "must be <= physics.rate (" + fmt_double(s.physics.rate) +
+             " Hz): the assistant runs between physics steps",
+         fmt_double(s.assist.rate));
   }
   if (auto f = m.optional("goal")) {
     const MapField g(*f, {"position", "tolerance"});
@@ -782,18 +856,69 @@ Scenario parse_root(const Context& ctx, const YAML::Node& root) {
                            "' inflated by the vehicle radius");
     }
   }
-  for (std::size_t i = 0; i < shapes.size(); ++i) {
-    for (std::size_t j = i + 1; j < shapes.size(); ++j) {
-      if (polytope_distance(shapes[i], shapes[j]) <= 1e-9) {
-        s.warnings.push_back("obstacles '" + s.obstacles[i].name + "' and '" + s.obstacles[j].name +
-                             "' touch or overlap (allowed)");
+  // Touching pairs: sweep along x over the bounding boxes, so only pairs whose boxes overlap are
+  // measured (n log n + the touching pairs, not n² distances).
+  {
+    std::vector<Vec3> lo(shapes.size()), hi(shapes.size());
+    std::vector<std::size_t> order(shapes.size());
+    for (std::size_t i = 0; i < shapes.size(); ++i) {
+      lo[i] = shapes[i].vertices().rowwise().minCoeff();
+      hi[i] = shapes[i].vertices().rowwise().maxCoeff();
+      order[i] = i;
+    }
+    std::sort(order.begin(), order.end(),
+              [&](std::size_t a, std::size_t b) { return lo[a].x() < lo[b].x(); });
+    constexpr double kTouch = 1e-9;
+    std::vector<std::pair<std::size_t, std::size_t>> touching;
+    for (std::size_t a = 0; a < order.size(); ++a) {
+      const std::size_t i = order[a];
+      for (std::size_t b = a + 1; b < order.size() && lo[order[b]].x() <= hi[i].x() + kTouch; ++b) {
+        const std::size_t j = order[b];
+        if ((lo[j].array() > hi[i].array() + kTouch).any() || (lo[i].array() > hi[j].array() + kTouch).any())
+          continue;
+        if (polytope_distance(shapes[i], shapes[j]) <= kTouch)
+          touching.emplace_back(std::min(i, j), std::max(i, j));
       }
+    }
+    std::sort(touching.begin(), touching.end());
+    for (const auto& [i, j] : touching) {
+      s.warnings.push_back("obstacles '" + s.obstacles[i].name + "' and '" + s.obstacles[j].name +
+                           "' touch or overlap (allowed)");
     }
   }
   const Vec3& v0 = s.vehicle.initial.v_W;
   if ((v0.array() < s.assist.velocity.lower.array()).any() ||
       (v0.array() > s.assist.velocity.upper.array()).any()) {
     s.warnings.push_back("vehicle.initial.velocity is outside limits.velocity");
+  }
+  // A start the assistant cannot save: the braking distance at full deceleration along the
+  // initial velocity exceeds the distance to an obstacle ahead.
+  if (v0.norm() > 0.0 && !shapes.empty()) {
+    const Vec3 dir = v0.normalized();
+    double a_brake = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < 3; ++i) {
+      if (std::abs(dir(i)) < 1e-12) continue;
+      const double a = dir(i) > 0 ? -s.assist.acceleration.lower(i) : s.assist.acceleration.upper(i);
+      a_brake = std::min(a_brake, std::max(a, 0.0) / std::abs(dir(i)));
+    }
+    const double stop =
+        a_brake > 0.0 ? v0.squaredNorm() / (2.0 * a_brake) : std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < shapes.size(); ++i) {
+      const geometry::PointDistance d = geometry::distance(shapes[i], s.vehicle.initial.p_W);
+      const Vec3 towards = d.nearest_W - s.vehicle.initial.p_W;
+      if (towards.dot(dir) > 0.0 && d.distance - s.vehicle.radius < stop) {
+        s.warnings.push_back("vehicle.initial.velocity " + fmt_double(v0.norm()) + " m/s needs " +
+                             fmt_double(stop) + " m to stop, obstacle '" + s.obstacles[i].name + "' is " +
+                             fmt_double(d.distance - s.vehicle.radius) +
+                             " m ahead: a collision may not be avoidable");
+        break;
+      }
+    }
+  }
+  // A safety distance larger than the scene: every obstacle's inflation swallows the free space.
+  if (s.assist.safety_distance > 10.0) {
+    s.warnings.push_back("assist.safety_distance " + fmt_double(s.assist.safety_distance) +
+                         " m is very large (obstacles are inflated by radius + safety distance)");
   }
   return s;
 }

@@ -10,6 +10,7 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "safeteleop/io/log.hpp"
 #include "safeteleop/io/scenario.hpp"
 
 namespace safeteleop::io {
@@ -53,11 +54,13 @@ std::string num(double v) {
 
 const std::array<const char*, 8> kPalette = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd",
                                              "#ff7f0e", "#8c564b", "#e377c2", "#17becf"};
+constexpr const char* kCollisionColor = "#d62728";
 
 /// Data range -> pixel rectangle (y up in data, down in pixels).
 struct Frame {
   double x0 = 0, x1 = 1, y0 = 0, y1 = 1;               // data range
   double px = 60, py = 30, width = 600, height = 400;  // pixel rectangle
+  std::string clip_id = "plot";                        // <clipPath> of the data area
   bool equal = false;
   void fit_equal() {  // enlarge the data range so one metre is the same in x and y
     const double sx = (x1 - x0) / width, sy = (y1 - y0) / height;
@@ -120,15 +123,36 @@ std::string polygon(const Frame& f, const std::vector<Point2>& pts, const std::s
   return s;
 }
 
+/// A tick value with the decimals its step needs (no "-0").
+std::string tick_text(double v, double step) {
+  const int decimals = std::max(0, static_cast<int>(-std::floor(std::log10(step) + 1e-9)));
+  if (std::abs(v) < 0.5 * step) v = 0.0;
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
+  return buf;
+}
+
+/// The frame's axes rectangle, nice ticks with grid lines, labels, and the <clipPath> of its data area.
+/// Data drawn after it goes between clip_begin(f) and clip_end().
 std::string axes(const Frame& f, const std::string& xlabel, const std::string& ylabel) {
-  std::string s = "<rect class=\"axes\" x=\"" + num(f.px) + "\" y=\"" + num(f.py) + "\" width=\"" +
-                  num(f.width) + "\" height=\"" + num(f.height) + "\" fill=\"none\" stroke=\"black\"/>\n";
-  for (int i = 0; i <= 4; ++i) {
-    const double xv = f.x0 + (f.x1 - f.x0) * i / 4.0, yv = f.y0 + (f.y1 - f.y0) * i / 4.0;
+  std::string s = "<defs><clipPath id=\"" + f.clip_id + "\"><rect x=\"" + num(f.px) + "\" y=\"" + num(f.py) +
+                  "\" width=\"" + num(f.width) + "\" height=\"" + num(f.height) + "\"/></clipPath></defs>\n";
+  s += "<rect class=\"axes\" x=\"" + num(f.px) + "\" y=\"" + num(f.py) + "\" width=\"" + num(f.width) +
+       "\" height=\"" + num(f.height) + "\" fill=\"none\" stroke=\"black\"/>\n";
+  const std::vector<double> xt = nice_ticks(f.x0, f.x1, std::max(3, static_cast<int>(f.width / 90.0)));
+  const std::vector<double> yt = nice_ticks(f.y0, f.y1, std::max(3, static_cast<int>(f.height / 45.0)));
+  const double xstep = xt.size() > 1 ? xt[1] - xt[0] : 1.0, ystep = yt.size() > 1 ? yt[1] - yt[0] : 1.0;
+  for (const double xv : xt) {
+    s += "<line class=\"grid\" x1=\"" + num(f.X(xv)) + "\" y1=\"" + num(f.py) + "\" x2=\"" + num(f.X(xv)) +
+         "\" y2=\"" + num(f.py + f.height) + "\" stroke=\"#e6e6e6\"/>\n";
     s += "<text class=\"tick\" x=\"" + num(f.X(xv)) + "\" y=\"" + num(f.py + f.height + 14) +
-         "\" text-anchor=\"middle\">" + num(xv) + "</text>\n";
+         "\" text-anchor=\"middle\">" + tick_text(xv, xstep) + "</text>\n";
+  }
+  for (const double yv : yt) {
+    s += "<line class=\"grid\" x1=\"" + num(f.px) + "\" y1=\"" + num(f.Y(yv)) + "\" x2=\"" +
+         num(f.px + f.width) + "\" y2=\"" + num(f.Y(yv)) + "\" stroke=\"#e6e6e6\"/>\n";
     s += "<text class=\"tick\" x=\"" + num(f.px - 4) + "\" y=\"" + num(f.Y(yv) + 4) +
-         "\" text-anchor=\"end\">" + num(yv) + "</text>\n";
+         "\" text-anchor=\"end\">" + tick_text(yv, ystep) + "</text>\n";
   }
   s += "<text class=\"label\" x=\"" + num(f.px + f.width / 2) + "\" y=\"" + num(f.py + f.height + 30) +
        "\" text-anchor=\"middle\">" + xml_escape(xlabel) + "</text>\n";
@@ -137,6 +161,92 @@ std::string axes(const Frame& f, const std::string& xlabel, const std::string& y
        ")\">" + xml_escape(ylabel) + "</text>\n";
   return s;
 }
+
+std::string clip_begin(const Frame& f) {
+  return "<g class=\"data\" clip-path=\"url(#" + f.clip_id + ")\">\n";
+}
+std::string clip_end() { return "</g>\n"; }
+
+/// One legend entry: a short line (dash pattern optional), a filled box or a marker, and its text.
+struct LegendEntry {
+  std::string label;
+  std::string color;
+  enum class Kind : std::uint8_t { line, dashed, box, dashed_box, circle, square, cross } kind = Kind::line;
+  std::string fill = "none";
+};
+
+/// A legend row (wrapping at `width`) from (x, y): class legend-swatch for the symbols, legend for the text.
+std::string legend(double x, double y, double width, const std::vector<LegendEntry>& entries) {
+  std::string s;
+  double cx = x, cy = y;
+  for (const LegendEntry& e : entries) {
+    const double w = 30.0 + 7.0 * static_cast<double>(e.label.size());
+    if (cx + w > x + width && cx > x) {
+      cx = x;
+      cy += 16.0;
+    }
+    using K = LegendEntry::Kind;
+    switch (e.kind) {
+      case K::line:
+      case K::dashed:
+        s += "<line class=\"legend-swatch\" x1=\"" + num(cx) + "\" y1=\"" + num(cy - 4) + "\" x2=\"" +
+             num(cx + 20) + "\" y2=\"" + num(cy - 4) + "\" stroke=\"" + e.color + "\" stroke-width=\"2\"" +
+             (e.kind == K::dashed ? " stroke-dasharray=\"4,3\"" : "") + "/>\n";
+        break;
+      case K::box:
+      case K::dashed_box:
+        s += "<rect class=\"legend-swatch\" x=\"" + num(cx + 2) + "\" y=\"" + num(cy - 10) +
+             "\" width=\"16\" height=\"10\" fill=\"" + e.fill + "\" stroke=\"" + e.color + "\"" +
+             (e.kind == K::dashed_box ? " stroke-dasharray=\"4,3\"" : "") + "/>\n";
+        break;
+      case K::circle:
+        s += "<circle class=\"legend-swatch\" cx=\"" + num(cx + 10) + "\" cy=\"" + num(cy - 4) +
+             "\" r=\"5\" fill=\"" + e.fill + "\" stroke=\"" + e.color + "\"/>\n";
+        break;
+      case K::square:
+        s += "<rect class=\"legend-swatch\" x=\"" + num(cx + 5) + "\" y=\"" + num(cy - 9) +
+             "\" width=\"10\" height=\"10\" fill=\"" + e.fill + "\" stroke=\"" + e.color + "\"/>\n";
+        break;
+      case K::cross:
+        s += "<path class=\"legend-swatch\" d=\"M" + num(cx + 5) + "," + num(cy - 9) +
+             " l10,10 m-10,0 l10,-10\" stroke=\"" + e.color + "\" stroke-width=\"2.5\"/>\n";
+        break;
+    }
+    s += "<text class=\"legend\" x=\"" + num(cx + 24) + "\" y=\"" + num(cy) + "\">" + xml_escape(e.label) +
+         "</text>\n";
+    cx += w;
+  }
+  return s;
+}
+
+/// Text labels that must not overlap: each is tried above, below, right and left of its anchor,
+/// and left out when every place is taken.
+struct LabelPlacer {
+  struct Box {
+    double x0, y0, x1, y1;
+  };
+  std::vector<Box> taken;
+  bool free(const Box& b) const {
+    for (const Box& t : taken) {
+      if (b.x0 < t.x1 && t.x0 < b.x1 && b.y0 < t.y1 && t.y0 < b.y1) return false;
+    }
+    return true;
+  }
+  /// SVG text or "" when no place is free. (x, y): anchor [px]; gap: distance from the anchor [px].
+  std::string place(double x, double y, double gap, const std::string& text, const std::string& cls) {
+    const double w = 6.5 * static_cast<double>(text.size()), h = 12.0;
+    const std::array<Box, 4> tries = {
+        Box{x - w / 2, y - gap - h, x + w / 2, y - gap}, Box{x - w / 2, y + gap, x + w / 2, y + gap + h},
+        Box{x + gap, y - h / 2, x + gap + w, y + h / 2}, Box{x - gap - w, y - h / 2, x - gap, y + h / 2}};
+    for (const Box& b : tries) {
+      if (!free(b)) continue;
+      taken.push_back(b);
+      return "<text class=\"" + cls + "\" x=\"" + num(0.5 * (b.x0 + b.x1)) + "\" y=\"" + num(b.y1 - 2) +
+             "\" text-anchor=\"middle\">" + xml_escape(text) + "</text>\n";
+    }
+    return "";
+  }
+};
 
 /// Convex hull (monotone chain) of 2-D points, counter-clockwise.
 std::vector<Point2> hull2(std::vector<Point2> p) {
@@ -219,10 +329,12 @@ std::string obstacles_layer(const Frame& f, const std::vector<geometry::Polytope
 std::string top_view_svg(const RunOutput& run) {
   const double inflation = run.scenario.vehicle.radius + run.scenario.assist.safety_distance;
   const Frame f = top_frame(run.obstacles, inflation, {run.physics_positions_W});
+  const std::string method = method_name(run.scenario.assist.method);
+  const char* color = method_color(method);
   std::string s =
-      header(f.width + 90, f.height + 80,
-             "Top view: " + run.scenario.name + " (" + method_name(run.scenario.assist.method) + ")");
+      header(f.width + 90, f.height + 120, "Top view: " + run.scenario.name + " (" + method + ")");
   s += axes(f, "x [m]", "y [m]");
+  s += clip_begin(f);
   std::vector<Vec3> first_offsets(run.obstacles.size(), Vec3::Zero());
   if (!run.log.empty()) {
     for (const ObstacleRow& r : run.obstacle_log) {
@@ -241,8 +353,15 @@ std::string top_view_svg(const RunOutput& run) {
   }
   std::vector<Point2> path;
   for (const Vec3& p : run.physics_positions_W) path.emplace_back(p.x(), p.y());
-  s += polyline(f, path, "trajectory", kPalette[0], 2.0);
+  s += polyline(f, path, "trajectory", color, 2.0);
   const double r_px = run.scenario.vehicle.radius / (f.x1 - f.x0) * f.width;
+  std::string labels;
+  LabelPlacer placer;
+  for (const Snapshot& snap : run.snapshots) {
+    placer.taken.push_back({f.X(snap.p_W.x()) - r_px, f.Y(snap.p_W.y()) - r_px, f.X(snap.p_W.x()) + r_px,
+                            f.Y(snap.p_W.y()) + r_px});
+  }
+  bool any_plane = false, any_reach = false, any_plan = false;
   for (const Snapshot& snap : run.snapshots) {
     // Separating planes of horizon step 1, cut by the plane z = p_z: a_x x + a_y y = b - a_z p_z.
     for (const SnapshotPlane& plane : snap.sets.planes) {
@@ -253,6 +372,7 @@ std::string top_view_svg(const RunOutput& run) {
       const Point2 foot = p - (a_xy.dot(p) - rhs) / a_xy.squaredNorm() * a_xy;
       const Point2 along = Point2(-a_xy.y(), a_xy.x()).normalized();
       s += polyline(f, {foot - 0.8 * along, foot + 0.8 * along}, "plane", "#2ca02c", 1.2);
+      any_plane = true;
     }
     // Position reach ellipsoids projected on x-y: E(q_xy, Q_xy) (projection = the 2x2 block).
     for (const SnapshotEllipsoid& e : snap.sets.ellipsoids) {
@@ -265,25 +385,42 @@ std::string top_view_svg(const RunOutput& run) {
         pts.push_back(e.center.head<2>() + L * Point2(std::cos(th), std::sin(th)));
       }
       s += polyline(f, pts, "reach", "#9467bd", 1.0);
+      any_reach = true;
     }
     if (!snap.sets.planned_p_W.empty()) {
       std::vector<Point2> plan;
       for (const Vec3& p : snap.sets.planned_p_W) plan.emplace_back(p.x(), p.y());
       s += polyline(f, plan, "plan", "#ff7f0e", 1.0, "3,2");
+      any_plan = true;
     }
     s += "<circle class=\"vehicle\" cx=\"" + num(f.X(snap.p_W.x())) + "\" cy=\"" + num(f.Y(snap.p_W.y())) +
-         "\" r=\"" + num(r_px) + "\" fill=\"none\" stroke=\"" + kPalette[1] + "\"/>\n";
-    s += "<text class=\"instant\" x=\"" + num(f.X(snap.p_W.x())) + "\" y=\"" +
-         num(f.Y(snap.p_W.y()) - r_px - 3) + "\" text-anchor=\"middle\">t=" + num(snap.t) + "</text>\n";
+         "\" r=\"" + num(r_px) + "\" fill=\"none\" stroke=\"black\"/>\n";
+    char t[32];
+    std::snprintf(t, sizeof t, "t = %.1f s", snap.t);
+    if (f.X(snap.p_W.x()) >= f.px && f.X(snap.p_W.x()) <= f.px + f.width && f.Y(snap.p_W.y()) >= f.py &&
+        f.Y(snap.p_W.y()) <= f.py + f.height) {
+      labels += placer.place(f.X(snap.p_W.x()), f.Y(snap.p_W.y()), r_px + 3, t, "instant");
+    }
   }
+  s += clip_end();
+  s += labels;
+  std::vector<LegendEntry> entries = {{"obstacle", "#444444", LegendEntry::Kind::box, "#bbbbbb"},
+                                      {"inflated by R + d_s", "#888888", LegendEntry::Kind::dashed_box},
+                                      {"trajectory (" + method + ")", color, LegendEntry::Kind::line}};
+  if (!run.snapshots.empty()) entries.push_back({"vehicle at t", "black", LegendEntry::Kind::circle});
+  if (any_plane) entries.push_back({"separating planes, step 1", "#2ca02c", LegendEntry::Kind::line});
+  if (any_reach) entries.push_back({"reach sets k = N/4 ... N", "#9467bd", LegendEntry::Kind::line});
+  if (any_plan) entries.push_back({"plan", "#ff7f0e", LegendEntry::Kind::dashed});
+  s += legend(f.px, f.py + f.height + 52, f.width, entries);
   s += "</svg>\n";
   return s;
 }
 
 std::string commands_svg(const RunOutput& run) {
   const double width = 700, panel_h = 150;
-  std::string s =
-      header(width + 90, 3 * (panel_h + 50) + 40, "Commands: operator, corrective, assisted [m/s^2]");
+  std::string s = header(width + 90, 3 * (panel_h + 50) + 40,
+                         "Commands: operator, corrective, assisted (" +
+                             std::string(method_name(run.scenario.assist.method)) + ")");
   const double t_end = run.log.empty() ? 1.0 : run.log.back().t;
   static constexpr std::array<const char*, 3> kAxis = {"x", "y", "z"};
   for (int axis = 0; axis < 3; ++axis) {
@@ -292,6 +429,7 @@ std::string commands_svg(const RunOutput& run) {
     f.py = 30 + axis * (panel_h + 50);
     f.width = width;
     f.height = panel_h;
+    f.clip_id = "plot" + std::to_string(axis);
     f.x0 = 0.0;
     f.x1 = std::max(t_end, 1e-3);
     f.y0 = std::numeric_limits<double>::infinity();
@@ -306,18 +444,18 @@ std::string commands_svg(const RunOutput& run) {
       f.y1 = std::max({f.y1, r.a_operator(axis), c, r.a_assisted(axis)});
     }
     pad_range(f.y0, f.y1, 0.1);
-    s += axes(f, "t [s]", std::string("a_") + kAxis[static_cast<std::size_t>(axis)]);
+    s += axes(f, "t [s]", std::string("a_") + kAxis[static_cast<std::size_t>(axis)] + " [m/s²]");
+    s += clip_begin(f);
     s += polyline(f, op, "operator", kPalette[0]);
     s += polyline(f, corr, "corrective", kPalette[1]);
     s += polyline(f, as, "assisted", kPalette[2], 1.5, "5,3");
+    s += clip_end();
   }
   const double ly = 3 * (panel_h + 50) + 25;
-  s += "<text class=\"legend\" x=\"60\" y=\"" + num(ly) + "\" fill=\"" + kPalette[0] +
-       "\">operator a_h</text>\n";
-  s += "<text class=\"legend\" x=\"200\" y=\"" + num(ly) + "\" fill=\"" + kPalette[1] +
-       "\">corrective a - a_h</text>\n";
-  s += "<text class=\"legend\" x=\"380\" y=\"" + num(ly) + "\" fill=\"" + kPalette[2] +
-       "\">assisted a</text>\n";
+  s += legend(60, ly, width,
+              {{"operator a_h", kPalette[0], LegendEntry::Kind::line},
+               {"corrective a − a_h", kPalette[1], LegendEntry::Kind::line},
+               {"assisted a", kPalette[2], LegendEntry::Kind::dashed}});
   s += "</svg>\n";
   return s;
 }
@@ -338,10 +476,17 @@ std::string clearance_svg(const RunOutput& run) {
     f.y1 = std::max(f.y1, r.clearance_min);
   }
   pad_range(f.y0, f.y1, 0.05);
-  std::string s = header(f.width + 90, f.height + 80, "Clearance to the nearest true obstacle [m]");
+  const std::string method = method_name(run.scenario.assist.method);
+  std::string s =
+      header(f.width + 90, f.height + 100, "Clearance to the nearest true obstacle (" + method + ")");
   s += axes(f, "t [s]", "clearance [m]");
-  s += polyline(f, {Point2(f.x0, 0.0), Point2(f.x1, 0.0)}, "zero", "#d62728", 1.0, "4,3");
-  s += polyline(f, pts, "clearance", kPalette[0], 2.0);
+  s += clip_begin(f);
+  s += polyline(f, {Point2(f.x0, 0.0), Point2(f.x1, 0.0)}, "zero", kCollisionColor, 1.0, "4,3");
+  s += polyline(f, pts, "clearance", method_color(method), 2.0);
+  s += clip_end();
+  s += legend(f.px, f.py + f.height + 52, f.width,
+              {{"clearance (min over each cycle)", method_color(method), LegendEntry::Kind::line},
+               {"contact (below: collision)", kCollisionColor, LegendEntry::Kind::dashed}});
   s += "</svg>\n";
   return s;
 }
@@ -363,8 +508,11 @@ std::string cycle_histogram_svg(const RunOutput& run, int bins) {
   f.x1 = hi;
   f.y0 = 0.0;
   f.y1 = std::max(1, *std::max_element(count.begin(), count.end())) * 1.05;
-  std::string s = header(f.width + 90, f.height + 80, "Assistant cycle time histogram");
-  s += axes(f, "cycle time [us]", "cycles");
+  std::string s =
+      header(f.width + 90, f.height + 100,
+             "Assistant cycle time (" + std::string(method_name(run.scenario.assist.method)) + ")");
+  s += axes(f, "cycle time [µs]", "cycles");
+  s += clip_begin(f);
   for (int b = 0; b < bins; ++b) {
     const double xa = hi * b / bins, xb = hi * (b + 1) / bins;
     const double c = count[static_cast<std::size_t>(b)];
@@ -372,6 +520,20 @@ std::string cycle_histogram_svg(const RunOutput& run, int bins) {
          num(f.X(xb) - f.X(xa)) + "\" height=\"" + num(f.Y(0.0) - f.Y(c)) + "\" fill=\"" + kPalette[0] +
          "\" stroke=\"white\"/>\n";
   }
+  std::vector<double> times;
+  times.reserve(run.log.size());
+  for (const LogRow& r : run.log) times.push_back(r.cycle_us);
+  const double median = percentile(times, 0.5), p99 = percentile(times, 0.99);
+  s += polyline(f, {Point2(median, f.y0), Point2(median, f.y1)}, "median", "#2ca02c", 1.5);
+  s += polyline(f, {Point2(p99, f.y0), Point2(p99, f.y1)}, "p99", kCollisionColor, 1.5, "4,3");
+  s += clip_end();
+  char m[64], q[64];
+  std::snprintf(m, sizeof m, "median %.0f µs", median);
+  std::snprintf(q, sizeof q, "p99 %.0f µs", p99);
+  s += legend(f.px, f.py + f.height + 52, f.width,
+              {{"cycles per bin", kPalette[0], LegendEntry::Kind::box, kPalette[0]},
+               {m, "#2ca02c", LegendEntry::Kind::line},
+               {q, kCollisionColor, LegendEntry::Kind::dashed}});
   s += "</svg>\n";
   return s;
 }
@@ -382,19 +544,109 @@ std::string overlay_svg(const std::vector<geometry::Polytope>& obstacles, double
   for (const auto& t : trajectories) all.push_back(t.p_W);
   const Frame f = top_frame(obstacles, inflation, all);
   std::string s =
-      header(f.width + 90, f.height + 80 + 16.0 * static_cast<double>(trajectories.size()), title);
+      header(f.width + 90, f.height + 120 + 16.0 * static_cast<double>(trajectories.size()), title);
   s += axes(f, "x [m]", "y [m]");
+  s += clip_begin(f);
   s += obstacles_layer(f, obstacles, {}, inflation);
+  std::vector<LegendEntry> entries = {{"obstacle", "#444444", LegendEntry::Kind::box, "#bbbbbb"},
+                                      {"inflated by R + d_s", "#888888", LegendEntry::Kind::dashed_box}};
+  std::vector<std::string> colors;
+  bool any_stop = false, any_collision = false;
   for (std::size_t i = 0; i < trajectories.size(); ++i) {
+    const LabelledTrajectory& tr = trajectories[i];
     std::vector<Point2> pts;
-    for (const Vec3& p : trajectories[i].p_W) pts.emplace_back(p.x(), p.y());
-    const char* color = kPalette[i % kPalette.size()];
+    for (const Vec3& p : tr.p_W) pts.emplace_back(p.x(), p.y());
+    const std::string color = !tr.color.empty() ? tr.color
+                              : std::string_view(method_color(tr.label)) != "#000000"
+                                  ? method_color(tr.label)
+                                  : kPalette[i % kPalette.size()];
+    colors.push_back(color);
     s += polyline(f, pts, "trajectory", color, 2.0);
-    s += "<text class=\"legend\" x=\"60\" y=\"" + num(f.py + f.height + 50 + 16.0 * static_cast<double>(i)) +
-         "\" fill=\"" + color + "\">" + xml_escape(trajectories[i].label) + "</text>\n";
+    entries.push_back({tr.label, color, LegendEntry::Kind::line});
   }
+  // Markers on top of every line: the end of each run, where it came to rest, its first collision.
+  LabelPlacer placer;
+  std::string labels;
+  for (std::size_t i = 0; i < trajectories.size(); ++i) {
+    const LabelledTrajectory& tr = trajectories[i];
+    const std::string& color = colors[i];
+    if (!tr.p_W.empty()) {
+      const Vec3& e = tr.p_W.back();
+      s += "<circle class=\"end\" cx=\"" + num(f.X(e.x())) + "\" cy=\"" + num(f.Y(e.y())) +
+           "\" r=\"4\" fill=\"" + color + "\" stroke=\"black\"/>\n";
+    }
+    if (tr.stop_W) {
+      any_stop = true;
+      const double x = f.X(tr.stop_W->x()), y = f.Y(tr.stop_W->y());
+      s += "<rect class=\"stop\" x=\"" + num(x - 5) + "\" y=\"" + num(y - 5) +
+           "\" width=\"10\" height=\"10\" fill=\"" + color + "\" stroke=\"black\"/>\n";
+      char t[64];
+      std::snprintf(t, sizeof t, "%s stops %.1f s", tr.label.c_str(), tr.stop_t.value_or(0.0));
+      labels += placer.place(x, y, 8, t, "marker-label");
+    }
+    if (tr.collision_W) {
+      any_collision = true;
+      const double x = f.X(tr.collision_W->x()), y = f.Y(tr.collision_W->y());
+      s += "<path class=\"collision\" d=\"M" + num(x - 6) + "," + num(y - 6) +
+           " l12,12 m-12,0 l12,-12\" stroke=\"" + kCollisionColor + "\" stroke-width=\"3\"/>\n";
+      char t[64];
+      std::snprintf(t, sizeof t, "%s hits %.1f s", tr.label.c_str(), tr.collision_t.value_or(0.0));
+      labels += placer.place(x, y, 9, t, "marker-label");
+    }
+  }
+  s += clip_end();
+  s += labels;
+  entries.push_back({"end of run", "black", LegendEntry::Kind::circle, "#ffffff"});
+  if (any_stop) entries.push_back({"came to rest", "black", LegendEntry::Kind::square, "#ffffff"});
+  if (any_collision) entries.push_back({"first collision", kCollisionColor, LegendEntry::Kind::cross});
+  s += legend(f.px, f.py + f.height + 52, f.width, entries);
   s += "</svg>\n";
   return s;
+}
+
+std::vector<double> nice_ticks(double lo, double hi, int target) {
+  std::vector<double> out;
+  if (!std::isfinite(lo) || !std::isfinite(hi) || !(hi > lo)) return out;
+  const double raw = (hi - lo) / std::max(1, target);
+  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+  const double n = raw / mag;
+  const double step = (n < 1.5 ? 1.0 : n < 3.0 ? 2.0 : n < 7.0 ? 5.0 : 10.0) * mag;
+  const double first = std::ceil(lo / step - 1e-9);
+  for (double k = first; k * step <= hi + 1e-9 * step && out.size() < 100; k += 1.0) out.push_back(k * step);
+  return out;
+}
+
+const char* method_color(std::string_view method) noexcept {
+  if (method == "none") return "#7f7f7f";
+  if (method == "svm") return "#393b79";
+  if (method == "brod") return "#8c564b";
+  if (method == "reach") return "#e377c2";
+  if (method == "robust") return "#bcbd22";
+  if (method == "terminal") return "#17becf";
+  if (method == "tube") return "#637939";
+  if (method == "guarded" || method == "default") return "#1f77b4";
+  return "#000000";
+}
+
+LabelledTrajectory labelled_trajectory(const RunOutput& run, const std::string& label) {
+  LabelledTrajectory out;
+  out.label = label;
+  out.p_W = run.physics_positions_W;
+  for (const LogRow& r : run.log) {
+    if (r.clearance_min < 0.0) {
+      out.collision_W = r.state.p_W;
+      out.collision_t = r.t;
+      break;
+    }
+  }
+  // At rest for good: slow from some cycle to the end, for at least 0.5 s.
+  std::size_t rest = run.log.size();
+  while (rest > 0 && run.log[rest - 1].state.v_W.norm() < 0.05) --rest;
+  if (rest < run.log.size() && run.log.back().t - run.log[rest].t >= 0.5) {
+    out.stop_W = run.log[rest].state.p_W;
+    out.stop_t = run.log[rest].t;
+  }
+  return out;
 }
 
 }  // namespace safeteleop::io

@@ -15,7 +15,12 @@
 //   5. switches the method and loads another shipped scenario from the page;
 //   6. several viewers at once, closed abruptly: the server keeps serving;
 //   7. a gamepad (navigator.getGamepads replaced in an init script): left stick forward flies the
-//      vehicle, rumble is requested while the assistant corrects.
+//      vehicle, rumble is requested while the assistant corrects;
+//   8. the server goes away: the page says CONNECTION LOST and shows no live values.
+// Also (issue 17): the trail and the plan are drawn (non-empty line buffers); keys fly with the focus
+// on a dropdown and never change its value (N, P); method `none` needs a confirmation and shows
+// ASSISTANT OFF; the HUD does not read "correcting" while the vehicle rests; the dropdowns stay inside
+// their panel; any console warning or error fails the test.
 // Ends with "N passed, N failed"; exit code 1 on any failure.
 import { spawn } from 'node:child_process';
 import { createRequire } from 'node:module';
@@ -75,8 +80,15 @@ let exitCode = 1;
 try {
   const page = await context.newPage();
   const pageErrors = [];
-  page.on('pageerror', (e) => pageErrors.push(String(e)));
-  page.on('console', (m) => { if (m.type() === 'error') pageErrors.push(m.text()); });
+  const pageWarnings = [];
+  const watchConsole = (pg) => {
+    pg.on('pageerror', (e) => pageErrors.push(String(e)));
+    pg.on('console', (m) => {
+      if (m.type() === 'error') pageErrors.push(m.text());
+      if (m.type() === 'warning') pageWarnings.push(m.text());
+    });
+  };
+  watchConsole(page);
 
   // 1. the page
   await page.goto(base);
@@ -107,7 +119,10 @@ try {
     banner: !document.getElementById('banner').hidden, status: window.safeteleop.frame.hud_status,
     speed: window.safeteleop.frame.speed, renderMs: window.safeteleop.renderMs }));
   await page.screenshot({ path: path.join(args.out, 'screenshot.png') });
+  const drawn = await page.evaluate(() => window.safeteleop.drawn || { trail: 0, plan: 0 });
   await page.keyboard.up('KeyW');
+  check('the trail and the plan are drawn', drawn.trail > 30 && drawn.plan > 2,
+    `trail ${drawn.trail} points, plan ${drawn.plan} points`);
   check('holding W flies the vehicle down the corridor to the wall', flown.p[0] - p0[0] > 2.5, `x ${p0[0].toFixed(2)} → ${flown.p[0].toFixed(2)} m`);
   check('the assistant\'s status became "correcting" with a corrective command', corrected,
     `max |a_c| ${flown.maxCorrective.toFixed(2)} m/s², statuses ${JSON.stringify(flown.counts)}`);
@@ -116,6 +131,23 @@ try {
     `x = ${x_before.toFixed(3)} → ${flown.p[0].toFixed(3)} m, speed ${flown.speed.toFixed(3)} m/s, draw ${flown.renderMs.toFixed(1)} ms`);
   check('clearance stayed positive (page)', flown.minClearance > 0, `min clearance ${flown.minClearance.toFixed(3)} m`);
   check('the correcting cue is on while pushing into the wall', flown.banner && flown.status !== 'inactive');
+  // Released at the wall: the velocity mapping brings the vehicle to rest; the QP keeps running but
+  // leaves the command as it is, which is not "correcting".
+  await sleep(2500);
+  const rest = await page.evaluate(() => ({ text: document.getElementById('hud-status').textContent,
+    banner: !document.getElementById('banner').hidden, speed: window.safeteleop.frame.speed,
+    hud: window.safeteleop.frame.hud_status, ac: Math.hypot(...window.safeteleop.frame.a_corrective) }));
+  check('at rest the HUD does not read CORRECTING and the cue is off',
+    rest.speed < 0.05 && !/correcting/i.test(rest.text.replace(/\(.*\)/, '')) && !rest.banner && rest.hud !== 'correcting',
+    `"${rest.text}", speed ${rest.speed.toFixed(3)} m/s, |a_c| ${rest.ac.toFixed(3)}`);
+  const layout = await page.evaluate(() => {
+    const panel = document.getElementById('controls').getBoundingClientRect();
+    return [...document.querySelectorAll('#controls select')].map((e) => {
+      const r = e.getBoundingClientRect();
+      return { id: e.id, inside: r.left >= panel.left - 0.5 && r.right <= panel.right + 0.5 };
+    });
+  });
+  check('the dropdowns stay inside the controls panel', layout.every((x) => x.inside), JSON.stringify(layout));
   const summary = await (await fetch(base + 'api/summary.json')).json();
   check('clearance stayed positive (server summary)', summary.collided === false && summary.min_clearance_m > 0 &&
     summary.correcting_steps > 0, `min_clearance_m ${summary.min_clearance_m}, correcting_steps ${summary.correcting_steps}`);
@@ -160,6 +192,40 @@ try {
   // 5. method switch and another scenario
   await page.selectOption('#method', 'svm');
   check('method switched live from the page', await waitFor(page, () => window.safeteleop.frame.method === 'svm'));
+  // Focus: the dropdown just used keeps no keys — W flies, N resets, P pauses, none changes a dropdown.
+  await page.focus('#method');
+  const xr0 = await page.evaluate(() => window.safeteleop.frame.p[0]);
+  await page.keyboard.down('KeyS');
+  const flewWithFocus = await waitFor(page, (x) => window.safeteleop.frame.p[0] < x - 0.2, xr0, 8000);
+  await page.keyboard.up('KeyS');
+  await page.keyboard.press('KeyN');
+  await sleep(400);
+  const afterN = await page.evaluate(() => ({ method: window.safeteleop.frame.method, sel: document.getElementById('method').value,
+    t: window.safeteleop.frame.t }));
+  await page.focus('#mapping');
+  await page.keyboard.press('KeyP');
+  const pausedByP = await waitFor(page, () => window.safeteleop.frame.paused === true, undefined, 5000);
+  await page.keyboard.press('KeyP');
+  const resumedByP = await waitFor(page, () => window.safeteleop.frame.paused === false, undefined, 5000);
+  const mappingAfterP = await page.evaluate(() => ({ frame: window.safeteleop.frame.mapping, sel: document.getElementById('mapping').value }));
+  check('keys fly with the focus on a dropdown, N resets without switching the method, P pauses without changing the mapping',
+    flewWithFocus && afterN.method === 'svm' && afterN.sel === 'svm' && afterN.t < 1.0 && pausedByP && resumedByP &&
+    mappingAfterP.frame === 'velocity' && mappingAfterP.sel === 'velocity',
+    `flew ${flewWithFocus}, after N ${JSON.stringify(afterN)}, P ${pausedByP}/${resumedByP}, mapping ${JSON.stringify(mappingAfterP)}`);
+  // Switching the assistant off: a confirmation (dismissed: nothing changes), then loudly shown.
+  page.once('dialog', (d) => d.dismiss());
+  await page.selectOption('#method', 'none');
+  await sleep(600);
+  const kept = await page.evaluate(() => ({ method: window.safeteleop.frame.method, sel: document.getElementById('method').value }));
+  page.once('dialog', (d) => d.accept());
+  await page.selectOption('#method', 'none');
+  const off = await waitFor(page, () => window.safeteleop.frame.method === 'none' &&
+    !document.getElementById('off-banner').hidden, undefined, 5000);
+  await page.screenshot({ path: path.join(args.out, 'screenshot-assistant-off.png') });
+  check('method none needs a confirmation and then shows ASSISTANT OFF', kept.method === 'svm' && kept.sel === 'svm' && off,
+    `dismissed: ${JSON.stringify(kept)}, accepted: banner ${off}`);
+  await page.selectOption('#method', 'guarded');
+  await waitFor(page, () => window.safeteleop.frame.method === 'guarded' && document.getElementById('off-banner').hidden);
   await page.selectOption('#scenario', 'ch4-fig4.4-side-obstacles');
   await page.click('#load');
   check('another shipped scenario loaded from the page',
@@ -183,6 +249,8 @@ try {
   const after = await page.evaluate(() => window.safeteleop.frames);
   check('the server keeps streaming after viewers disconnect', after - before >= 10, `${after - before} frames in 0.6 s`);
   check('no script error on the page', pageErrors.length === 0, pageErrors.join(' | '));
+  check('no console warning on the page', pageWarnings.length === 0,
+    `${pageWarnings.length} warnings: ${[...new Set(pageWarnings)].slice(0, 3).join(' | ')}`);
   await page.close();
 
   // 7. gamepad
@@ -198,6 +266,7 @@ try {
     };
     navigator.getGamepads = () => [gamepad, null, null, null];
   });
+  watchConsole(pad);
   await pad.goto(base);
   await waitFor(pad, () => window.safeteleop && window.safeteleop.connected && window.safeteleop.frames > 3);
   await pad.evaluate(() => {
@@ -219,11 +288,22 @@ try {
   check('gamepad: rumble while the assistant corrects, magnitude in (0, 1]',
     padCorrected && g.rumble > 0 && g.mags.every((m) => m > 0 && m <= 1), `${g.rumble} rumble effects`);
   check('gamepad: clearance stayed positive', g.minClearance > 0, `${g.minClearance.toFixed(3)} m`);
-  await pad.close();
-
   const final = await (await fetch(base + 'api/status')).json();
   check('server counters: frames dropped for nobody, nothing rejected', final.messages_rejected === 0,
     JSON.stringify(final));
+
+  check('no console warning or error on the gamepad page', pageWarnings.length === 0 && pageErrors.length === 0,
+    [...new Set([...pageWarnings, ...pageErrors])].slice(0, 3).join(' | '));
+  // 8. the server goes away: unmistakable on the page.
+  server.kill('SIGTERM');
+  const lost = await waitFor(pad, () => !document.getElementById('lost').hidden, undefined, 5000);
+  const lostView = await pad.evaluate(() => ({ speed: document.getElementById('hud-speed').textContent,
+    clearance: document.getElementById('hud-clearance').textContent, banner: !document.getElementById('banner').hidden,
+    reason: document.getElementById('lost-reason').textContent }));
+  await pad.screenshot({ path: path.join(args.out, 'screenshot-lost.png') });
+  check('a lost connection shows CONNECTION LOST, no live values and no cue',
+    lost && lostView.speed === '—' && lostView.clearance === '—' && !lostView.banner, JSON.stringify(lostView));
+  await pad.close();
   exitCode = failed === 0 ? 0 : 1;
 } catch (e) {
   console.log(`FAIL unexpected error: ${e.stack || e}`);

@@ -1,6 +1,7 @@
 // Report files: SVG documents are well-formed XML with the expected elements; compare tables have
 // one row per run; write_run writes the files it promises.
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -132,8 +133,7 @@ TEST(Svg, ClearanceAndHistogram) {
 
 TEST(Svg, OverlayHasOneTrajectoryPerRunAndEscapesLabels) {
   const RunOutput run = sample_run();
-  std::vector<LabelledTrajectory> t = {{"none <a&b>", run.physics_positions_W},
-                                       {"x", run.physics_positions_W}};
+  std::vector<LabelledTrajectory> t = {labelled_trajectory(run, "none <a&b>"), labelled_trajectory(run, "x")};
   const std::string doc = overlay_svg(run.obstacles, 0.4, t, "title \"q\"");
   const XmlCheck x = check_xml(doc);
   ASSERT_TRUE(x.ok) << x.error;
@@ -194,6 +194,144 @@ TEST(Report, CompareTablesHaveOneRowPerRunAndMeans) {
   EXPECT_EQ(rows, 6 + 2);
   EXPECT_EQ(means, 2);
   EXPECT_NE(md.find("| 1/3 |"), std::string::npos);  // one of three seeds collided
+}
+
+// ---- issue 17: figures a user would put in a paper ----------------------------------------------
+
+std::vector<std::string> texts_of_class(const std::string& doc, const std::string& cls) {
+  std::vector<std::string> out;
+  const std::string key = "<text class=\"" + cls + "\"";
+  for (std::size_t at = doc.find(key); at != std::string::npos; at = doc.find(key, at + 1)) {
+    const std::size_t open = doc.find('>', at) + 1;
+    out.push_back(doc.substr(open, doc.find("</text>", open) - open));
+  }
+  return out;
+}
+
+double attr(const std::string& doc, std::size_t element, const std::string& name) {
+  const std::size_t at = doc.find(" " + name + "=\"", element) + name.size() + 3;
+  return std::stod(doc.substr(at, doc.find('"', at) - at));
+}
+
+/// Every <polyline>/<polygon> (the data) lies inside a <g class="data" clip-path=...>.
+bool data_is_clipped(const std::string& doc, std::string& why) {
+  for (const char* tag : {"<polyline", "<polygon"}) {
+    for (std::size_t at = doc.find(tag); at != std::string::npos; at = doc.find(tag, at + 1)) {
+      const std::size_t open = doc.rfind("<g class=\"data\" clip-path=", at);
+      const std::size_t close = doc.rfind("</g>", at);
+      if (open == std::string::npos || (close != std::string::npos && close > open)) {
+        why = doc.substr(at, 60);
+        return false;
+      }
+    }
+  }
+  return true;
+}
+
+constexpr const char* kWall = R"(
+name: wall-case
+duration: 3.0
+vehicle: { model: double_integrator, radius: 0.3, initial: { position: [0, 0, 0.5], velocity: [0, 0, 0] } }
+assist: { method: none, rate: 30 }
+obstacles:
+  - { name: wall, box: { min: [1.5, -1.0, 0.0], max: [1.7, 1.0, 1.0] } }
+operator: { model: constant, constant: [1.0, 0, 0] }
+)";
+
+TEST(Figures, EveryFigureClipsItsDataHasNiceTicksAndALegend) {
+  RunOutput run = sample_run();
+  const std::vector<std::pair<std::string, std::string>> docs = {
+      {"top_view", top_view_svg(run)},
+      {"commands", commands_svg(run)},
+      {"clearance", clearance_svg(run)},
+      {"cycle_time", cycle_histogram_svg(run)},
+      {"overlay", overlay_svg(run.obstacles, 0.4, {labelled_trajectory(run, "none")}, "overlay")}};
+  for (const auto& [name, doc] : docs) {
+    const XmlCheck x = check_xml(doc);
+    ASSERT_TRUE(x.ok) << name << ": " << x.error;
+    EXPECT_NE(doc.find("<clipPath id="), std::string::npos) << name;
+    std::string why;
+    EXPECT_TRUE(data_is_clipped(doc, why)) << name << ": unclipped " << why;
+    EXPECT_GE(texts_of_class(doc, "legend").size(), 2u) << name;
+    // Ticks: consecutive values differ by one step of 1, 2 or 5 times a power of ten, written with
+    // no more decimals than the step needs (e.g. no "-0.66" or "13.39").
+    const std::vector<std::string> ticks = texts_of_class(doc, "tick");
+    ASSERT_GE(ticks.size(), 4u) << name;
+    for (const std::string& t : ticks) {
+      const double v = std::stod(t);
+      const std::size_t dot = t.find('.');
+      const std::size_t decimals = dot == std::string::npos ? 0 : t.size() - dot - 1;
+      const double scaled = v * std::pow(10.0, static_cast<double>(decimals));
+      EXPECT_NEAR(scaled, std::round(scaled), 1e-6) << name << " tick " << t;
+      EXPECT_LE(decimals, 3u) << name << " tick " << t;
+      EXPECT_NE(t, "-0") << name;
+    }
+  }
+  const std::vector<double> t = nice_ticks(-0.66, 13.39, 6);
+  EXPECT_EQ(t, (std::vector<double>{0, 2, 4, 6, 8, 10, 12}));
+  const std::vector<double> u = nice_ticks(0.0, 1.0, 5);
+  ASSERT_EQ(u.size(), 6u);
+  for (std::size_t i = 0; i < u.size(); ++i) EXPECT_NEAR(u[i], 0.2 * static_cast<double>(i), 1e-12);
+}
+
+TEST(Figures, AxisLabelsCarryUnits) {
+  const RunOutput run = sample_run();
+  for (const std::string& doc : {top_view_svg(run), commands_svg(run), clearance_svg(run)}) {
+    for (const std::string& label : texts_of_class(doc, "label")) {
+      EXPECT_NE(label.find('['), std::string::npos) << label;
+    }
+  }
+}
+
+TEST(Figures, SnapshotLabelsNeverOverlap) {
+  RunOptions o;
+  o.snapshots = 16;  // a slow run: the instants crowd together
+  o.record_timing = false;
+  const RunOutput run = run_scenario(parse_scenario(kYaml, "report.yaml"), o);
+  const std::string doc = top_view_svg(run);
+  std::vector<std::pair<double, double>> at;
+  for (std::size_t i = doc.find("<text class=\"instant\""); i != std::string::npos;
+       i = doc.find("<text class=\"instant\"", i + 1)) {
+    at.emplace_back(attr(doc, i, "x"), attr(doc, i, "y"));
+  }
+  ASSERT_GE(at.size(), 2u);
+  for (std::size_t i = 0; i < at.size(); ++i) {
+    for (std::size_t j = i + 1; j < at.size(); ++j) {
+      const bool apart =
+          std::abs(at[i].first - at[j].first) >= 55.0 || std::abs(at[i].second - at[j].second) >= 11.5;
+      EXPECT_TRUE(apart) << "labels " << i << " and " << j << " overlap";
+    }
+  }
+}
+
+TEST(Figures, OverlayMarksStopsCollisionsAndEndsInTheMethodsColours) {
+  RunOptions o;
+  o.record_timing = false;
+  const RunOutput crash = run_scenario(parse_scenario(kWall, "wall.yaml"), o);
+  ASSERT_TRUE(crash.summary.collided);
+  std::string still_yaml = kWall;
+  still_yaml.replace(still_yaml.find("constant: [1.0, 0, 0]"), 21, "constant: [0.0, 0, 0]");
+  const RunOutput still = run_scenario(parse_scenario(still_yaml, "still.yaml"), o);
+  const LabelledTrajectory a = labelled_trajectory(crash, "none");
+  const LabelledTrajectory b = labelled_trajectory(still, "guarded");
+  ASSERT_TRUE(a.collision_W.has_value());
+  EXPECT_GT(a.collision_W->x(), 0.9);
+  EXPECT_FALSE(b.collision_W.has_value());
+  ASSERT_TRUE(b.stop_W.has_value());
+  const std::string doc = overlay_svg(crash.obstacles, 0.4, {a, b}, "overlay");
+  const XmlCheck x = check_xml(doc);
+  ASSERT_TRUE(x.ok) << x.error;
+  EXPECT_EQ(x.count.at("path.collision"), 1);
+  EXPECT_EQ(x.count.at("rect.stop"), 1);
+  EXPECT_EQ(x.count.at("circle.end"), 2);
+  EXPECT_NE(doc.find("stroke=\"" + std::string(method_color("none")) + "\""), std::string::npos);
+  EXPECT_NE(doc.find("stroke=\"" + std::string(method_color("guarded")) + "\""), std::string::npos);
+  // The top view of the crash run draws its trajectory in the colour of its method too.
+  const std::string top = top_view_svg(crash);
+  const std::size_t traj = top.find("<polyline class=\"trajectory\"");
+  ASSERT_NE(traj, std::string::npos);
+  EXPECT_NE(top.substr(traj, 120).find(method_color("none")), std::string::npos);
+  EXPECT_STRNE(method_color("none"), method_color("guarded"));
 }
 
 }  // namespace

@@ -5,11 +5,16 @@
 #include <sys/socket.h>
 #include <sys/time.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <memory>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <boost/asio/connect.hpp>
@@ -20,6 +25,7 @@
 #include <boost/beast/websocket.hpp>
 #include <nlohmann/json.hpp>
 
+#include "safeteleop/core/error.hpp"
 #include "server.hpp"
 
 namespace safeteleop::serve {
@@ -66,14 +72,19 @@ int status_of(const std::string& response) {
 struct WsClient {
   net::io_context ioc;
   websocket::stream<tcp::socket> ws{ioc};
-  explicit WsClient(unsigned short port, int receive_buffer = 0) {
+  explicit WsClient(unsigned short port, int receive_buffer = 0, const std::string& host = "",
+                    const std::string& origin = "") {
     if (receive_buffer > 0) {
       ws.next_layer().open(tcp::v4());
       ws.next_layer().set_option(net::socket_base::receive_buffer_size(receive_buffer));
     }
     ws.next_layer().connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
     receive_timeout(ws.next_layer(), 10);
-    ws.handshake("127.0.0.1:" + std::to_string(port), "/ws");
+    if (!origin.empty()) {
+      ws.set_option(websocket::stream_base::decorator(
+          [origin](websocket::request_type& req) { req.set(beast::http::field::origin, origin); }));
+    }
+    ws.handshake(host.empty() ? "127.0.0.1:" + std::to_string(port) : host, "/ws");
   }
   json read() {
     beast::flat_buffer b;
@@ -237,6 +248,8 @@ TEST_F(ServerTest, OversizedMessageClosesOnlyThatConnection) {
   } catch (const boost::system::system_error& e) {
     closed = true;
     EXPECT_EQ(big.ws.reason().code, websocket::close_code::too_big) << e.what();
+    EXPECT_NE(std::string(big.ws.reason().reason.c_str()).find("message too big"), std::string::npos)
+        << "the 1009 close carries a reason";
   }
   EXPECT_TRUE(closed);
   const double t0 = other.next("state")["t"].get<double>();
@@ -321,6 +334,202 @@ TEST_F(ServerTest, CommandsSwitchMethodPauseLoadAndSave) {
   c.send(R"({"type":"reset"})");
   (void)c.next("hello");
   EXPECT_LT(c.next("state")["t"].get<double>(), 0.2);
+}
+
+// ---- issue 17: the edges a new user hits -------------------------------------------------------
+
+/// A server with chosen options and scenario directory, started and stopped by the test.
+struct Running {
+  std::unique_ptr<Server> server;
+  std::thread thread;
+  unsigned short port = 0;
+  Running(ServerOptions options, LiveOptions live) {
+    options.port = 0;
+    server = std::make_unique<Server>(options, live);
+    port = server->port();
+    thread = std::thread([this] { server->run(); });
+  }
+  ~Running() {
+    server->stop();
+    thread.join();
+  }
+};
+
+class ServerEdgeTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    base_ = fs::temp_directory_path() / ("safeteleop-server-edge-" + std::to_string(::getpid()));
+    fs::remove_all(base_);
+    fs::create_directories(base_ / "web");
+    fs::create_directories(base_ / "scenarios");
+    std::ofstream(base_ / "web" / "index.html") << "<!doctype html>index";
+    fs::copy_file(std::string(SAFETELEOP_SOURCE_DIR) + "/scenarios/default.yaml",
+                  base_ / "scenarios" / "default.yaml");
+    options_.web_root = base_ / "web";
+    live_.scenario_path = (base_ / "scenarios" / "default.yaml").string();
+    live_.out_dir = (base_ / "runs").string();
+  }
+  void TearDown() override { fs::remove_all(base_); }
+  fs::path base_;
+  ServerOptions options_;
+  LiveOptions live_;
+};
+
+bool handshake_refused(unsigned short port, const std::string& host = "", const std::string& origin = "") {
+  try {
+    WsClient c(port, 0, host, origin);
+    return false;
+  } catch (const boost::system::system_error&) {
+    return true;
+  }
+}
+
+TEST(HostCheck, AWildcardBindKeepsAnExplicitAllowList) {
+  // 0.0.0.0 is never bound in a test (loopback only): the allow-list it gets is checked as a function.
+  const std::vector<std::string> names =
+      allowed_host_names("0.0.0.0", {"192.168.1.5", "MyHost"}, {"pilot.lan:8080"});
+  for (const char* ok : {"127.0.0.1:8080", "localhost", "[::1]:9000", "0.0.0.0:8080", "192.168.1.5:8080",
+                         "myhost", "PILOT.LAN:8080"}) {
+    EXPECT_TRUE(host_header_allowed(names, ok)) << ok;
+  }
+  // DNS rebinding: the attacker's name resolves to this machine; Host (and Origin) carry that name.
+  for (const char* bad : {"evil.example:8080", "evil.example", "", "192.168.1.6", "pilot.lan.evil.example"}) {
+    EXPECT_FALSE(host_header_allowed(names, bad)) << bad;
+  }
+  // A loopback bind does not take the interface names.
+  EXPECT_FALSE(host_header_allowed(allowed_host_names("127.0.0.1", {"192.168.1.5"}, {}), "192.168.1.5"));
+  EXPECT_THROW((void)allowed_host_names("0.0.0.0", {}, {":8080"}), InvalidArgument);
+  EXPECT_TRUE(exposed_address("0.0.0.0"));
+  EXPECT_TRUE(exposed_address("::"));
+  EXPECT_TRUE(exposed_address("192.168.1.5"));
+  EXPECT_FALSE(exposed_address("127.0.0.1"));
+  EXPECT_FALSE(exposed_address("localhost"));
+  EXPECT_FALSE(exposed_address("::1"));
+}
+
+TEST_F(ServerEdgeTest, HostAndOriginMustBeOnTheAllowList) {
+  options_.allowed_hosts = {"pilot.lan"};
+  Running r(options_, live_);
+  EXPECT_FALSE(r.server->exposed());
+  const std::string port = std::to_string(r.port);
+  EXPECT_EQ(status_of(get(r.port, "/", "127.0.0.1:" + port)), 200);
+  EXPECT_EQ(status_of(get(r.port, "/", "localhost:" + port)), 200);
+  EXPECT_EQ(status_of(get(r.port, "/", "pilot.lan:" + port)), 200);
+  EXPECT_EQ(status_of(get(r.port, "/", "PILOT.lan:" + port)), 200);
+  EXPECT_EQ(status_of(get(r.port, "/", "evil.example:" + port)), 403);
+  EXPECT_TRUE(handshake_refused(r.port, "evil.example:" + port, "http://evil.example:" + port));
+  EXPECT_TRUE(handshake_refused(r.port, "127.0.0.1:" + port, "http://evil.example:" + port));
+  EXPECT_FALSE(handshake_refused(r.port, "pilot.lan:" + port, "http://pilot.lan:" + port));
+  const auto names = r.server->allowed_hosts();
+  EXPECT_NE(std::find(names.begin(), names.end(), "pilot.lan"), names.end());
+}
+
+TEST_F(ServerEdgeTest, IdleClientsDoNotLockThePilotOut) {
+  options_.max_clients = 4;
+  options_.evict_after_s = 0.5;
+  Running r(options_, live_);
+  std::vector<std::unique_ptr<WsClient>> idle;
+  for (int i = 0; i < 4; ++i) idle.push_back(std::make_unique<WsClient>(r.port));
+  // Right away the server is full: nobody has been silent long enough to give way.
+  EXPECT_TRUE(handshake_refused(r.port));
+  std::this_thread::sleep_for(std::chrono::milliseconds(900));
+  WsClient pilot(r.port);
+  EXPECT_EQ(pilot.next("hello")["type"], "hello");
+  pilot.send(R"({"type":"input","h":[1,0,0],"seq":1})");
+  (void)pilot.next("state");
+  EXPECT_GE(r.server->stats().ws_evicted, 1u);
+  // The page silent longest (the first) was told why.
+  bool told = false;
+  try {
+    for (int i = 0; i < 600; ++i) (void)idle.front()->read();
+  } catch (const boost::system::system_error&) {
+    told = std::string(idle.front()->ws.reason().reason.c_str()).find("idle") != std::string::npos;
+  }
+  EXPECT_TRUE(told);
+}
+
+TEST_F(ServerEdgeTest, APageSilentForTheIdleTimeoutIsClosed) {
+  options_.idle_timeout_s = 1.0;
+  Running r(options_, live_);
+  WsClient c(r.port);
+  const auto t0 = std::chrono::steady_clock::now();
+  bool closed = false;
+  try {
+    for (int i = 0; i < 400; ++i) (void)c.read();
+  } catch (const boost::system::system_error&) {
+    closed = true;
+  }
+  const double after = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_TRUE(closed);
+  EXPECT_LT(after, 5.0);
+  EXPECT_NE(std::string(c.ws.reason().reason.c_str()).find("idle"), std::string::npos);
+}
+
+TEST_F(ServerEdgeTest, RejectionsAreLoggedAtALimitedRate) {
+  options_.log_rate_per_s = 5.0;
+  options_.log_burst = 10.0;
+  Running r(options_, live_);
+  WsClient c(r.port);
+  (void)c.next("state");
+  testing::internal::CaptureStderr();
+  for (int i = 0; i < 1000; ++i) c.send("{");
+  const auto t0 = std::chrono::steady_clock::now();
+  while (r.server->stats().messages_rejected < 1000 &&
+         std::chrono::steady_clock::now() - t0 < std::chrono::seconds(10)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const std::string err = testing::internal::GetCapturedStderr();
+  std::size_t lines = 0;
+  for (std::size_t at = err.find("rejected message"); at != std::string::npos;
+       at = err.find("rejected message", at + 1))
+    ++lines;
+  EXPECT_EQ(r.server->stats().messages_rejected, 1000u);
+  EXPECT_LE(static_cast<double>(lines), 10.0 + 5.0 * (elapsed + 1.0) + 1.0)
+      << lines << " lines in " << elapsed << " s";
+  EXPECT_GE(r.server->stats().log_suppressed, 900u);
+  // The client still flies.
+  c.send(R"({"type":"input","h":[0,0,1],"seq":1})");
+  (void)c.next("state", 5000);
+}
+
+TEST_F(ServerEdgeTest, ABadScenarioBesideTheServedOneNeitherAbortsNorLeaks) {
+  std::ofstream(base_ / "secret.txt") << "TOP-SECRET first bytes of a system file";
+  fs::create_symlink(base_ / "secret.txt", base_ / "scenarios" / "leak.yaml");
+  {
+    std::ifstream in(base_ / "scenarios" / "default.yaml");
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::size_t at = text.find("name: ", text.find("obstacles:"));
+    ASSERT_NE(at, std::string::npos);
+    text.insert(at + 6, "\xff\xfe");
+    std::ofstream(base_ / "scenarios" / "latin1.yaml") << text;
+  }
+  Running r(options_, live_);
+  WsClient c(r.port);
+  const json hello = c.next("hello");
+  EXPECT_EQ(hello["scenarios"].size(), 3u);
+  for (const char* name : {"latin1", "leak"}) {
+    c.send(std::string(R"({"type":"load","scenario":")") + name + "\"}");
+    const std::string reason = c.next("error")["reason"].get<std::string>();
+    EXPECT_NE(reason.find("not a valid scenario"), std::string::npos) << reason;
+    EXPECT_EQ(reason.find("TOP-SECRET"), std::string::npos) << reason;
+  }
+  // Still the served flight, still streaming.
+  const json s = c.next("state");
+  EXPECT_GT(s["t"].get<double>(), 0.0);
+  c.send(R"({"type":"reset"})");
+  EXPECT_EQ(c.next("hello")["scenario"]["file"], "default");
+}
+
+TEST_F(ServerEdgeTest, HudSaysCorrectingOnlyWhenTheCommandChanges) {
+  Running r(options_, live_);
+  WsClient c(r.port);
+  for (int i = 0; i < 60; ++i) {
+    const json s = c.next("state");
+    const double ac = std::hypot(s["a_corrective"][0].get<double>(), s["a_corrective"][1].get<double>(),
+                                 s["a_corrective"][2].get<double>());
+    if (s["hud_status"] == "correcting") EXPECT_GT(ac, 0.02) << s.dump();
+  }
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 //   clearance.svg, cycle_time.svg; returns the paths written. Throws InvalidArgument naming the path
 //   when a file cannot be written.
 //   summary_table(summary): a short human-readable table (the stdout of `safeteleop run`).
+//   run_notes(run): why a run looks the way it does when that is not obvious (summary.json "notes").
 //   compare_markdown / compare_csv: one row per (method, seed) run with the summary metrics; the
 //   markdown adds, when a method has several seeds, a "mean" row per method (collided counted).
 
@@ -20,7 +21,13 @@ namespace safeteleop::io {
 /// Writes `text` to `path` (throws InvalidArgument naming the path on failure).
 void write_text_file(const std::string& path, const std::string& text);
 
-[[nodiscard]] std::string summary_table(const Summary& summary);
+/// has_goal = false: "reached goal" reads "– (no goal in the scenario)" instead of "no".
+[[nodiscard]] std::string summary_table(const Summary& summary, bool has_goal = true);
+
+/// Plain-language notes on a run a user would otherwise puzzle over (empty when there is nothing
+/// to say), e.g. why the vehicle never moved. `safeteleop run` prints them; summary.json carries
+/// them as "notes".
+[[nodiscard]] std::vector<std::string> run_notes(const RunOutput& run);
 
 /// Column names of compare_csv (first line).
 [[nodiscard]] std::vector<std::string> compare_columns();

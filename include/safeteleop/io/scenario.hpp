@@ -17,7 +17,9 @@
 // with the key path), duplicate obstacle names, and an initial position inside an obstacle inflated by
 // the vehicle radius ("vehicle.initial.position is inside obstacle 'a' ...").
 // Obstacles that touch or overlap each other are ALLOWED (real maps are made of touching boxes):
-// they are reported in Scenario::warnings, never printed.
+// they are reported in Scenario::warnings, never printed by the library (the CLI prints them).
+// Capacities (assist.max_obstacles) are checked before any obstacle is parsed; the touch check
+// compares only obstacles whose bounding boxes overlap.
 //
 // write_scenario() emits a file that parse_scenario() reads back into an equal Scenario (doubles
 // in shortest round-trip form, every field written), so campaign failures are replayable.
@@ -173,6 +175,19 @@ struct Scenario {
   /// Non-fatal findings of the loader (e.g. "obstacles 'a' and 'b' touch or overlap"); not written.
   std::vector<std::string> warnings;
 };
+
+/// Bounds the loader enforces (a run keeps its whole log in memory: these keep it under ~200 MB and
+/// the runtime under minutes). docs/scenario-format.md lists them.
+inline constexpr double kMaxDuration = 3600.0;      ///< s, `duration` and `--duration`
+inline constexpr double kMaxPhysicsRate = 10000.0;  ///< Hz, `physics.rate`
+inline constexpr double kMaxPhysicsSteps = 3.6e6;   ///< duration · physics.rate (one hour at 1 kHz)
+inline constexpr std::size_t kMaxNameBytes = 128;   ///< `name` (used in output paths)
+
+/// True when `name` can be a directory name: 1..kMaxNameBytes bytes, valid UTF-8, no '/', '\\',
+/// control character, not "." or "..". The loader requires it of `name`.
+[[nodiscard]] bool valid_output_name(std::string_view name) noexcept;
+/// True when `text` is valid UTF-8 (every string of a scenario must be: it goes into JSON).
+[[nodiscard]] bool valid_utf8(std::string_view text) noexcept;
 
 /// Parses YAML text; `source_name` (a file name) prefixes every error message. Throws InvalidArgument.
 [[nodiscard]] Scenario parse_scenario(std::string_view yaml_text,

@@ -11,8 +11,15 @@
 //   cycle_histogram_svg: histogram of cycle_us (one <rect class="bar"> per bin, 20 bins).
 //   overlay_svg:        several trajectories (one polyline class="trajectory" each) over the obstacles.
 // Every element of data carries a class attribute so tests can count them; text is XML-escaped.
+// Every figure: data clipped to its axes (<clipPath>), ticks at 1/2/5·10^k with as many decimals as
+// the step needs, units in the axis labels, a legend (class legend / legend-swatch), and a method
+// drawn in the same colour everywhere (method_color). Snapshot labels never overlap (a label that
+// would is left out). The overlay marks where each run came to rest (<rect class="stop">), ended
+// (<circle class="end">) and first collided (<path class="collision">, a red cross).
 
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "safeteleop/geometry/polytope.hpp"
@@ -28,7 +35,21 @@ namespace safeteleop::io {
 struct LabelledTrajectory {
   std::string label;
   std::vector<Vec3> p_W;
+  std::optional<Vec3> stop_W;       ///< where the vehicle came to rest for good (absent: it kept moving)
+  std::optional<double> stop_t;     ///< s, when
+  std::optional<Vec3> collision_W;  ///< the first position with clearance < 0 (absent: none)
+  std::optional<double> collision_t;
+  std::string color;  ///< stroke colour; empty = method_color(label)
 };
+/// The trajectory of `run` with its stop (speed < 0.05 m/s from some cycle to the end, for at least
+/// 0.5 s) and first collision, labelled and coloured by `label` (a method name).
+[[nodiscard]] LabelledTrajectory labelled_trajectory(const RunOutput& run, const std::string& label);
+
+/// The colour of an assistance method in every figure ("none", "svm", ...; others: black).
+[[nodiscard]] const char* method_color(std::string_view method) noexcept;
+
+/// Tick values at a 1/2/5·10^k step covering [lo, hi] with about `target` ticks (tests use it).
+[[nodiscard]] std::vector<double> nice_ticks(double lo, double hi, int target = 6);
 /// Trajectories over the (static, offset-0) obstacles inflated by `inflation` [m].
 [[nodiscard]] std::string overlay_svg(const std::vector<geometry::Polytope>& obstacles, double inflation,
                                       const std::vector<LabelledTrajectory>& trajectories,
