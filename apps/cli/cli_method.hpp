@@ -20,7 +20,7 @@ inline assist::Method parse_method_arg(std::string_view text, std::string_view f
 }
 
 /// Runs at least this long [simulated s] get progress lines also off a terminal.
-inline constexpr double kLongRun = 300.0;
+inline constexpr double kLongRun = 60.0;
 
 /// The loader's warnings (Scenario::warnings), one line each on stderr.
 inline void print_warnings(const io::Scenario& scenario, const std::string& file) {

@@ -88,7 +88,8 @@ void add_compare_command(CLI::App& app, int& exit_code) {
       ->check(CLI::Range(1, 1000));
   cmd->add_option("--out", args->out, "output directory (default runs/<name>-compare)");
   cmd->add_option("--duration", args->duration, "simulated duration [s] (default: the scenario's)")
-      ->check(duration_check);
+      ->check(duration_check)
+      ->default_str("");
   cmd->add_flag("--no-timing", args->no_timing, "write cycle_us = 0");
   cmd->callback([args, &exit_code] { exit_code = run_compare(*args); });
 }

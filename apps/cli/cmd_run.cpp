@@ -87,11 +87,13 @@ void add_run_command(CLI::App& app, int& exit_code) {
       "assistance method: none | svm | brod | reach | robust | terminal | tube | guarded | default");
   run->add_option("--seed", args->seed, "run seed (default: the scenario's seed)")
       ->check(non_negative_integer)
+      ->default_str("")  // the default is the file's, not 0
       ->each([args](const std::string&) { args->seed_set = true; });
   run->add_option("--out", args->out, "output directory (default runs/<name>-<method>)");
   run->add_flag("--dump-steps", args->dump_steps, "write steps.jsonl (per-cycle regions and sets)");
   run->add_option("--duration", args->duration, "simulated duration [s] (default: the scenario's)")
-      ->check(duration_check);
+      ->check(duration_check)
+      ->default_str("");
   run->add_flag("--progress", args->progress, "progress line on stderr even when it is not a terminal");
   run->add_flag("--no-timing", args->no_timing, "write cycle_us = 0 (byte-identical logs for a seed)");
   run->callback([args, &exit_code] { exit_code = run_run(*args); });

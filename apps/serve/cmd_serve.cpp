@@ -100,7 +100,8 @@ void add_serve_command(CLI::App& app, int& exit_code) {
       ->add_option("--allow-host", args->allow_hosts,
                    "a further Host name pages may use, e.g. pilot.lan (repeatable; the Host check stays on)")
       ->expected(1)
-      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
+      ->default_str("");
   serve->add_option("--web-root", args->web_root, "directory of the page (default: the build tree's web/)");
   serve->add_option("--out", args->out, "where the page's \"save\" writes runs (default runs/serve)");
   serve->add_flag("--log-requests", args->log_requests, "one stderr line per HTTP request");

@@ -927,6 +927,12 @@ Scenario parse_root(const Context& ctx, const YAML::Node& root) {
 
 Scenario parse_scenario(std::string_view yaml_text, std::string_view source_name) {
   const Context ctx{std::string(source_name)};
+  // Before the YAML parser: a huge file (10^5 obstacles) is refused at once, not after a minute.
+  if (yaml_text.size() > kMaxFileBytes) {
+    fail_text(ctx, YAML::Mark::null_mark(),
+              "the file has " + std::to_string(yaml_text.size()) + " bytes, more than a scenario may (" +
+                  std::to_string(kMaxFileBytes) + ")");
+  }
   YAML::Node root;
   try {
     root = YAML::Load(std::string(yaml_text));
@@ -943,6 +949,13 @@ Scenario parse_scenario(std::string_view yaml_text, std::string_view source_name
 Scenario load_scenario(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InvalidArgument(path + ": cannot open the scenario file");
+  in.seekg(0, std::ios::end);
+  const std::streamoff size = in.tellg();
+  in.seekg(0, std::ios::beg);
+  if (size > static_cast<std::streamoff>(kMaxFileBytes)) {
+    throw InvalidArgument(path + ": the file has " + std::to_string(size) +
+                          " bytes, more than a scenario may (" + std::to_string(kMaxFileBytes) + ")");
+  }
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) throw InvalidArgument(path + ": cannot read the scenario file");

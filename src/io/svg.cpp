@@ -620,7 +620,7 @@ const char* method_color(std::string_view method) noexcept {
   if (method == "none") return "#7f7f7f";
   if (method == "svm") return "#393b79";
   if (method == "brod") return "#8c564b";
-  if (method == "reach") return "#e377c2";
+  if (method == "reach") return "#d95f02";
   if (method == "robust") return "#bcbd22";
   if (method == "terminal") return "#17becf";
   if (method == "tube") return "#637939";

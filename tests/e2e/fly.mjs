@@ -85,7 +85,10 @@ try {
     pg.on('pageerror', (e) => pageErrors.push(String(e)));
     pg.on('console', (m) => {
       if (m.type() === 'error') pageErrors.push(m.text());
-      if (m.type() === 'warning') pageWarnings.push(m.text());
+      // Chromium's own note when the test's screenshot reads the WebGL canvas back (SwiftShader) is
+      // not the page's; every other warning (three.js: buffer reuse, ...) fails the test.
+      if (m.type() === 'warning' && !/GL Driver Message \(OpenGL, Performance.*GPU stall due to ReadPixels/.test(m.text()))
+        pageWarnings.push(m.text());
     });
   };
   watchConsole(page);
@@ -119,6 +122,9 @@ try {
     banner: !document.getElementById('banner').hidden, status: window.safeteleop.frame.hud_status,
     speed: window.safeteleop.frame.speed, renderMs: window.safeteleop.renderMs }));
   await page.screenshot({ path: path.join(args.out, 'screenshot.png') });
+  await page.evaluate(() => { document.getElementById('follow').checked = false; });
+  await page.screenshot({ path: path.join(args.out, 'screenshot-centre.png'), clip: { x: 340, y: 200, width: 600, height: 400 } });
+  await page.evaluate(() => { document.getElementById('follow').checked = true; });
   const drawn = await page.evaluate(() => window.safeteleop.drawn || { trail: 0, plan: 0 });
   await page.keyboard.up('KeyW');
   check('the trail and the plan are drawn', drawn.trail > 30 && drawn.plan > 2,

@@ -59,7 +59,7 @@ TEST(ScenarioEdges, NameMustBeADirectoryName) {
 TEST(ScenarioEdges, TooManyObstaclesAreRefusedBeforeTheyAreParsed) {
   std::vector<std::string> lines = base_lines();
   lines.resize(16);  // up to "obstacles:"
-  for (int i = 0; i < 100000; ++i) {
+  for (int i = 0; i < 5000; ++i) {
     lines.push_back("  - { name: o" + std::to_string(i) + ", box: { min: [" + std::to_string(10 + i) +
                     ", 5, 0], max: [" + std::to_string(10 + i) + ".5, 6, 1] } }");
   }
@@ -68,9 +68,23 @@ TEST(ScenarioEdges, TooManyObstaclesAreRefusedBeforeTheyAreParsed) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::string e = error_of(text);
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  EXPECT_THAT(e, HasSubstr("100000 obstacles exceed assist.max_obstacles (64)"));
-  EXPECT_LT(s, 20.0) << "refused after " << s << " s";  // was 68 s; the YAML parse itself remains
-  std::cerr << "100000 obstacles refused in " << s << " s\n";
+  EXPECT_THAT(e, HasSubstr("5000 obstacles exceed assist.max_obstacles (64)"));
+  EXPECT_LT(s, 5.0) << "refused after " << s << " s";
+  std::cerr << "5000 obstacles refused in " << s << " s\n";
+}
+
+TEST(ScenarioEdges, AHugeFileIsRefusedBeforeTheYamlParser) {
+  // 10^5 obstacles (7 MB): refused by its size at once (68 s and 807 MB before).
+  std::string text = join(base_lines());
+  text.reserve(8u << 20);
+  text += "# ";
+  while (text.size() <= kMaxFileBytes)
+    text += "padding padding padding padding padding padding padding padding\n# ";
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string e = error_of(text);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_THAT(e, HasSubstr("more than a scenario may"));
+  EXPECT_LT(s, 0.5);
 }
 
 TEST(ScenarioEdges, TouchCheckIsNotQuadratic) {

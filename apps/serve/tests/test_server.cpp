@@ -524,12 +524,17 @@ TEST_F(ServerEdgeTest, ABadScenarioBesideTheServedOneNeitherAbortsNorLeaks) {
 TEST_F(ServerEdgeTest, HudSaysCorrectingOnlyWhenTheCommandChanges) {
   Running r(options_, live_);
   WsClient c(r.port);
+  int qp_ran = 0;  // default.yaml at rest between its walls: the QP runs, the command stays zero
   for (int i = 0; i < 60; ++i) {
     const json s = c.next("state");
+    qp_ran += s["status"] == "correcting" ? 1 : 0;
     const double ac = std::hypot(s["a_corrective"][0].get<double>(), s["a_corrective"][1].get<double>(),
                                  s["a_corrective"][2].get<double>());
-    if (s["hud_status"] == "correcting") EXPECT_GT(ac, 0.02) << s.dump();
+    if (s["hud_status"] == "correcting") {
+      EXPECT_GT(ac, 0.02) << s.dump();
+    }
   }
+  EXPECT_GT(qp_ran, 10);
 }
 
 }  // namespace
