@@ -122,7 +122,8 @@ TEST(ScenarioEdges, DurationAndRatesAreBounded) {
   lines[1] = "duration: 3000";
   EXPECT_THAT(error_of(join(lines)), HasSubstr("physics steps"));
   lines = base_lines();
-  lines[11] = "  rate: 2000";
+  lines[11] = "  rate: 600";  // 1.5 s horizon = 900 steps (the assistant's own bound is 1000)
+  lines.push_back("physics: { rate: 500 }");
   EXPECT_THAT(error_of(join(lines)), HasSubstr("assist.rate: must be <= physics.rate"));
 }
 

@@ -524,17 +524,20 @@ TEST_F(ServerEdgeTest, ABadScenarioBesideTheServedOneNeitherAbortsNorLeaks) {
 TEST_F(ServerEdgeTest, HudSaysCorrectingOnlyWhenTheCommandChanges) {
   Running r(options_, live_);
   WsClient c(r.port);
-  int qp_ran = 0;  // default.yaml at rest between its walls: the QP runs, the command stays zero
+  // default.yaml at rest between its walls, no stick: the walls only touch the reachable set and the
+  // end wall is far (the assistant is inactive, issue 13), the command stays zero: the HUD must never
+  // say CORRECTING.
+  int hud_correcting = 0;
   for (int i = 0; i < 60; ++i) {
     const json s = c.next("state");
-    qp_ran += s["status"] == "correcting" ? 1 : 0;
     const double ac = std::hypot(s["a_corrective"][0].get<double>(), s["a_corrective"][1].get<double>(),
                                  s["a_corrective"][2].get<double>());
     if (s["hud_status"] == "correcting") {
+      ++hud_correcting;
       EXPECT_GT(ac, 0.02) << s.dump();
     }
   }
-  EXPECT_GT(qp_ran, 10);
+  EXPECT_EQ(hud_correcting, 0);
 }
 
 }  // namespace

@@ -147,7 +147,8 @@ struct Obstacle {
 /// and `braking` leaves the operator's command untouched or changes it only to respect the limits.
 enum class Status : std::uint8_t {
   inactive,    ///< no obstacle row survives the reach filter: a_assisted = a_operator exactly
-  correcting,  ///< an obstacle shaped the region and the QP changed the first input (a_corrective ≠ 0)
+  correcting,  ///< obstacle rows exist and the QP's first input is applied (guarded: the command was not
+               ///< admissible, this is its smallest correction; the thesis's methods: may equal it)
   fallback_previous_plan,    ///< QP infeasible/overran: previous plan shifted by one step (Ch. 7 Prop. 1)
   fallback_previous_region,  ///< QP re-solved with the previous cycle's constraints (end of 7.2.3)
   braking,                   ///< every fallback failed: maximum braking inside the limits
