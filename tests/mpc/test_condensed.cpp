@@ -284,3 +284,41 @@ TEST(BenchmarkProblem, ClosedLoopCyclesAreSolved) {
     EXPECT_GT(mean_active, hard ? 10.0 : 2.0);
   }
 }
+
+// Per-step velocity margins (6.44) and the first input's own box (the safety filter's pinned command).
+namespace {
+TEST(Condensed, PerStepVelocityMarginsAndFirstInputBox) {
+  mpc::CondensedDoubleIntegratorQp builder({6, 0});
+  auto& d = builder.data();
+  d.Ts = 0.1;
+  d.velocity_lower = st::Vec3::Constant(-1.0);
+  d.velocity_upper = st::Vec3::Constant(1.0);
+  for (int k = 0; k < 6; ++k) d.velocity_margin.col(k).setConstant(0.15 * k);  // stage k + 1
+  ASSERT_EQ(builder.build(), mpc::CondensedStatus::ok);
+  const auto& c = builder.chain();
+  for (int i = 0; i < c.rows; ++i) {  // velocity rows only (no half-spaces): bounds ±(1 − m_k) / scale
+    const int k = c.stage(i);
+    const double m = 0.15 * (k - 1);
+    EXPECT_NEAR(c.u(i) * builder.row_scale(i), 1.0 - m, 1e-12) << "row " << i;
+    EXPECT_NEAR(c.l(i) * builder.row_scale(i), -1.0 + m, 1e-12) << "row " << i;
+  }
+  d.velocity_margin(1, 5) = 1.01;  // empties y at stage 6
+  EXPECT_EQ(builder.build(), mpc::CondensedStatus::empty_velocity_box);
+  d.terminal_zero_velocity = true;  // ... unless the terminal row replaces that stage's box
+  EXPECT_EQ(builder.build(), mpc::CondensedStatus::ok);
+  d.velocity_margin(1, 5) = -0.1;
+  EXPECT_EQ(builder.build(), mpc::CondensedStatus::invalid_input);
+  d.velocity_margin(1, 5) = 0.0;
+  d.first_input_box = true;
+  d.first_input_lower = st::Vec3(0.3, -0.2, 0.1);
+  d.first_input_upper = st::Vec3(0.3, -0.2, 0.1);  // pinned
+  ASSERT_EQ(builder.build(), mpc::CondensedStatus::ok);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(c.wl(i), d.first_input_lower(i));
+    EXPECT_EQ(c.wu(i), d.first_input_upper(i));
+    EXPECT_EQ(c.wl(3 + i), d.input_lower(i));  // later inputs keep the input box
+  }
+  d.first_input_upper.x() = 0.2;  // lower > upper
+  EXPECT_EQ(builder.build(), mpc::CondensedStatus::invalid_input);
+}
+}  // namespace
