@@ -14,6 +14,14 @@
 
 namespace safeteleop::testing {
 
+/// The state at position p [m] with velocity v [m/s].
+inline State at(const Vec3& p, const Vec3& v = Vec3::Zero()) {
+  State s;
+  s.p_W = p;
+  s.v_W = v;
+  return s;
+}
+
 struct Scene {
   std::vector<geometry::Polytope> shapes;  // true geometry, world frame (offset 0)
   std::vector<assist::Obstacle> obstacles;

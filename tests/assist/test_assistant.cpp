@@ -28,12 +28,7 @@ Options base_options(Method m) {
   return o;
 }
 
-State at(const Vec3& p, const Vec3& v = Vec3::Zero()) {
-  State s;
-  s.p_W = p;
-  s.v_W = v;
-  return s;
-}
+using testing::at;
 
 TEST(AssistOptions, RejectsBadFieldsNamingThem) {
   Options o = base_options(Method::reach);

@@ -20,12 +20,7 @@ using testing::Scene;
 constexpr Method kAssisted[] = {Method::svm,      Method::brod, Method::reach,  Method::robust,
                                 Method::terminal, Method::tube, Method::guarded};
 
-State at(const Vec3& p, const Vec3& v = Vec3::Zero()) {
-  State s;
-  s.p_W = p;
-  s.v_W = v;
-  return s;
-}
+using testing::at;
 
 // Item 1: with nothing in reach the command passes through exactly; the velocity limit is enforced
 // only as far as it binds at the next sample, by the minimal per-axis change.
