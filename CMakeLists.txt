@@ -16,7 +16,14 @@ option(SAFETELEOP_BUILD_EXAMPLES "Build the numbered examples" ON)
 option(SAFETELEOP_BUILD_APPS "Build the command-line and server applications" ON)
 option(SAFETELEOP_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(SAFETELEOP_WERROR "Treat warnings as errors" OFF)
-option(SAFETELEOP_FUZZ "Build the libFuzzer targets in fuzz/ (clang++ only; see scripts/fuzz.sh)" OFF)
+option(SAFETELEOP_FUZZ "Build the libFuzzer targets in fuzz/ (clang++ only, implies SAFETELEOP_SANITIZE; see scripts/fuzz.sh)" OFF)
+if(SAFETELEOP_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "SAFETELEOP_FUZZ needs clang++ (configure with -DCMAKE_CXX_COMPILER=clang++); "
+                        "got ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  set(SAFETELEOP_SANITIZE ON CACHE BOOL "Build with AddressSanitizer + UndefinedBehaviorSanitizer" FORCE)
+endif()
 
 find_program(SAFETELEOP_CCACHE ccache)
 if(SAFETELEOP_CCACHE)
@@ -55,6 +62,16 @@ safeteleop_add_module(sim DEPS safeteleop::geometry)
 safeteleop_add_module(operator DEPS safeteleop::geometry)
 safeteleop_add_module(io DEPS safeteleop::assist safeteleop::sim safeteleop::operator nlohmann_json::nlohmann_json
                                 yaml-cpp)
+if(SAFETELEOP_FUZZ)
+  # Coverage instrumentation for libFuzzer, on the module libraries only (what the fuzz targets explore); the
+  # tests and tools of the same build link these objects too (the sanitizer runtime provides the hooks).
+  foreach(module ${SAFETELEOP_MODULES})
+    get_target_property(type ${module} TYPE)
+    if(NOT type STREQUAL "INTERFACE_LIBRARY")
+      target_compile_options(${module} PRIVATE -fsanitize=fuzzer-no-link)
+    endif()
+  endforeach()
+endif()
 
 # Umbrella target.
 add_library(safeteleop_safeteleop INTERFACE)

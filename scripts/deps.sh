@@ -7,7 +7,7 @@ packages=(
   build-essential cmake ninja-build ccache git
   libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev
   libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
-  clang clang-format libclang-rt-14-dev
+  clang clang-format libclang-rt-14-dev lld
 )
 # Extra packages listed by later parts of the project (one per line, # for comments).
 if [[ -f "$here/deps-extra.txt" ]]; then

@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # Command 2 of the README: install what is missing, build and run every test.
 #   1. formatting check (clang-format)
-#   2. ONE build with AddressSanitizer + UndefinedBehaviorSanitizer and -Werror (-O1): the library,
-#      unit tests, examples, CLI and benchmarks
+#   2. ONE clang build with AddressSanitizer + UndefinedBehaviorSanitizer and -Werror (-O1): the library
+#      (its modules also instrumented for libFuzzer), unit tests, examples, CLI, benchmarks and fuzz targets
 #   3. every test under the sanitizers: unit tests, CLI tests, examples, a smoke run of every benchmark
-#   4. install + a consumer project built against the installed package (find_package(safeteleop))
-# The Release build of the main job is scripts/run.sh's.
+#   4. a libFuzzer smoke run of both fuzz targets (scripts/fuzz.sh), on the objects the tests used
+#   5. install + a consumer project built against the installed package (find_package(safeteleop))
+# The Release build of the main job is scripts/run.sh's (g++).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 "$root/scripts/deps.sh"
@@ -15,10 +16,11 @@ build=${SAFETELEOP_TEST_BUILD:-$root/build/test}
 echo "== format check"
 "$root/scripts/format.sh" --check
 
-echo "== sanitizer build (ASan + UBSan, -Werror)"
-cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DSAFETELEOP_SANITIZE=ON -DSAFETELEOP_WERROR=ON \
-  -DCMAKE_INSTALL_PREFIX="$build/install"
+echo "== sanitizer build (clang++, ASan + UBSan, -Werror; libraries instrumented for libFuzzer too)"
+cxx=${SAFETELEOP_TEST_CXX:-clang++}
+cmake -S "$root" -B "$build" -G Ninja -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DSAFETELEOP_SANITIZE=ON -DSAFETELEOP_FUZZ=ON \
+  -DSAFETELEOP_WERROR=ON -DCMAKE_EXE_LINKER_FLAGS="-fuse-ld=lld" -DCMAKE_INSTALL_PREFIX="$build/install"
 "$root/scripts/web-deps.sh" "$build"  # npm: three + playwright-core for the page and its e2e test (docs/serve.md)
 cmake --build "$build" -j "$jobs"
 
@@ -27,18 +29,18 @@ export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 echo "== tests (unit, cli, examples) under the sanitizers"
 ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 900
 
-echo "== benchmark smoke run (the harness works; timings are meaningless under ASan)"
-for b in "$build"/bench/bench_*; do
-  [[ -x "$b" ]] || continue
-  "$b" --benchmark_min_time=0.001 --benchmark_repetitions=1 >/dev/null
-done
+echo "== benchmark smoke run (the harness works; timings are meaningless under ASan, so $jobs at a time)"
+find "$build/bench" -maxdepth 1 -type f -name 'bench_*' -perm -u+x -print0 | sort -z |
+  xargs -0 -r -n 1 -P "$jobs" sh -c '"$1" --benchmark_min_time=0.001 --benchmark_repetitions=1 >/dev/null ||
+    { echo "benchmark $1 failed" >&2; exit 255; }' sh
 
-"$root/scripts/fuzz.sh" "${SAFETELEOP_FUZZ_SECONDS:-30}"  # == libFuzzer, separate clang build (docs/safety.md)
+# == libFuzzer (docs/safety.md): the fuzz targets of this build, both at once
+SAFETELEOP_FUZZ_BUILD="$build" "$root/scripts/fuzz.sh" "${SAFETELEOP_FUZZ_SECONDS:-30}"
 
 echo "== install + consumer"
 cmake --install "$build" >/dev/null
-cmake -S "$root/consumer" -B "$build/consumer" -G Ninja -DCMAKE_PREFIX_PATH="$build/install" \
-  -DCMAKE_CXX_FLAGS="-fsanitize=address,undefined"
+cmake -S "$root/consumer" -B "$build/consumer" -G Ninja -DCMAKE_CXX_COMPILER="$cxx" \
+  -DCMAKE_PREFIX_PATH="$build/install" -DCMAKE_CXX_FLAGS="-fsanitize=address,undefined"
 cmake --build "$build/consumer"
 "$build/consumer/consumer"
 echo "== all tests passed"

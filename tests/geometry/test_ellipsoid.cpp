@@ -96,7 +96,7 @@ TEST(Ellipsoid, RejectsNonFiniteAndBadShapesNamingTheField) {
             std::string::npos);
   // Semi-definite (flat) and zero shapes are valid.
   EXPECT_NO_THROW(Ellipsoid3(Vec3::Zero(), Vec3(1, 1, 0).asDiagonal().toDenseMatrix()));
-  EXPECT_NO_THROW(Ellipsoid3::point(Vec3(1, 2, 3)));
+  EXPECT_NO_THROW((void)Ellipsoid3::point(Vec3(1, 2, 3)));
 }
 
 TEST(Ellipsoid, ProjectInverseFormRejectsSingularOrNonFiniteInverseShape) {
