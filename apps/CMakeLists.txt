@@ -50,4 +50,8 @@ if(SAFETELEOP_BUILD_TESTS)
     set_tests_properties(cli.campaign_${case} PROPERTIES LABELS "cli;campaign" TIMEOUT 900)
   endforeach()
   set_tests_properties(cli.campaign_ci PROPERTIES RUN_SERIAL TRUE)
+  # COST orders a fresh run (no CTestCostData yet): the long serial tests first, so that no core idles
+  # behind them at the end of `ctest -j` (scripts/test.sh); later runs use the measured times.
+  set_tests_properties(cli.campaign_ci PROPERTIES COST 1000)
+  set_tests_properties(cli.campaign_soundness cli.campaign_replay cli.campaign_merge PROPERTIES COST 100)
 endif()

@@ -45,7 +45,7 @@ if(SAFETELEOP_BUILD_TESTS)
              COMMAND ${SAFETELEOP_NODE} ${PROJECT_SOURCE_DIR}/tests/e2e/fly.mjs --cli $<TARGET_FILE:safeteleop_cli>
                      --deps ${SAFETELEOP_WEB_DEPS} --scenario ${PROJECT_SOURCE_DIR}/scenarios/default.yaml
                      --out ${CMAKE_BINARY_DIR}/e2e)
-    set_tests_properties(e2e.fly_in_browser PROPERTIES LABELS "e2e" TIMEOUT 240 RUN_SERIAL TRUE)
+    set_tests_properties(e2e.fly_in_browser PROPERTIES LABELS "e2e" TIMEOUT 240 RUN_SERIAL TRUE COST 900)
   else()
     message(WARNING "node not found: the e2e test is not registered (scripts/web-deps.sh installs it)")
   endif()
