@@ -16,10 +16,14 @@ build=${SAFETELEOP_TEST_BUILD:-$root/build/test}
 echo "== format check"
 "$root/scripts/format.sh" --check
 
-echo "== sanitizer build (clang++, ASan + UBSan, -Werror; libraries instrumented for libFuzzer too)"
+# SAFETELEOP_TEST_CXX=g++ builds the tests with g++ instead; the fuzz run then needs scripts/fuzz.sh's own
+# clang build (every library compiled a second time), as before.
 cxx=${SAFETELEOP_TEST_CXX:-clang++}
+echo "== sanitizer build ($cxx, ASan + UBSan, -Werror; with clang the libraries are instrumented for libFuzzer too)"
+fuzz_here=OFF
+[[ $("$cxx" --version) == *clang* ]] && fuzz_here=ON
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DSAFETELEOP_SANITIZE=ON -DSAFETELEOP_FUZZ=ON \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DSAFETELEOP_SANITIZE=ON -DSAFETELEOP_FUZZ=$fuzz_here \
   -DSAFETELEOP_WERROR=ON -DCMAKE_EXE_LINKER_FLAGS="-fuse-ld=lld" -DCMAKE_INSTALL_PREFIX="$build/install"
 "$root/scripts/web-deps.sh" "$build"  # npm: three + playwright-core for the page and its e2e test (docs/serve.md)
 cmake --build "$build" -j "$jobs"
@@ -35,7 +39,11 @@ find "$build/bench" -maxdepth 1 -type f -name 'bench_*' -perm -u+x -print0 | sor
     { echo "benchmark $1 failed" >&2; exit 255; }' sh
 
 # == libFuzzer (docs/safety.md): the fuzz targets of this build, both at once
-SAFETELEOP_FUZZ_BUILD="$build" "$root/scripts/fuzz.sh" "${SAFETELEOP_FUZZ_SECONDS:-30}"
+if [[ $fuzz_here == ON ]]; then
+  SAFETELEOP_FUZZ_BUILD="$build" "$root/scripts/fuzz.sh" "${SAFETELEOP_FUZZ_SECONDS:-30}"
+else
+  "$root/scripts/fuzz.sh" "${SAFETELEOP_FUZZ_SECONDS:-30}"
+fi
 
 echo "== install + consumer"
 cmake --install "$build" >/dev/null
