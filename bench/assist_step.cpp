@@ -1,6 +1,6 @@
 // Assistant::step() latency (issue 4): closed loop (double integrator) through a seeded field of
-// box obstacles, operator pushing forward. Arguments: horizon steps N (at 30 Hz), obstacle count,
-// method. Counters: p50_ns / p99_ns / max_ns per step (support/iteration_percentiles.hpp) and the
+// box obstacles, operator pushing forward. Arguments: horizon steps N (at 30 Hz; the default limits need
+// N >= 24 to stop within the horizon), obstacle count, method. Counters: p50_ns / p99_ns / max_ns per step (support/iteration_percentiles.hpp) and the
 // mean time per stage (StageTimes) in µs.
 #include <benchmark/benchmark.h>
 
@@ -92,8 +92,8 @@ BENCHMARK(BM_AssistStep)
     ->Args({45, 10, kReach})
     ->Args({45, 100, kReach})
     ->Args({45, 1000, kReach})
-    ->Args({15, 10, kReach})
-    ->Args({30, 10, kReach})
+    ->Args({30, 10, kReach})  // N < 24 at 30 Hz cannot stop from 1.5 m/s at 2 m/s^2: Options::validate rejects it
+    ->Args({60, 10, kReach})
     ->Args({90, 10, kReach})
     ->Args({45, 10, kGuarded})
     ->Args({45, 100, kGuarded})

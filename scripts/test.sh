@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # Command 2 of the README: install what is missing, build and run every test.
 #   1. formatting check (clang-format)
-#   2. ONE build with AddressSanitizer + UndefinedBehaviorSanitizer and -Werror (-O1): the library,
-#      unit tests, examples, CLI and benchmarks
-#   3. every test under the sanitizers: unit tests, CLI tests, examples, a smoke run of every benchmark
-#   4. install + a consumer project built against the installed package (find_package(safeteleop))
-# The Release build of the main job is scripts/run.sh's.
+#   2. ONE clang build with AddressSanitizer + UndefinedBehaviorSanitizer and -Werror (-O1): the library
+#      (its modules also instrumented for libFuzzer), unit tests, examples, CLI, benchmarks and fuzz targets
+#   3. every test under the sanitizers (one ctest run): unit tests, CLI tests, examples, the e2e browser test
+#      and a smoke run of every benchmark (label bench)
+#   4. a libFuzzer smoke run of both fuzz targets (scripts/fuzz.sh), on the objects the tests used
+#   5. install + a consumer project built against the installed package (find_package(safeteleop))
+# The Release build of the main job is scripts/run.sh's (g++).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 "$root/scripts/deps.sh"
@@ -15,30 +17,34 @@ build=${SAFETELEOP_TEST_BUILD:-$root/build/test}
 echo "== format check"
 "$root/scripts/format.sh" --check
 
-echo "== sanitizer build (ASan + UBSan, -Werror)"
-cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DSAFETELEOP_SANITIZE=ON -DSAFETELEOP_WERROR=ON \
-  -DCMAKE_INSTALL_PREFIX="$build/install"
+# SAFETELEOP_TEST_CXX=g++ builds the tests with g++ instead; the fuzz run then needs scripts/fuzz.sh's own
+# clang build (every library compiled a second time), as before.
+cxx=${SAFETELEOP_TEST_CXX:-clang++}
+echo "== sanitizer build ($cxx, ASan + UBSan, -Werror; with clang the libraries are instrumented for libFuzzer too)"
+fuzz_here=OFF
+[[ $("$cxx" --version) == *clang* ]] && fuzz_here=ON
+cmake -S "$root" -B "$build" -G Ninja -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DSAFETELEOP_SANITIZE=ON -DSAFETELEOP_FUZZ=$fuzz_here \
+  -DSAFETELEOP_WERROR=ON -DCMAKE_EXE_LINKER_FLAGS="-fuse-ld=lld" -DCMAKE_INSTALL_PREFIX="$build/install"
 "$root/scripts/web-deps.sh" "$build"  # npm: three + playwright-core for the page and its e2e test (docs/serve.md)
 cmake --build "$build" -j "$jobs"
 
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-echo "== tests (unit, cli, examples) under the sanitizers"
+echo "== tests (unit, cli, examples, e2e, benchmark smoke) under the sanitizers"
 ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 900
 
-echo "== benchmark smoke run (the harness works; timings are meaningless under ASan)"
-for b in "$build"/bench/bench_*; do
-  [[ -x "$b" ]] || continue
-  "$b" --benchmark_min_time=0.001 --benchmark_repetitions=1 >/dev/null
-done
-
-"$root/scripts/fuzz.sh" "${SAFETELEOP_FUZZ_SECONDS:-30}"  # == libFuzzer, separate clang build (docs/safety.md)
+# == libFuzzer (docs/safety.md): the fuzz targets of this build, both at once
+if [[ $fuzz_here == ON ]]; then
+  SAFETELEOP_FUZZ_BUILD="$build" "$root/scripts/fuzz.sh" "${SAFETELEOP_FUZZ_SECONDS:-30}"
+else
+  "$root/scripts/fuzz.sh" "${SAFETELEOP_FUZZ_SECONDS:-30}"
+fi
 
 echo "== install + consumer"
 cmake --install "$build" >/dev/null
-cmake -S "$root/consumer" -B "$build/consumer" -G Ninja -DCMAKE_PREFIX_PATH="$build/install" \
-  -DCMAKE_CXX_FLAGS="-fsanitize=address,undefined"
+cmake -S "$root/consumer" -B "$build/consumer" -G Ninja -DCMAKE_CXX_COMPILER="$cxx" \
+  -DCMAKE_PREFIX_PATH="$build/install" -DCMAKE_CXX_FLAGS="-fsanitize=address,undefined"
 cmake --build "$build/consumer"
 "$build/consumer/consumer"
 echo "== all tests passed"
