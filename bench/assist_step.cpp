@@ -92,7 +92,7 @@ BENCHMARK(BM_AssistStep)
     ->Args({45, 10, kReach})
     ->Args({45, 100, kReach})
     ->Args({45, 1000, kReach})
-    ->Args({30, 10, kReach})  // N < 24 at 30 Hz cannot stop from 1.5 m/s at 2 m/s^2: Options::validate rejects it
+    ->Args({30, 10, kReach})  // N < 24 cannot stop from 1.5 m/s at 2 m/s^2 (Options::validate)
     ->Args({60, 10, kReach})
     ->Args({90, 10, kReach})
     ->Args({45, 10, kGuarded})
