@@ -1,7 +1,7 @@
 // Assistant::step() latency (issue 4): closed loop (double integrator) through a seeded field of
 // box obstacles, operator pushing forward. Arguments: horizon steps N (at 30 Hz; the default limits need
-// N >= 24 to stop within the horizon), obstacle count, method. Counters: p50_ns / p99_ns / max_ns per step (support/iteration_percentiles.hpp) and the
-// mean time per stage (StageTimes) in µs.
+// N >= 24 to stop within the horizon), obstacle count, method. Counters: p50_ns / p99_ns / max_ns per step
+// (support/iteration_percentiles.hpp) and the mean time per stage (StageTimes) in µs.
 #include <benchmark/benchmark.h>
 
 #include <random>
