@@ -1,5 +1,6 @@
-// One control cycle of the assistant. Read Assistant::step() → Impl::cycle() top to bottom: it is
-// the whole pipeline (validate → predict → obstacles → region → tightening → QP → fallback ladder).
+// One control cycle of the assistant. Read Assistant::step() → Impl::cycle() top to bottom: the eight
+// steps of assistant.hpp, each a named stage below it or in this folder (obstacle_registry, reach_stage,
+// region_stage, constraints, plan_memory).
 #include "safeteleop/assist/assistant.hpp"
 
 #include <algorithm>
@@ -9,6 +10,11 @@
 #include <string>
 #include <vector>
 
+#include "constraints.hpp"
+#include "obstacle_registry.hpp"
+#include "plan_memory.hpp"
+#include "reach_stage.hpp"
+#include "region_stage.hpp"
 #include "safeteleop/assist/diagnostics.hpp"
 #include "safeteleop/core/clock.hpp"
 #include "safeteleop/core/double_integrator.hpp"
@@ -132,10 +138,7 @@ geometry::Ellipsoid3 box_ellipsoid(const Box3& box) {
                               (3.0 * h.cwiseProduct(h)).asDiagonal().toDenseMatrix(), "box");
 }
 
-bool finite(const Vec3& v) noexcept { return v.allFinite(); }
-
-constexpr double kParkDistance = 1e7;  // [m] where registered but absent obstacles are parked
-constexpr double kPlanTolerance = 1e-6;
+constexpr double kPlanTolerance = 1e-6;  // [m, m/s, m/s²] a checked plan may violate its constraints by
 
 }  // namespace
 
@@ -211,91 +214,111 @@ std::vector<std::string> Options::warnings() const {
   return out;
 }
 
+namespace detail {
+/// The robustness of the formulation (Ch. 6-7), fixed at construction: the margins of every constraint
+/// and, for tube / guarded, the mRPI tube and its ancillary gain.
+struct RobustSets {
+  std::optional<mpc::Tube> tube;
+  mpc::Tightening tightening;
+};
+}  // namespace detail
+
+namespace {
+
+using detail::RobustSets;
+
+RobustSets make_robust_sets(const Options& opt, const mpc::Formulation& form, double Ts, int N) {
+  RobustSets out{std::nullopt, mpc::no_tightening(N)};
+  if (form.robustness == mpc::Robustness::deviation) {
+    reach::ForwardReachOptions fo;
+    fo.Ts = Ts;
+    fo.N = N;
+    const reach::DeviationSets dev(fo, opt.disturbance, opt.state_uncertainty);  // (6.8)-(6.13)
+    out.tightening = mpc::deviation_tightening(dev);
+    if (opt.tightening == mpc::TighteningKind::exact)
+      mpc::make_exact_deviation(out.tightening, Ts, opt.disturbance, opt.state_uncertainty);
+  } else if (form.robustness == mpc::Robustness::tube) {
+    out.tube.emplace(mpc::make_tube(opt.tube_gain, opt.disturbance, Ts, N));  // (7.12)-(7.28)
+    if (opt.tightening == mpc::TighteningKind::exact && out.tube->tightening.active &&
+        mpc::is_per_axis_gain(opt.tube_gain))
+      mpc::make_exact_tube(out.tube->tightening, opt.tube_gain, Ts, opt.disturbance);
+    out.tightening = out.tube->tightening;
+  }
+  return out;
+}
+
+/// Upper bound of tightening.row_margin(a, k) over unit a: |a' q| ≤ |q|, √(a' Q a) ≤ √tr Q (6.44).
+double margin_bound(const mpc::Tightening& t, int k) {
+  const auto i = static_cast<std::size_t>(k);
+  if (!t.exact) return t.position_center[i].norm() + std::sqrt(std::max(0.0, t.position_shape[i].trace()));
+  double m = t.w_abs[i] * std::sqrt(std::max(0.0, t.Q_w.trace())) + std::abs(t.w_signed[i]) * t.q_w.norm();
+  if (t.has_x0) {
+    const double g = std::sqrt(1.0 + t.x0_velocity_gain[i] * t.x0_velocity_gain[i]);  // |[a; c a]|
+    m += g * (t.q_x0.norm() + std::sqrt(std::max(0.0, t.Q_x0.trace())));
+  }
+  return m;
+}
+
+region::ObstacleFieldOptions field_options(const Options& o, const mpc::Formulation& f, int N, int capacity) {
+  region::ObstacleFieldOptions fo;
+  fo.vehicle_radius = o.vehicle_radius;
+  fo.safety_distance = o.safety_distance;
+  fo.Ts = 1.0 / o.rate;
+  fo.horizon = N;
+  fo.capacity = capacity;
+  fo.lowner_john = f.region == mpc::RegionKind::brod;
+  return fo;
+}
+
+double microseconds_since(std::int64_t from_ns, std::int64_t to_ns) {
+  return 1e-3 * static_cast<double>(to_ns - from_ns);
+}
+
+}  // namespace
+
+// The assistant's state: the options and what they fix at construction, then one member per stage of
+// the cycle in the order the cycle uses them, then the memory of the previous cycle.
 struct Assistant::Impl {
   Options opt;
   mpc::Formulation form;
   double Ts = 0.0;
   int N = 0;
   int M = 0;         // QP half-spaces per step (present obstacles)
-  int capacity = 0;  // registry capacity
+  int capacity = 0;  // distinct shapes the registry remembers
   double deadline_us = 0.0;
   Mat6 A_d;
   Mat63 B_d;
+  geometry::Ellipsoid3 velocity_lj, input_lj;  // Löwner-John ellipsoids of the boxes (4.18)-(4.21)
+  detail::RobustSets robust;
 
-  region::ObstacleField field;
-  std::optional<region::BrodSvmRegion> brod;
-  std::optional<region::ReachRegion> reach_region;
-  std::optional<reach::ForwardReach> forward;
-  reach::ForwardReachSets reach_sets;
+  detail::ObstacleRegistry obstacles;                 // step 3
+  detail::ReachStage reach;                           // step 4
+  std::unique_ptr<detail::RegionStage> region_stage;  // step 5 (nullptr: method none)
   region::StepRegions regions;
-  region::HalfspaceSet single;
-  geometry::Ellipsoid3 velocity_lj, input_lj;
-
-  mpc::CondensedDoubleIntegratorQp qp;
+  std::vector<char> has_row;            // per registry index: shaped the region this cycle
+  mpc::CondensedDoubleIntegratorQp qp;  // step 7
   qp::LtiChainSolver solver;
-  mpc::Tightening tightening;
-  std::optional<mpc::Tube> tube;
+  detail::PlanMemory memory;  // step 8 (and the kept plan of step 5)
 
-  struct Registered {
-    int user_id = -1;
-    const geometry::Polytope* shape = nullptr;
-    bool moving = false;
-  };
-  std::vector<Registered> registry;
-  std::vector<char> present;      // per registry index, this cycle
-  std::vector<char> was_present;  // previous cycle (to park only once)
-  std::vector<char> has_row;      // per registry index: shaped the region this cycle
-  std::vector<int> cycle_index;   // per input obstacle: registry index or -1
-
-  // per-cycle scratch
-  std::vector<geometry::Ellipsoid3> E;
-  std::vector<Vec3> predicted;
-  std::vector<Vec3> box_lo, box_hi;  // per step: positions reachable under input + velocity boxes
-  region::BoxReachLimits reach_limits;
-  std::vector<Vec3> u_h;
-  std::vector<Vec3> sim_p, sim_v;
-  std::vector<Vec3> reach_pad_center;  // guarded under W: tube position set per step (empty: no pad)
-  std::vector<Mat3> reach_pad_shape;
-  std::vector<Vec3> keep_p;         // per step: position of the plan the region must keep feasible
-  std::vector<double> keep_margin;  // per step: bound of the tightening margin over unit directions
-
-  // previous cycle
-  Eigen::Matrix<double, 3, Eigen::Dynamic> prev_u;
-  bool prev_plan_valid = false;
-  Eigen::Matrix<double, Eigen::Dynamic, 3> prev_A;
-  VecX prev_b;
-  Eigen::VectorXi prev_count;
-  bool prev_region_valid = false;
-  int prev_region_age = 0;  // cycles since save_region() (1 = saved in the previous cycle)
-  Eigen::Matrix<double, 3, Eigen::Dynamic> shifted_u;
-  Vec3 prev_v_lower, prev_v_upper, prev_u_lower, prev_u_upper;
-  bool prev_terminal = false;
-
-  // safety filter (Formulation::filter_first_input) and tightening checks, fixed at construction
-  bool filter_enabled = false;
+  // fixed at construction
+  bool filter_enabled = false;            // safety filter (Formulation::filter_first_input)
   Vec3 comfort_lower, comfort_upper;      // input box of the backup plan u[1 … N−1]
   bool tightening_empty = false;          // a tightened box is empty at some step (Status::tightening_empty)
-  bool any_moving = false;                // this cycle: a present obstacle moves
   Vec3 disturbance_bound = Vec3::Zero();  // per axis |q_w| + √(Q_w)_ii [m/s²]
 
-  // tube nominal
+  // per-cycle scratch (sized at construction)
+  std::vector<Vec3> u_h;            // predicted operator command, k = 0..N-1
+  std::vector<Vec3> sim_p, sim_v;   // the last checked plan, k = 0..N
+  std::vector<Vec3> keep_p;         // per step: position of the plan the region must keep feasible
+  std::vector<double> keep_margin;  // per step: bound of the tightening margin over unit directions
+  detail::PlanInputs plan;          // the plan being solved for or checked
+
+  // tube nominal x̄ (7.9)
   Vec6 x_nominal = Vec6::Zero();
   bool nominal_valid = false;
   bool cold_start = true;  // next solve without warm start (first cycle, after reset())
 
   Diagnostics diag;
-
-  static region::ObstacleFieldOptions field_options(const Options& o, const mpc::Formulation& f, int N,
-                                                    int capacity) {
-    region::ObstacleFieldOptions fo;
-    fo.vehicle_radius = o.vehicle_radius;
-    fo.safety_distance = o.safety_distance;
-    fo.Ts = 1.0 / o.rate;
-    fo.horizon = N;
-    fo.capacity = capacity;
-    fo.lowner_john = f.region == mpc::RegionKind::brod;
-    return fo;
-  }
 
   explicit Impl(const Options& o)
       : opt((o.validate(), o)),
@@ -307,11 +330,15 @@ struct Assistant::Impl {
         deadline_us(o.deadline_us > 0.0 ? o.deadline_us : 0.5e6 / o.rate),
         A_d(DoubleIntegrator::A_d(1.0 / o.rate)),
         B_d(DoubleIntegrator::B_d(1.0 / o.rate)),
-        field(field_options(o, formulation_of(o.method), N, capacity)),
-        regions(N, capacity),
-        single(capacity),
         velocity_lj(box_ellipsoid(o.velocity)),
         input_lj(box_ellipsoid(o.acceleration)),
+        robust(make_robust_sets(opt, form, Ts, N)),
+        obstacles(field_options(o, form, N, capacity), capacity, o.max_obstacles),
+        reach(opt, form, N, input_lj, robust.tightening),
+        region_stage(
+            detail::make_region_stage(obstacles.field(), form, opt, N, capacity, velocity_lj, input_lj)),
+        regions(N, capacity),
+        has_row(static_cast<std::size_t>(capacity), 0),
         qp(mpc::CondensedQpCapacity{N, M}),
         solver(N, 3, 6, N * (3 + M),
                [&] {
@@ -320,78 +347,8 @@ struct Assistant::Impl {
                  s.time_limit_us = o.deadline_us > 0.0 ? o.deadline_us : 0.5e6 / o.rate;
                  return s;
                }()),
-        tightening(mpc::no_tightening(N)) {
-    if (form.region == mpc::RegionKind::reach) {
-      reach::ForwardReachOptions fo;
-      fo.Ts = Ts;
-      fo.N = N;
-      // Algorithm 2, (5.2)-(5.5): the continuous-time outer ellipsoid contains every ZOH sequence's reach
-      // set and is 1.36x tighter per axis than the discrete recursion (6.12)-(6.14) at 1.5 s
-      // (tests/assist: ReachSetsFit), so Algorithms 3-4 are oriented by a set that fits.
-      fo.form = reach::ForwardForm::kContinuous;
-      Mat3 Q_u = input_lj.shape();
-      if (form.robustness == mpc::Robustness::deviation && !opt.disturbance.shape().isZero(0.0)) {
-        // outer bound of U (+) W: (1 + 1/β) Q_u + (1 + β) Q_w, β = √(tr Q_u / tr Q_w)  (6.23)-(6.26)
-        const Mat3& Q_w = opt.disturbance.shape();
-        const double beta = std::sqrt(Q_u.trace() / std::max(1e-300, Q_w.trace()));
-        Q_u = (1.0 + 1.0 / beta) * Q_u + (1.0 + beta) * Q_w;
-      }
-      const Mat6 Q_0 =
-          form.robustness == mpc::Robustness::deviation ? opt.state_uncertainty.shape() : Mat6::Zero();
-      forward.emplace(fo, Q_u, Q_0);
-      reach_sets = forward->make_sets();
-      reach_region.emplace(field, N);
-    }
-    if (form.robustness == mpc::Robustness::deviation) {
-      reach::ForwardReachOptions fo;
-      fo.Ts = Ts;
-      fo.N = N;
-      const reach::DeviationSets dev(fo, opt.disturbance, opt.state_uncertainty);  // (6.8)-(6.13)
-      tightening = mpc::deviation_tightening(dev);
-      if (opt.tightening == mpc::TighteningKind::exact)
-        mpc::make_exact_deviation(tightening, Ts, opt.disturbance, opt.state_uncertainty);
-    } else if (form.robustness == mpc::Robustness::tube) {
-      tube.emplace(mpc::make_tube(opt.tube_gain, opt.disturbance, Ts, N));  // (7.12)-(7.28)
-      if (opt.tightening == mpc::TighteningKind::exact && tube->tightening.active &&
-          mpc::is_per_axis_gain(opt.tube_gain))
-        mpc::make_exact_tube(tube->tightening, opt.tube_gain, Ts, opt.disturbance);
-      tightening = tube->tightening;
-    }
-    // guarded with a disturbance set: the true position is the nominal one plus the tube error, so the
-    // reach ellipsoids of Algorithms 3-4 are padded by the tube's position set (outer Minkowski sum,
-    // trace-optimal β (6.23)-(6.26)); constant shapes, so only the centres move per cycle
-    if (form.region == mpc::RegionKind::reach && form.robustness == mpc::Robustness::tube &&
-        tightening.active) {
-      reach_pad_center.assign(static_cast<std::size_t>(N) + 1, Vec3::Zero());
-      reach_pad_shape.assign(static_cast<std::size_t>(N) + 1, Mat3::Zero());
-      for (int k = 0; k <= N; ++k) {
-        const auto i = static_cast<std::size_t>(k);
-        const Mat3 Q1 = forward->position_shape(k), Q2 = tightening.position_shape[i];
-        const double t1 = std::sqrt(std::max(0.0, Q1.trace())), t2 = std::sqrt(std::max(0.0, Q2.trace()));
-        reach_pad_center[i] = tightening.position_center[i];
-        if (t1 <= 0.0 || t2 <= 0.0) {
-          reach_pad_shape[i] = Q1 + Q2;  // one of them is a point
-        } else {
-          const double beta = t1 / t2;
-          reach_pad_shape[i] = (1.0 + 1.0 / beta) * Q1 + (1.0 + beta) * Q2;
-        }
-      }
-    }
-    registry.reserve(static_cast<std::size_t>(capacity));
-    present.assign(static_cast<std::size_t>(capacity), 0);
-    was_present.assign(static_cast<std::size_t>(capacity), 0);
-    has_row.assign(static_cast<std::size_t>(capacity), 0);
-    cycle_index.assign(static_cast<std::size_t>(M), -1);
-    E.assign(static_cast<std::size_t>(N) + 1, geometry::Ellipsoid3());
-    predicted.assign(static_cast<std::size_t>(N) + 1, Vec3::Zero());
-    box_lo.assign(static_cast<std::size_t>(N) + 1, Vec3::Zero());
-    box_hi.assign(static_cast<std::size_t>(N) + 1, Vec3::Zero());
-    reach_limits.a_lower = opt.acceleration.lower;
-    reach_limits.a_upper = opt.acceleration.upper;
-    reach_limits.v_lower = opt.velocity.lower;
-    reach_limits.v_upper = opt.velocity.upper;
-    reach_limits.Ts = Ts;
-    reach_limits.steps = N;
+        memory(N, M) {
+    const mpc::Tightening& tightening = robust.tightening;
     u_h.assign(static_cast<std::size_t>(N), Vec3::Zero());
     sim_p.assign(static_cast<std::size_t>(N) + 1, Vec3::Zero());
     sim_v.assign(static_cast<std::size_t>(N) + 1, Vec3::Zero());
@@ -399,11 +356,7 @@ struct Assistant::Impl {
     keep_margin.assign(static_cast<std::size_t>(N) + 1, 0.0);
     for (int k = 0; k <= N && tightening.active; ++k)
       keep_margin[static_cast<std::size_t>(k)] = margin_bound(tightening, k);
-    prev_u.setZero(3, N);
-    shifted_u.setZero(3, N);
-    prev_A.setZero(static_cast<Eigen::Index>(N) * M, 3);
-    prev_b.setZero(static_cast<Eigen::Index>(N) * M);
-    prev_count.setZero(N);
+    plan.setZero(3, N);
     qp.data().Ts = Ts;
     qp.data().u_operator.setZero();
     qp.data().set_constant_weights(1.0);
@@ -448,211 +401,296 @@ struct Assistant::Impl {
     diag.rpi_valid = tightening.active;
   }
 
-  // ---------------------------------------------------------------- obstacles (setup part)
-  static bool is_moving(const Obstacle& o) noexcept {
-    return !o.velocity_W.isZero(0.0) || !o.Q_state.isZero(0.0) || !o.Q_accel.isZero(0.0);
+  /// Setup: rebuilds what the region stage derives from the field's content (allocating).
+  void rebuild_region() {
+    if (!obstacles.empty() && region_stage) region_stage->rebuild(obstacles.field());
   }
-  static bool obstacle_valid(const Obstacle& o) noexcept {
-    return o.shape != nullptr && finite(o.offset_W) && finite(o.velocity_W) && o.Q_state.allFinite() &&
-           o.Q_accel.allFinite() && o.shape->num_vertices() >= 1;
+
+  // ---------------------------------------------------------------- the cycle
+  Result cycle(const State& state, const Vec3& a_operator, std::span<const Obstacle> list) {
+    const std::int64_t t0 = monotonic_ns();
+    begin_cycle();
+    Result r;
+
+    // 1. validate
+    if (!inputs_valid(state, a_operator, r)) return finish(r, a_operator, t0);
+    const Vec3 a_h = detail::clip(a_operator, opt.acceleration);
+    if (a_h != a_operator) r.notes |= kNoteCommandClipped;
+    const Vec6 x = (Vec6() << state.p_W, state.v_W).finished();
+
+    // 2. predict the operator command over the horizon
+    predict_command(a_h);
+    const std::int64_t t1 = monotonic_ns();
+    diag.times.predict_us = microseconds_since(t0, t1);
+    if (!region_stage) {  // method none
+      r.a_assisted = a_h;
+      r.status = Status::inactive;
+      return finish(r, a_operator, t0);
+    }
+
+    // 3. obstacles: registry lookup, current translations; the state the plan starts from
+    const detail::ObstacleRegistry::SyncResult seen = obstacles.sync(list, r.notes);
+    if (seen.registered) rebuild_region();  // a first-seen shape: setup work (allocates), see prepare()
+    const Vec6 x_plan = plan_start(x, r.notes);
+    reach.targets(x_plan, u_h);
+    const std::int64_t t2 = monotonic_ns();
+
+    // 4. reach sets (Ch. 5) and reachable boxes
+    reach.update(x_plan, diag);
+    const std::int64_t t3 = monotonic_ns();
+    diag.times.reach_us = microseconds_since(t2, t3);
+
+    // 5. region, tightened into the QP's constraints
+    const region::RegionInfo info = update_region(x_plan);
+    if (info.inside_obstacle > 0 || info.status == region::RegionStatus::kInsideObstacle)
+      r.notes |= kNoteInsideObstacle;
+    auto& d = qp.data();
+    const detail::AssembledRows rows =
+        detail::assemble_rows(regions, obstacles, robust.tightening, M, d, diag, has_row);
+    detail::record_active_obstacles(obstacles, seen.used, list, has_row, diag);
+    r.active_obstacles = diag.active_count;
+    diag.times.region_us = microseconds_since(t3, monotonic_ns());
+    detail::assemble_boxes(opt, robust.tightening, d);
+
+    // 6. nothing reachable: the command passes through (docs/methods.md, "Out of the way"); only the
+    //    velocity limit is kept, as far as it binds at the next sample, and the state at the first cycle
+    //    a row appears still stops within the horizon (Options::validate)
+    const Vec3 a_limited = detail::limited_command(a_h, x.tail<3>(), d, Ts, opt.acceleration);
+    if (a_limited != a_h) r.notes |= kNoteVelocityLimited;
+    if (rows.total == 0 || (robust.tightening.active && form.reach_box_filter &&
+                            reach.rows_unreachable_from(x, obstacles, has_row, disturbance_bound))) {
+      r.a_assisted = a_limited;
+      r.status = a_limited == a_operator ? Status::inactive : Status::limited;
+      forget();
+      return finish(r, a_operator, t0);
+    }
+    if (tightening_empty) {  // (6.43)-(6.44) infeasible by construction: say so, brake
+      r.notes |= kNoteTighteningEmpty;
+      r.status = Status::tightening_empty;
+      r.a_assisted = braking(state.v_W);
+      forget();
+      return finish(r, a_operator, t0);
+    }
+
+    // 7. the QP: (4.25)/(5.16)/(6.47)/(7.3)/(7.31)
+    set_objective(x_plan, rows);
+    if (filter_enabled && safety_filter(x, x_plan, a_limited, a_operator, r, t0))
+      return finish(r, a_operator, t0);
+    double violation = 0.0;
+    if (solve_current(x_plan, r.notes, violation, t0)) {
+      accept(Status::correcting, x, x_plan, violation, true, r);
+      return finish(r, a_operator, t0);
+    }
+
+    // 8. fallback ladder
+    fallback_ladder(state, x, x_plan, seen.any_moving, r, t0);
+    return finish(r, a_operator, t0);
   }
-  /// Registry slot of `o`, trying `hint` (last cycle's slot of the same list position) first, so
-  /// that a list in a stable order costs O(1) per obstacle instead of a scan of the registry.
-  int find(const Obstacle& o, bool moving, int hint = -1) const noexcept {
-    if (hint >= 0 && static_cast<std::size_t>(hint) < registry.size()) {
-      const auto& r = registry[static_cast<std::size_t>(hint)];
-      if (r.shape == o.shape && r.user_id == o.id && r.moving == moving) return hint;
-    }
-    for (std::size_t i = 0; i < registry.size(); ++i) {
-      const auto& r = registry[i];
-      if (r.shape == o.shape && r.user_id == o.id && r.moving == moving) return static_cast<int>(i);
-    }
-    return -1;
+
+  // ---------------------------------------------------------------- the stages of the cycle
+  void begin_cycle() noexcept {
+    memory.begin_cycle();  // 8b: the saved region gets one cycle older
+    ++diag.counters.cycles;
+    diag.times = StageTimes{};
+    diag.qp_status = qp::Status::not_solved;
+    diag.qp_iterations = 0;
+    diag.qp_rows = 0;
+    diag.plan_valid = false;
+    diag.reach_valid = false;
+    diag.active_count = 0;
+    std::fill(diag.halfspace_count.begin(), diag.halfspace_count.end(), 0);
   }
-  /// Allocating: adds a new shape to the field and rebuilds the parts that depend on the field.
-  int register_obstacle(const Obstacle& o, bool rebuild_now = true) {
-    const bool moving = is_moving(o);
-    const int found = find(o, moving);
-    if (found >= 0) return found;
-    if (static_cast<int>(registry.size()) >= capacity) return -1;
-    const int index = static_cast<int>(registry.size());
-    if (moving) {
-      region::MovingObstacleModel model;
-      if (!o.Q_state.isZero(0.0)) model.Q_c0 = o.Q_state + 1e-12 * Mat6::Identity();
-      if (!o.Q_accel.isZero(0.0)) model.Q_uc = o.Q_accel + 1e-12 * Mat3::Identity();
-      field.add_moving(index, *o.shape, model);
-    } else {
-      field.add_static(index, *o.shape);
-    }
-    registry.push_back({o.id, o.shape, moving});
-    field.set_translation(index, Vec3::Constant(kParkDistance));
-    if (rebuild_now) rebuild();
-    return index;
+
+  /// 1. NaN/Inf or out-of-range state or command: Status::invalid_input with a braking command.
+  bool inputs_valid(const State& state, const Vec3& a_operator, Result& r) noexcept {
+    const bool state_ok = state.p_W.allFinite() && state.v_W.allFinite() &&
+                          state.p_W.cwiseAbs().maxCoeff() <= 1e5 && state.v_W.cwiseAbs().maxCoeff() <= 1e3;
+    const bool command_ok = a_operator.allFinite();
+    if (state_ok && command_ok) return true;
+    r.notes |= (state_ok ? 0u : kNoteStateInvalid) | (command_ok ? 0u : kNoteCommandInvalid);
+    r.status = Status::invalid_input;
+    r.a_assisted = state_ok ? braking(state.v_W) : detail::clip(Vec3::Zero(), opt.acceleration);
+    forget();
+    return false;
   }
-  /// Rebuilds what depends on the field's content (BROD targets, reach-region workspace). Allocating.
-  void rebuild() {
-    if (registry.empty()) return;
-    if (form.region == mpc::RegionKind::brod) {
-      brod.reset();
-      brod.emplace(field, velocity_lj, input_lj, [&] {
-        reach::BrodOptions bo;
-        bo.reach.horizon = N * Ts;
-        bo.reach.steps = N;
-        return bo;
-      }());
-      if (opt.brod_box_refinement) {
-        region::BoxReachLimits limits;
-        limits.a_lower = opt.acceleration.lower;
-        limits.a_upper = opt.acceleration.upper;
-        limits.v_lower = opt.velocity.lower;
-        limits.v_upper = opt.velocity.upper;
-        limits.Ts = Ts;
-        limits.steps = N;
-        brod->set_box_refinement(limits);
-      }
-    }
-    if (form.region == mpc::RegionKind::reach) {
-      reach_region.reset();
-      reach_region.emplace(field, N);
+
+  /// 2. u_h[k] = a_h (Predictor::hold, the thesis) or a_h · exp(−k Ts / τ) (Predictor::decay).
+  void predict_command(const Vec3& a_h) noexcept {
+    for (int k = 0; k < N; ++k) {
+      const double g = opt.predictor == Predictor::decay
+                           ? std::exp(-static_cast<double>(k) * Ts / opt.predictor_time_constant)
+                           : 1.0;
+      u_h[static_cast<std::size_t>(k)] = detail::clip(g * a_h, opt.acceleration);
     }
   }
 
-  /// Under a disturbance set the rows come from the nominal x̄ padded by the tube set, which can reach
-  /// farther than the vehicle itself: true if no obstacle with a row this cycle can be reached from the
-  /// TRUE state x within the horizon under any input in the box widened by the disturbance bound and no
-  /// velocity cap (exact per-axis boxes; then the cycle is free and the command passes, step 6).
-  bool unreachable_from_true_state(const Vec6& x) const noexcept {
-    region::BoxReachLimits lim = reach_limits;
-    lim.a_lower = opt.acceleration.lower - disturbance_bound;
-    lim.a_upper = opt.acceleration.upper + disturbance_bound;
-    lim.v_lower = Vec3::Constant(-1e30);
-    lim.v_upper = Vec3::Constant(1e30);
-    for (int k = 1; k <= N; ++k) {
-      Vec3 lo, hi;
-      region::reachable_box(x, lim, k * Ts, lo, hi);
-      for (std::size_t i = 0; i < registry.size(); ++i) {
-        if (!has_row[i] || !present[i]) continue;
-        if (region::undesirable_meets_box(field, static_cast<int>(i), registry[i].moving ? k : 0, lo, hi))
-          return false;
+  /// 3. The state the plan starts from: tube / guarded, the nominal x̄ (7.9) while x − x̄ ∈ S, else
+  /// (and for every other method) the measured state.
+  Vec6 plan_start(const Vec6& x, std::uint32_t& notes) noexcept {
+    Vec6 x_plan = x;
+    if (robust.tube.has_value()) {
+      if (nominal_valid && robust.tube->contains_error(x - x_nominal)) {
+        x_plan = x_nominal;
+      } else if (nominal_valid) {
+        notes |= kNoteOutsideTube;
       }
+    }
+    diag.nominal_state = x_plan;
+    return x_plan;
+  }
+
+  /// 5. The region of every step from the stage chosen at construction.
+  region::RegionInfo update_region(const Vec6& x_plan) noexcept {
+    if (obstacles.empty()) {
+      regions.clear();
+      return {};
+    }
+    detail::RegionInput in;
+    in.x0 = x_plan;
+    in.E = reach.ellipsoids();
+    in.predicted = reach.predicted();
+    if (reach.has_boxes()) {
+      in.box_lower = reach.box_lower();
+      in.box_upper = reach.box_upper();
+    }
+    if (form.keep_plan_in_region) {
+      memory.kept_positions(x_plan, Ts, opt.acceleration, keep_p);
+      in.keep_p = keep_p;
+      in.keep_margin = keep_margin;
+    }
+    return region_stage->update(obstacles.field(), in, regions);
+  }
+
+  /// 7. The objective and the terminal constraint of the formulation's QP.
+  void set_objective(const Vec6& x_plan, const detail::AssembledRows& rows) noexcept {
+    auto& d = qp.data();
+    d.Ts = Ts;
+    d.x0 = x_plan;
+    for (int k = 0; k < N; ++k)
+      d.u_operator.col(k) = u_h[static_cast<std::size_t>(k)].cwiseMax(d.input_lower).cwiseMin(d.input_upper);
+    if (form.weight_first == form.weight_last)
+      d.set_constant_weights(form.weight_first);
+    else
+      d.set_falling_weights(form.weight_first, form.weight_last);  // (7.4)
+    // (7.3c) v[N] = 0, except while a moving obstacle shapes the region: at rest is not safe when
+    // something keeps coming (the plan may end moving away inside the velocity box instead)
+    d.terminal_zero_velocity = form.terminal_zero_velocity && rows.total > 0 && !rows.moving_row;
+  }
+
+  /// 7a. The safety filter (Formulation::filter_first_input): the command passes through if it is the
+  /// first input of an admissible plan whose backup u[1 … N−1] stays in the comfort box, else the
+  /// smallest correction of u[0] with such a backup. False: no such plan (the formulation's QP follows).
+  bool safety_filter(const Vec6& x, const Vec6& x_plan, const Vec3& a_limited, const Vec3& a_operator,
+                     Result& r, std::int64_t t0) noexcept {
+    auto& d = qp.data();
+    const Vec3 full_lo = d.input_lower, full_hi = d.input_upper;
+    d.input_lower = comfort_lower;
+    d.input_upper = comfort_upper;
+    d.first_input_box = true;
+    d.first_input_lower = a_limited;  // the command, as far as the limits let it through
+    d.first_input_upper = a_limited;
+    double violation = 0.0;
+    bool solved = solve_current(x_plan, r.notes, violation, t0, true);
+    const bool passed = solved;
+    if (!solved) {
+      d.first_input_lower = full_lo;
+      d.first_input_upper = full_hi;
+      solved = solve_current(x_plan, r.notes, violation, t0, true);
+    }
+    d.input_lower = full_lo;
+    d.input_upper = full_hi;
+    d.first_input_box = false;
+    if (!solved) {
+      r.notes |= kNoteComfortReleased;
+      return false;
+    }
+    if (passed) {  // exactly the command (or its limit clip); the plan starts from x_plan = x here
+      record_plan(violation);
+      memory.save_plan(plan);
+      memory.save_region(d);
+      r.status = a_limited == a_operator ? Status::monitoring : Status::limited;
+      r.a_assisted = a_limited;
+      nominal_valid = false;
+    } else {
+      accept(Status::correcting, x, x_plan, violation, true, r);
     }
     return true;
   }
 
-  /// Upper bound of tightening.row_margin(a, k) over unit a: |a' q| ≤ |q|, √(a' Q a) ≤ √tr Q (6.44).
-  static double margin_bound(const mpc::Tightening& t, int k) {
-    const auto i = static_cast<std::size_t>(k);
-    if (!t.exact) return t.position_center[i].norm() + std::sqrt(std::max(0.0, t.position_shape[i].trace()));
-    double m = t.w_abs[i] * std::sqrt(std::max(0.0, t.Q_w.trace())) + std::abs(t.w_signed[i]) * t.q_w.norm();
-    if (t.has_x0) {
-      const double g = std::sqrt(1.0 + t.x0_velocity_gain[i] * t.x0_velocity_gain[i]);  // |[a; c a]|
-      m += g * (t.q_x0.norm() + std::sqrt(std::max(0.0, t.Q_x0.trace())));
-    }
-    return m;
+  /// Applies `plan` (checked, violation `violation`): diagnostics, memory, the first input.
+  void accept(Status status, const Vec6& x, const Vec6& x_plan, double violation, bool save_region,
+              Result& r) noexcept {
+    record_plan(violation);
+    memory.save_plan(plan);
+    if (save_region) memory.save_region(qp.data());
+    r.status = status;
+    r.a_assisted = apply(plan.col(0), x, x_plan);
   }
 
-  /// Positions keep_p[0..N] of the plan the region must keep feasible (Formulation::keep_plan_in_region):
-  /// the previous plan shifted by one step with zero appended (Ch. 7 Prop. 1), otherwise maximum
-  /// braking inside the input box (3.28).
-  void kept_plan_positions(const Vec6& x0) noexcept {
-    Vec3 p = x0.head<3>(), v = x0.tail<3>();
-    keep_p[0] = p;
-    for (int k = 0; k < N; ++k) {
-      const Vec3 uk = prev_plan_valid ? (k + 1 < N ? Vec3(prev_u.col(k + 1)) : Vec3::Zero()) : braking(v);
-      p = p + Ts * v + 0.5 * Ts * Ts * uk;
-      v = v + Ts * uk;
-      keep_p[static_cast<std::size_t>(k) + 1] = p;
+  /// 8. The fallback ladder: 8a the previous plan shifted, 8b the previous cycle's constraints, 8c braking.
+  void fallback_ladder(const State& state, const Vec6& x, const Vec6& x_plan, bool any_moving, Result& r,
+                       std::int64_t t0) noexcept {
+    auto& d = qp.data();
+    // 8a. previous plan shifted by one step, zero appended (Ch. 7 Prop. 1): accepted if, from the
+    //     current state, it satisfies this cycle's constraints, or the previous cycle's when no
+    //     obstacle moves (a moving obstacle's old constraints are stale: it has moved since).
+    if (memory.plan_valid()) {
+      memory.shifted_plan(plan);
+      double v_now = detail::plan_violation(x_plan, plan, detail::constraints_of(d), d.velocity_margin, Ts, M,
+                                            sim_p, sim_v);
+      if (!(v_now <= kPlanTolerance) && memory.region_valid() && !any_moving)
+        v_now = detail::plan_violation(x_plan, plan, memory.region(), d.velocity_margin, Ts, M, sim_p, sim_v);
+      if (v_now <= kPlanTolerance) {
+        accept(Status::fallback_previous_plan, x, x_plan, v_now, false, r);
+        return;
+      }
     }
+    // 8b. the previous cycle's constraints (end of 7.2.3), only when they ARE the previous cycle's
+    //     (age 1) and shifted by one step in time (PlanMemory::shift_region_into). Reused for longer
+    //     they are stale: a vehicle kept cruising on an old region into an obstacle it did not cover
+    //     (campaign seed 2026, run 236).
+    if (memory.region_valid() && memory.region_age() == 1 && form.reuse_previous_region && !any_moving) {
+      memory.shift_region_into(d);
+      std::fill(diag.halfspace_count.begin(), diag.halfspace_count.end(), 0);
+      double violation = 0.0;
+      if (solve_current(x_plan, r.notes, violation, t0)) {
+        accept(Status::fallback_previous_region, x, x_plan, violation, false, r);
+        return;
+      }
+    }
+    // 8c. maximum braking inside the limits
+    r.status = Status::braking;
+    r.a_assisted = braking(state.v_W);
+    forget();
   }
 
   // ---------------------------------------------------------------- helpers (real time)
-  Vec3 clip_input(const Vec3& a) const noexcept {
-    return a.cwiseMax(opt.acceleration.lower).cwiseMin(opt.acceleration.upper);
-  }
+  Vec3 braking(const Vec3& v) const noexcept { return detail::braking_command(v, Ts, opt.acceleration); }
 
-  /// Maximum braking inside the limits: the acceleration that stops each axis as fast as allowed
-  /// without reversing within one period.
-  Vec3 braking(const Vec3& v) const noexcept {
-    if (!finite(v)) return clip_input(Vec3::Zero());
-    return clip_input(-v / Ts);
-  }
-
-  /// Simulates u (3×N) from x0 into sim_p/sim_v and returns the largest constraint violation of the
-  /// plan against (A, b, count) and the boxes [m, m/s, m/s²]: inputs in [ul, uu] (u[0] in [ul0, uu0]),
-  /// velocities in [vl, vu] shrunk by the per-step margin qp.data().velocity_margin.
-  double plan_violation(const Vec6& x0, const Eigen::Matrix<double, 3, Eigen::Dynamic>& u,
-                        const Eigen::Matrix<double, Eigen::Dynamic, 3>& A, const VecX& b,
-                        const Eigen::VectorXi& count, const Vec3& ul, const Vec3& uu, const Vec3& vl,
-                        const Vec3& vu, bool terminal, const Vec3* ul0 = nullptr,
-                        const Vec3* uu0 = nullptr) noexcept {
-    const auto& margin = qp.data().velocity_margin;
-    Vec3 p = x0.head<3>(), v = x0.tail<3>();
-    sim_p[0] = p;
-    sim_v[0] = v;
-    double worst = 0.0;
-    for (int k = 0; k < N; ++k) {
-      const Vec3 uk = u.col(k);
-      const Vec3& lo = k == 0 && ul0 != nullptr ? *ul0 : ul;
-      const Vec3& hi = k == 0 && uu0 != nullptr ? *uu0 : uu;
-      worst = std::max(worst, std::max((lo - uk).maxCoeff(), (uk - hi).maxCoeff()));
-      p = p + Ts * v + 0.5 * Ts * Ts * uk;  // (3.28)
-      v = v + Ts * uk;
-      sim_p[static_cast<std::size_t>(k) + 1] = p;
-      sim_v[static_cast<std::size_t>(k) + 1] = v;
-      if (terminal && k == N - 1) {
-        worst = std::max(worst, v.cwiseAbs().maxCoeff());
-      } else {
-        const Vec3 m = margin.col(k);
-        worst = std::max(worst, std::max((vl + m - v).maxCoeff(), (v - vu + m).maxCoeff()));
-      }
-      const int base = k * M;
-      for (int j = 0; j < count(k); ++j) {
-        worst = std::max(worst, A.row(base + j).dot(p) - b(base + j));
-      }
-    }
-    return std::isfinite(worst) ? worst : 1e300;
-  }
-
-  void save_plan(const Eigen::Matrix<double, 3, Eigen::Dynamic>& u) noexcept {
-    prev_u = u;
-    prev_plan_valid = true;
-  }
-  void save_region() noexcept {
-    const auto& d = qp.data();
-    prev_A = d.halfspace_A;
-    prev_b = d.halfspace_b;
-    prev_count = d.halfspace_count;
-    prev_region_valid = d.halfspace_count.sum() > 0;
-    prev_region_age = 0;
-    prev_u_lower = d.input_lower;
-    prev_u_upper = d.input_upper;
-    prev_v_lower = d.velocity_lower;
-    prev_v_upper = d.velocity_upper;
-    prev_terminal = d.terminal_zero_velocity;
-  }
-  void record_plan(const Eigen::Matrix<double, 3, Eigen::Dynamic>& u, double violation) noexcept {
+  void record_plan(double violation) noexcept {
     for (int k = 0; k <= N; ++k) {
       diag.planned_p[static_cast<std::size_t>(k)] = sim_p[static_cast<std::size_t>(k)];
       diag.planned_v[static_cast<std::size_t>(k)] = sim_v[static_cast<std::size_t>(k)];
     }
-    for (int k = 0; k < N; ++k) diag.planned_u[static_cast<std::size_t>(k)] = u.col(k);
+    for (int k = 0; k < N; ++k) diag.planned_u[static_cast<std::size_t>(k)] = plan.col(k);
     diag.plan_valid = true;
     diag.plan_max_violation = violation;
   }
 
-  /// Solves the QP in qp.data(); true if solved and the plan verifies against the data. `probe`: a
-  /// safety-filter test (7a), whose infeasibility is an answer, not a failure (not counted, no note).
-  bool solve_current(const Vec6& x0, std::uint32_t& notes, Eigen::Matrix<double, 3, Eigen::Dynamic>& u_out,
-                     double& violation, std::int64_t cycle_start, bool probe = false) noexcept {
+  /// Solves the QP in qp.data() into `plan`; true if solved and the plan verifies against the data
+  /// (plan_violation ≤ 1e-6). `probe`: a safety-filter test (7a), whose infeasibility is an answer,
+  /// not a failure (not counted, no note).
+  bool solve_current(const Vec6& x0, std::uint32_t& notes, double& violation, std::int64_t cycle_start,
+                     bool probe = false) noexcept {
     const std::int64_t b0 = monotonic_ns();
     if (qp.build() != mpc::CondensedStatus::ok) {
       notes |= kNoteQpFailed;
       return false;
     }
     const std::int64_t b1 = monotonic_ns();
-    diag.times.build_us += 1e-3 * static_cast<double>(b1 - b0);
+    diag.times.build_us += microseconds_since(b0, b1);
     // Per-cycle budget: what is left of the deadline (at least 10 % of it).
-    const double elapsed_us = 1e-3 * static_cast<double>(b1 - cycle_start);
+    const double elapsed_us = microseconds_since(cycle_start, b1);
     qp::Settings s = solver.settings();
     s.time_limit_us = std::max({0.1 * deadline_us, deadline_us - elapsed_us, 1e-3});  // ≥ 1 ns (0 = no limit)
     solver.set_settings(s);  // validate() cannot fail for these values; no allocation
@@ -660,7 +698,7 @@ struct Assistant::Impl {
         solver.solve(qp.chain(), cold_start ? qp::WarmStart::cold : qp::WarmStart::keep_working_set);
     cold_start = false;
     const std::int64_t b2 = monotonic_ns();
-    diag.times.qp_us += 1e-3 * static_cast<double>(b2 - b1);
+    diag.times.qp_us += microseconds_since(b1, b2);
     diag.qp_status = st;
     diag.qp_iterations += solver.info().iterations;
     diag.qp_rows = qp.chain().rows;
@@ -681,13 +719,11 @@ struct Assistant::Impl {
       if (!probe) notes |= kNoteQpFailed;
       return false;
     }
-    const auto x = solver.x();
-    for (int k = 0; k < N; ++k) u_out.col(k) = x.segment<3>(3 * k);
+    const auto xs = solver.x();
+    for (int k = 0; k < N; ++k) plan.col(k) = xs.segment<3>(3 * k);
     const auto& d = qp.data();
-    violation = plan_violation(x0, u_out, d.halfspace_A, d.halfspace_b, d.halfspace_count, d.input_lower,
-                               d.input_upper, d.velocity_lower, d.velocity_upper, d.terminal_zero_velocity,
-                               d.first_input_box ? &d.first_input_lower : nullptr,
-                               d.first_input_box ? &d.first_input_upper : nullptr);
+    violation =
+        detail::plan_violation(x0, plan, detail::constraints_of(d), d.velocity_margin, Ts, M, sim_p, sim_v);
     if (!(violation <= kPlanTolerance)) {
       notes |= kNoteQpFailed;
       return false;
@@ -695,14 +731,25 @@ struct Assistant::Impl {
     return true;
   }
 
+  /// Applied command: ū[0] (− K (x − x̄) for the tube), clipped to the true input box; advances x̄.
+  Vec3 apply(const Vec3& u_bar, const Vec6& x, const Vec6& x_plan) noexcept {
+    Vec3 a = u_bar;
+    if (robust.tube.has_value()) {
+      a = u_bar - robust.tube->K * (x - x_plan);  // ancillary law u = ū − K (x − x̄) (7.9)
+      x_nominal = A_d * x_plan + B_d * u_bar;
+      nominal_valid = true;
+    }
+    return detail::clip(a, opt.acceleration);
+  }
+
   Result finish(Result r, const Vec3& a_operator, std::int64_t t0) noexcept {
-    if (!finite(r.a_assisted)) {
-      r.a_assisted = clip_input(Vec3::Zero());
+    if (!r.a_assisted.allFinite()) {
+      r.a_assisted = detail::clip(Vec3::Zero(), opt.acceleration);
       r.status = Status::braking;
     }
-    r.a_corrective = finite(a_operator) ? Vec3(r.a_assisted - a_operator) : r.a_assisted;
-    if (!finite(r.a_corrective)) r.a_corrective = r.a_assisted;  // huge finite commands: never NaN/Inf
-    diag.times.total_us = 1e-3 * static_cast<double>(monotonic_ns() - t0);
+    r.a_corrective = a_operator.allFinite() ? Vec3(r.a_assisted - a_operator) : r.a_assisted;
+    if (!r.a_corrective.allFinite()) r.a_corrective = r.a_assisted;  // huge finite commands: never NaN/Inf
+    diag.times.total_us = microseconds_since(t0, monotonic_ns());
     r.times = diag.times;
     r.qp_iterations = diag.qp_iterations;
     diag.status = r.status;
@@ -727,391 +774,8 @@ struct Assistant::Impl {
   }
 
   void forget() noexcept {
-    prev_plan_valid = false;
-    prev_region_valid = false;
+    memory.forget();
     nominal_valid = false;
-  }
-
-  // ---------------------------------------------------------------- the cycle
-  Result cycle(const State& state, const Vec3& a_operator, std::span<const Obstacle> obstacles) {
-    const std::int64_t t0 = monotonic_ns();
-    if (prev_region_age < 1000000) ++prev_region_age;  // 8b: the saved region gets one cycle older
-    ++diag.counters.cycles;
-    diag.times = StageTimes{};
-    diag.qp_status = qp::Status::not_solved;
-    diag.qp_iterations = 0;
-    diag.qp_rows = 0;
-    diag.plan_valid = false;
-    diag.reach_valid = false;
-    diag.active_count = 0;
-    std::fill(diag.halfspace_count.begin(), diag.halfspace_count.end(), 0);
-    Result r;
-
-    // 1. validate
-    const bool state_ok = state.p_W.allFinite() && state.v_W.allFinite() &&
-                          state.p_W.cwiseAbs().maxCoeff() <= 1e5 && state.v_W.cwiseAbs().maxCoeff() <= 1e3;
-    const bool command_ok = finite(a_operator);
-    if (!state_ok || !command_ok) {
-      r.notes |= (state_ok ? 0u : kNoteStateInvalid) | (command_ok ? 0u : kNoteCommandInvalid);
-      r.status = Status::invalid_input;
-      r.a_assisted = state_ok ? braking(state.v_W) : clip_input(Vec3::Zero());
-      forget();
-      return finish(r, a_operator, t0);
-    }
-    const Vec3 a_h = clip_input(a_operator);
-    if (a_h != a_operator) r.notes |= kNoteCommandClipped;
-    const Vec6 x = (Vec6() << state.p_W, state.v_W).finished();
-
-    // 2. predict the operator command over the horizon
-    for (int k = 0; k < N; ++k) {
-      const double g = opt.predictor == Predictor::decay
-                           ? std::exp(-static_cast<double>(k) * Ts / opt.predictor_time_constant)
-                           : 1.0;
-      u_h[static_cast<std::size_t>(k)] = clip_input(g * a_h);
-    }
-    const std::int64_t t1 = monotonic_ns();
-    diag.times.predict_us = 1e-3 * static_cast<double>(t1 - t0);
-
-    if (form.region == mpc::RegionKind::none) {
-      r.a_assisted = a_h;
-      r.status = Status::inactive;
-      return finish(r, a_operator, t0);
-    }
-
-    // 3. obstacles: registry lookup (registration allocates, once per shape), current translations
-    std::fill(present.begin(), present.end(), 0);
-    any_moving = false;
-    const int used = std::min<int>(static_cast<int>(obstacles.size()), M);
-    if (static_cast<int>(obstacles.size()) > M) r.notes |= kNoteObstaclesDropped;
-    for (int i = 0; i < used; ++i) {
-      const Obstacle& o = obstacles[static_cast<std::size_t>(i)];
-      int idx = -1;
-      if (!obstacle_valid(o)) {
-        r.notes |= kNoteObstacleInvalid;
-      } else {
-        idx = find(o, is_moving(o), cycle_index[static_cast<std::size_t>(i)]);
-        if (idx < 0) {
-          idx = register_obstacle(o);
-          if (idx < 0)
-            r.notes |= kNoteObstaclesDropped;
-          else
-            r.notes |= kNoteRegistered;
-        }
-      }
-      cycle_index[static_cast<std::size_t>(i)] = idx;
-      if (idx < 0) continue;
-      present[static_cast<std::size_t>(idx)] = 1;
-      if (registry[static_cast<std::size_t>(idx)].moving) {
-        any_moving = true;
-        field.set_state(idx, (Vec6() << o.offset_W, o.velocity_W).finished());
-      } else {
-        field.set_translation(idx, o.offset_W);
-      }
-    }
-    for (std::size_t idx = 0; idx < registry.size(); ++idx) {
-      if (!present[idx] && was_present[idx])
-        field.set_translation(static_cast<int>(idx), Vec3::Constant(kParkDistance));
-    }
-    was_present = present;  // same size: no allocation
-
-    // tube: nominal state x̄ (7.9); reset to the measurement when it left the tube
-    Vec6 x_plan = x;
-    if (tube.has_value()) {
-      if (nominal_valid && tube->contains_error(x - x_nominal)) {
-        x_plan = x_nominal;
-      } else if (nominal_valid) {
-        r.notes |= kNoteOutsideTube;
-      }
-    }
-    diag.nominal_state = x_plan;
-
-    // predicted positions under the operator command (targets of 5.3.3), with the velocity held in
-    // its box (the input is cut where it would leave it: the plan cannot go faster either). Without
-    // this a held command predicts speeds beyond the box, and targets the vehicle cannot reach give
-    // face planes (5.9) that make the QP infeasible (e.g. a target past an obstacle pair at step k).
-    {
-      Vec3 p = x_plan.head<3>(), v = x_plan.tail<3>();
-      predicted[0] = p;
-      for (int k = 0; k < N; ++k) {
-        const Vec3 v_lo = opt.velocity.lower.cwiseMin(v), v_hi = opt.velocity.upper.cwiseMax(v);
-        const Vec3 v_next = (v + Ts * u_h[static_cast<std::size_t>(k)]).cwiseMax(v_lo).cwiseMin(v_hi);
-        p = p + 0.5 * Ts * (v + v_next);  // exact for the constant input (v_next - v) / Ts
-        v = v_next;
-        predicted[static_cast<std::size_t>(k) + 1] = p;
-      }
-    }
-    const std::int64_t t2 = monotonic_ns();
-
-    // 4. reach sets (Ch. 5) and 5. region
-    region::RegionInfo info;
-    if (form.region == mpc::RegionKind::reach) {
-      (void)forward->update(x_plan, input_lj.center(), reach_sets);
-      for (int k = 0; k <= N; ++k) {
-        E[static_cast<std::size_t>(k)] = forward->position_ellipsoid(reach_sets, k);
-        if (!reach_pad_shape.empty()) {  // guarded under W: E_k (+) the tube's position set
-          const auto i = static_cast<std::size_t>(k);
-          E[i].set_unchecked(E[i].center() + reach_pad_center[i], reach_pad_shape[i]);
-        }
-        diag.reach_center[static_cast<std::size_t>(k)] = E[static_cast<std::size_t>(k)].center();
-        diag.reach_shape[static_cast<std::size_t>(k)] = E[static_cast<std::size_t>(k)].shape();
-      }
-      diag.reach_valid = true;
-    }
-    if (form.reach_box_filter) {
-      // positions reachable at step k under both boxes (region::reachable_box), + the tube/deviation
-      for (int k = 0; k <= N; ++k) {
-        const auto s = static_cast<std::size_t>(k);
-        region::reachable_box(x_plan, reach_limits, k * Ts, box_lo[s], box_hi[s]);
-        if (tightening.active) {
-          const Vec3 pad = tightening.position_center[s].cwiseAbs() +
-                           tightening.position_shape[s].diagonal().cwiseMax(0.0).cwiseSqrt();
-          box_lo[s] -= pad;
-          box_hi[s] += pad;
-        }
-      }
-    }
-    const std::int64_t t3 = monotonic_ns();
-    diag.times.reach_us = 1e-3 * static_cast<double>(t3 - t2);
-    // A field-dependent part missing (its rebuild failed) falls back to the conservative SVM region.
-    const bool parts_ok = (form.region != mpc::RegionKind::brod || brod.has_value()) &&
-                          (form.region != mpc::RegionKind::reach || reach_region.has_value());
-    if (!registry.empty() && !parts_ok) {
-      info = region::svm_step_regions(field, x_plan.head<3>(), regions);
-    } else if (!registry.empty()) {
-      switch (form.region) {
-        case mpc::RegionKind::svm:
-          info = form.reach_box_filter
-                     ? region::svm_step_regions(field, x_plan.head<3>(), regions, region::SvmAnchor::kCurrent,
-                                                {}, box_lo, box_hi)
-                     : region::svm_step_regions(field, x_plan.head<3>(), regions);  // (4.24) every step
-          break;
-        case mpc::RegionKind::brod: {
-          brod->sync(field);
-          info = brod->update(field, x_plan, single);  // Ch. 4
-          regions.clear();
-          for (int k = 1; k <= N; ++k) {
-            for (const auto& h : single.rows()) regions.step(k).push(h);
-          }
-          break;
-        }
-        case mpc::RegionKind::reach:
-          if (form.keep_plan_in_region) {
-            kept_plan_positions(x_plan);
-            info = reach_region->update(field, E, predicted, box_lo, box_hi, regions, keep_p, keep_margin);
-          } else {
-            info = form.reach_box_filter ? reach_region->update(field, E, predicted, box_lo, box_hi, regions)
-                                         : reach_region->update(field, E, predicted, regions);  // Alg. 3-4
-          }
-          break;
-        case mpc::RegionKind::none:
-          break;
-      }
-    } else {
-      regions.clear();
-    }
-    if (info.inside_obstacle > 0 || info.status == region::RegionStatus::kInsideObstacle) {
-      r.notes |= kNoteInsideObstacle;
-    }
-
-    // copy the rows of present obstacles, tightened (6.44)/(7.27), into the QP data
-    auto& d = qp.data();
-    int total = 0;
-    bool moving_row = false;  // a moving obstacle has a row this cycle
-    std::fill(has_row.begin(), has_row.end(), 0);
-    for (int k = 1; k <= N; ++k) {
-      int count = 0;
-      const int base = (k - 1) * M;
-      for (const auto& h : regions.step(k).rows()) {
-        if (h.obstacle_id >= 0 && static_cast<std::size_t>(h.obstacle_id) < has_row.size())
-          has_row[static_cast<std::size_t>(h.obstacle_id)] = 1;
-        if (registry.empty() || !present[static_cast<std::size_t>(h.obstacle_id)] || count >= M) continue;
-        if (registry[static_cast<std::size_t>(h.obstacle_id)].moving) moving_row = true;
-        const double margin = tightening.row_margin(h.a, k);
-        d.halfspace_A.row(base + count) = h.a.transpose();
-        d.halfspace_b(base + count) = h.b - margin;
-        auto& dh = diag.halfspaces[static_cast<std::size_t>(base + count)];
-        dh.a = h.a;
-        dh.b = h.b;
-        dh.margin = margin;
-        dh.obstacle_id = registry[static_cast<std::size_t>(h.obstacle_id)].user_id;
-        ++count;
-      }
-      d.halfspace_count(k - 1) = count;
-      diag.halfspace_count[static_cast<std::size_t>(k - 1)] = count;
-      total += count;
-    }
-    // active obstacle ids (user ids of obstacles with at least one row)
-    for (int i = 0; i < used; ++i) {
-      const int idx = cycle_index[static_cast<std::size_t>(i)];
-      if (idx < 0) continue;
-      if (has_row[static_cast<std::size_t>(idx)])
-        diag.active_obstacle_ids[static_cast<std::size_t>(diag.active_count++)] =
-            obstacles[static_cast<std::size_t>(i)].id;
-    }
-    r.active_obstacles = diag.active_count;
-    const std::int64_t t4 = monotonic_ns();
-    diag.times.region_us = 1e-3 * static_cast<double>(t4 - t3);
-
-    // boxes: the input box tightened by K S (7.27); the velocity box with its per-step margin (6.44)
-    // in d.velocity_margin (set at construction)
-    mpc::tighten_box(opt.acceleration.lower, opt.acceleration.upper, tightening.input_margin, d.input_lower,
-                     d.input_upper);
-    d.velocity_lower = opt.velocity.lower;
-    d.velocity_upper = opt.velocity.upper;
-    d.first_input_box = false;
-
-    // 6. nothing reachable: the command passes through (docs/methods.md, "Out of the way"). Only the
-    //    velocity limit is enforced, as far as it binds at the next sample: the velocity box (tightened
-    //    for robust/tube) is invariant under zero input, so this is the minimal per-axis change, and the
-    //    state at the first cycle a row appears still stops within the horizon (Options::validate).
-    // the command with the velocity limit of the next sample kept: per axis the smallest change that
-    // keeps v in its box (tightened for robust/tube), which is invariant under zero input
-    const Vec3 a_limited = [&] {
-      const Vec3 v = x.tail<3>();
-      const Vec3 v_lo = d.velocity_lower + d.velocity_margin.col(0);
-      const Vec3 v_hi = d.velocity_upper - d.velocity_margin.col(0);
-      return clip_input(a_h.cwiseMax((v_lo - v) / Ts).cwiseMin((v_hi - v) / Ts));
-    }();
-    if (a_limited != a_h) r.notes |= kNoteVelocityLimited;
-    if (total == 0 || (tightening.active && form.reach_box_filter && unreachable_from_true_state(x))) {
-      r.a_assisted = a_limited;
-      r.status = a_limited == a_operator ? Status::inactive : Status::limited;
-      prev_plan_valid = false;
-      prev_region_valid = false;
-      nominal_valid = false;
-      return finish(r, a_operator, t0);
-    }
-    if (tightening_empty) {  // (6.43)-(6.44) infeasible by construction: say so, brake
-      r.notes |= kNoteTighteningEmpty;
-      r.status = Status::tightening_empty;
-      r.a_assisted = braking(state.v_W);
-      forget();
-      return finish(r, a_operator, t0);
-    }
-
-    // 7. the QP: (4.25)/(5.16)/(6.47)/(7.3)/(7.31)
-    d.Ts = Ts;
-    d.x0 = x_plan;
-    for (int k = 0; k < N; ++k)
-      d.u_operator.col(k) = u_h[static_cast<std::size_t>(k)].cwiseMax(d.input_lower).cwiseMin(d.input_upper);
-    if (form.weight_first == form.weight_last)
-      d.set_constant_weights(form.weight_first);
-    else
-      d.set_falling_weights(form.weight_first, form.weight_last);  // (7.4)
-    // (7.3c) v[N] = 0, except while a moving obstacle shapes the region: at rest is not safe when
-    // something keeps coming (the plan may end moving away inside the velocity box instead)
-    d.terminal_zero_velocity = form.terminal_zero_velocity && total > 0 && !moving_row;
-
-    double violation = 0.0;
-    // 7a. the safety filter (Formulation::filter_first_input): the command passes through if it is
-    //     the first input of an admissible plan whose backup u[1 … N−1] stays in the comfort box,
-    //     else the smallest correction of u[0] with such a backup; then the formulation's own QP.
-    if (filter_enabled) {
-      const Vec3 full_lo = d.input_lower, full_hi = d.input_upper;
-      d.input_lower = comfort_lower;
-      d.input_upper = comfort_upper;
-      d.first_input_box = true;
-      d.first_input_lower = a_limited;  // the command, as far as the limits let it through
-      d.first_input_upper = a_limited;
-      bool solved = solve_current(x_plan, r.notes, shifted_u, violation, t0, true);
-      const bool passed = solved;
-      if (!solved) {
-        d.first_input_lower = full_lo;
-        d.first_input_upper = full_hi;
-        solved = solve_current(x_plan, r.notes, shifted_u, violation, t0, true);
-      }
-      d.input_lower = full_lo;
-      d.input_upper = full_hi;
-      if (solved) {
-        record_plan(shifted_u, violation);
-        save_plan(shifted_u);
-        save_region();
-        if (passed) {  // exactly the command (or its limit clip); the plan starts from x_plan = x here
-          r.status = a_limited == a_operator ? Status::monitoring : Status::limited;
-          r.a_assisted = a_limited;
-          nominal_valid = false;
-        } else {
-          r.status = Status::correcting;
-          r.a_assisted = apply(shifted_u.col(0), x, x_plan);
-        }
-        d.first_input_box = false;
-        return finish(r, a_operator, t0);
-      }
-      d.first_input_box = false;
-      r.notes |= kNoteComfortReleased;
-    }
-    if (solve_current(x_plan, r.notes, shifted_u, violation, t0)) {
-      record_plan(shifted_u, violation);
-      save_plan(shifted_u);
-      save_region();
-      r.status = Status::correcting;
-      r.a_assisted = apply(shifted_u.col(0), x, x_plan);
-      return finish(r, a_operator, t0);
-    }
-
-    // 8. fallback ladder
-    // 8a. previous plan shifted by one step, zero appended (Ch. 7 Prop. 1): accepted if, from the
-    //     current state, it satisfies this cycle's constraints, or the previous cycle's when no
-    //     obstacle moves (a moving obstacle's old constraints are stale: it has moved since).
-    if (prev_plan_valid) {
-      for (int k = 0; k + 1 < N; ++k) shifted_u.col(k) = prev_u.col(k + 1);
-      shifted_u.col(N - 1).setZero();
-      double v_now =
-          plan_violation(x_plan, shifted_u, d.halfspace_A, d.halfspace_b, d.halfspace_count, d.input_lower,
-                         d.input_upper, d.velocity_lower, d.velocity_upper, d.terminal_zero_velocity);
-      if (!(v_now <= kPlanTolerance) && prev_region_valid && !any_moving) {
-        v_now = plan_violation(x_plan, shifted_u, prev_A, prev_b, prev_count, prev_u_lower, prev_u_upper,
-                               prev_v_lower, prev_v_upper, prev_terminal);
-      }
-      if (v_now <= kPlanTolerance) {
-        record_plan(shifted_u, v_now);
-        save_plan(shifted_u);
-        r.status = Status::fallback_previous_plan;
-        r.a_assisted = apply(shifted_u.col(0), x, x_plan);
-        return finish(r, a_operator, t0);
-      }
-    }
-    // 8b. the previous cycle's constraints (end of 7.2.3), only when they ARE the previous cycle's
-    //     (age 1) and shifted by one step in time: previous step k+1 -> this step k (the positions
-    //     reachable at this step k lie in those reachable at the previous step k+1; the last step
-    //     keeps the previous step N). Reused for longer they are stale: a vehicle kept cruising on
-    //     an old region into an obstacle it did not cover (campaign seed 2026, run 236).
-    if (prev_region_valid && prev_region_age == 1 && form.reuse_previous_region && !any_moving) {
-      for (int k = 1; k <= N; ++k) {
-        const int from = std::min(k + 1, N);
-        const int base = (k - 1) * M, from_base = (from - 1) * M;
-        const int count = prev_count(from - 1);
-        for (int j = 0; j < count; ++j) {
-          d.halfspace_A.row(base + j) = prev_A.row(from_base + j);
-          d.halfspace_b(base + j) = prev_b(from_base + j);
-        }
-        d.halfspace_count(k - 1) = count;
-      }
-      for (int k = 0; k < N; ++k) diag.halfspace_count[static_cast<std::size_t>(k)] = 0;
-      if (solve_current(x_plan, r.notes, shifted_u, violation, t0)) {
-        record_plan(shifted_u, violation);
-        save_plan(shifted_u);
-        r.status = Status::fallback_previous_region;
-        r.a_assisted = apply(shifted_u.col(0), x, x_plan);
-        return finish(r, a_operator, t0);
-      }
-    }
-    // 8c. maximum braking inside the limits
-    r.status = Status::braking;
-    r.a_assisted = braking(state.v_W);
-    forget();
-    return finish(r, a_operator, t0);
-  }
-
-  /// Applied command: ū[0] (− K (x − x̄) for the tube), clipped to the true input box; advances x̄.
-  Vec3 apply(const Vec3& u_bar, const Vec6& x, const Vec6& x_plan) noexcept {
-    Vec3 a = u_bar;
-    if (tube.has_value()) {
-      a = u_bar - tube->K * (x - x_plan);  // ancillary law u = ū − K (x − x̄) (7.9)
-      x_nominal = A_d * x_plan + B_d * u_bar;
-      nominal_valid = true;
-    }
-    return clip_input(a);
   }
 };
 
@@ -1141,16 +805,16 @@ void Assistant::prepare(std::span<const Obstacle> obstacles) {
     Impl* impl;
     ~RebuildOnExit() {
       try {
-        impl->rebuild();
+        impl->rebuild_region();
       } catch (...) {
       }
     }
   } guard{impl_.get()};
   for (std::size_t i = 0; i < obstacles.size(); ++i) {
     const Obstacle& o = obstacles[i];
-    require(Impl::obstacle_valid(o), "obstacles[" + std::to_string(i) + "]",
+    require(detail::ObstacleRegistry::is_valid(o), "obstacles[" + std::to_string(i) + "]",
             "needs a shape with vertices and finite offset, velocity and uncertainty", o.id);
-    require(impl_->register_obstacle(o, false) >= 0, "obstacles[" + std::to_string(i) + "]",
+    require(impl_->obstacles.register_obstacle(o) >= 0, "obstacles[" + std::to_string(i) + "]",
             "registry full (assist.max_registered_obstacles)", o.id);
   }
 }

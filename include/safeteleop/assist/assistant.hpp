@@ -7,8 +7,9 @@
 //                        s.t. double-integrator dynamics (3.28), input and velocity boxes,
 //                             position half-spaces of the safe region of each horizon step.
 //
-// One cycle (Assistant::step) runs, in order (the numbers are those of src/assist/assistant.cpp
-// and docs/architecture.md):
+// One cycle (Assistant::step → Impl::cycle in src/assist/assistant.cpp) runs, in order, eight steps; the
+// numbers are the same in the code and in docs/architecture.md, and each step is a named stage of
+// src/assist/ (obstacle_registry, reach_stage, region_stage, constraints, plan_memory):
 //   1. validate inputs (NaN / out-of-range → status invalid_input, safe braking command);
 //   2. predict the operator command over the horizon (Options::predictor);
 //   3. obstacles: registry lookup, current translations (moving: [p; v]);
@@ -28,7 +29,10 @@
 //              when an obstacle moves), then maximum braking inside the limits. Never NaN, never throws.
 //
 // Real-time contract: construction allocates and validates (throws InvalidArgument naming the
-// field); step() is noexcept, performs no heap allocation, is deterministic and bounded in time.
+// field); step() is noexcept, deterministic and bounded in time, and performs no heap allocation once
+// every obstacle shape it is given is registered. Register them with prepare() at setup: a shape first
+// met inside step() is registered there (setup work that allocates once, reported by kNoteRegistered;
+// if it fails the cycle brakes). tests/assist prove the allocation-free cycle with a counting allocator.
 // Units: SI; frame: world W, z up.
 
 #include <array>
@@ -219,8 +223,8 @@ class Assistant {
 
   /// One control cycle at time t [s]: `state` is the measured vehicle state, `a_operator` the
   /// operator's acceleration command [m/s²], `obstacles` those known now (at most
-  /// Options::max_obstacles; extra ones are ignored and reported in the status).
-  /// noexcept, allocation-free, never returns NaN.
+  /// Options::max_obstacles; extra ones are ignored and reported in the notes).
+  /// noexcept, never returns NaN; allocation-free for shapes registered by prepare() (see the header).
   [[nodiscard]] Result step(double t, const State& state, const Vec3& a_operator,
                             std::span<const Obstacle> obstacles) noexcept;
 
