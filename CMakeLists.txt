@@ -16,6 +16,7 @@ option(SAFETELEOP_BUILD_EXAMPLES "Build the numbered examples" ON)
 option(SAFETELEOP_BUILD_APPS "Build the command-line and server applications" ON)
 option(SAFETELEOP_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(SAFETELEOP_WERROR "Treat warnings as errors" OFF)
+option(SAFETELEOP_PCH "Precompiled headers (gtest, gmock, Eigen, std) for the test executables: a faster fresh build (scripts/test.sh); ccache does not cache such objects" OFF)
 option(SAFETELEOP_FUZZ "Build the libFuzzer targets in fuzz/ (clang++ only, implies SAFETELEOP_SANITIZE; see scripts/fuzz.sh)" OFF)
 if(SAFETELEOP_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
@@ -65,10 +66,15 @@ safeteleop_add_module(io DEPS safeteleop::assist safeteleop::sim safeteleop::ope
 if(SAFETELEOP_FUZZ)
   # Coverage instrumentation for libFuzzer, on the module libraries only (what the fuzz targets explore); the
   # tests and tools of the same build link these objects too (the sanitizer runtime provides the hooks).
+  # The default is libFuzzer's full set; scripts/test.sh, whose tests run on these objects, passes edge
+  # counters only: comparison tracing (trace-cmp) made the sanitized CI campaign 3.4x slower (docs/safety.md).
+  set(SAFETELEOP_FUZZ_LIBRARY_FLAGS "-fsanitize=fuzzer-no-link" CACHE STRING
+      "Coverage flags of the module libraries in a SAFETELEOP_FUZZ build")
+  separate_arguments(fuzz_library_flags NATIVE_COMMAND "${SAFETELEOP_FUZZ_LIBRARY_FLAGS}")
   foreach(module ${SAFETELEOP_MODULES})
     get_target_property(type ${module} TYPE)
     if(NOT type STREQUAL "INTERFACE_LIBRARY")
-      target_compile_options(${module} PRIVATE -fsanitize=fuzzer-no-link)
+      target_compile_options(${module} PRIVATE ${fuzz_library_flags})
     endif()
   endforeach()
 endif()

@@ -2,7 +2,8 @@
 # Command 2 of the README: install what is missing, build and run every test.
 #   1. formatting check (clang-format)
 #   2. ONE clang build with AddressSanitizer + UndefinedBehaviorSanitizer and -Werror (-O1): the library
-#      (its modules also instrumented for libFuzzer), unit tests, examples, CLI, benchmarks and fuzz targets
+#      (its modules also carry libFuzzer's edge counters), unit tests (precompiled gtest/Eigen headers),
+#      examples, CLI, benchmarks and fuzz targets
 #   3. every test under the sanitizers (one ctest run): unit tests, CLI tests, examples, the e2e browser test
 #      and a smoke run of every benchmark (label bench)
 #   4. a libFuzzer smoke run of both fuzz targets (scripts/fuzz.sh), on the objects the tests used
@@ -25,6 +26,7 @@ fuzz_here=OFF
 [[ $("$cxx" --version) == *clang* ]] && fuzz_here=ON
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DSAFETELEOP_SANITIZE=ON -DSAFETELEOP_FUZZ=$fuzz_here \
+  -DSAFETELEOP_FUZZ_LIBRARY_FLAGS="-fsanitize-coverage=inline-8bit-counters,pc-table" -DSAFETELEOP_PCH=ON \
   -DSAFETELEOP_WERROR=ON -DCMAKE_EXE_LINKER_FLAGS="-fuse-ld=lld" -DCMAKE_INSTALL_PREFIX="$build/install"
 "$root/scripts/web-deps.sh" "$build"  # npm: three + playwright-core for the page and its e2e test (docs/serve.md)
 cmake --build "$build" -j "$jobs"

@@ -33,5 +33,10 @@ foreach(dir ${test_dirs})
     include(${dir}/CMakeLists.txt)  # optional extra dependencies of a module's tests
   endif()
   target_compile_definitions(${exe} PRIVATE SAFETELEOP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  if(SAFETELEOP_PCH)
+    # parsed once per test executable instead of once per test file
+    target_precompile_headers(${exe} PRIVATE <gtest/gtest.h> <gmock/gmock.h> <Eigen/Dense> <algorithm> <cmath>
+                              <random> <string> <vector>)
+  endif()
   gtest_discover_tests(${exe} DISCOVERY_MODE PRE_TEST PROPERTIES LABELS "unit;${module}" DISCOVERY_TIMEOUT 60)
 endforeach()
