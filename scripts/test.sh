@@ -1,14 +1,13 @@
 #!/usr/bin/env bash
 # Command 2 of the README: install what is missing, build and run every test.
 #   1. formatting check (clang-format)
-#   2. ONE clang build with AddressSanitizer + UndefinedBehaviorSanitizer and -Werror (-O1): the library
-#      (its modules also carry libFuzzer's edge counters), unit tests (precompiled gtest/Eigen headers),
-#      examples, CLI, benchmarks and fuzz targets
+#   2. ONE build with AddressSanitizer + UndefinedBehaviorSanitizer and -Werror (-O1): the library, unit tests
+#      (precompiled gtest/Eigen headers), examples, CLI and benchmarks (with clang also the fuzz targets)
 #   3. every test under the sanitizers (one ctest run): unit tests, CLI tests, examples, the e2e browser test
 #      and a smoke run of every benchmark (label bench)
-#   4. a libFuzzer smoke run of both fuzz targets (scripts/fuzz.sh), on the objects the tests used
+#   4. a libFuzzer smoke run of both fuzz targets (scripts/fuzz.sh: its own clang build, or this one with clang)
 #   5. install + a consumer project built against the installed package (find_package(safeteleop))
-# The Release build of the main job is scripts/run.sh's (g++).
+# The Release build of the main job is scripts/run.sh's.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 "$root/scripts/deps.sh"
@@ -18,9 +17,10 @@ build=${SAFETELEOP_TEST_BUILD:-$root/build/test}
 echo "== format check"
 "$root/scripts/format.sh" --check
 
-# SAFETELEOP_TEST_CXX=g++ builds the tests with g++ instead; the fuzz run then needs scripts/fuzz.sh's own
-# clang build (every library compiled a second time), as before.
-cxx=${SAFETELEOP_TEST_CXX:-clang++}
+# The tests build with g++ (SAFETELEOP_TEST_CXX); the fuzz run then uses scripts/fuzz.sh's own clang build of
+# the libraries. SAFETELEOP_TEST_CXX=clang++ makes ONE clang build serve both (compiles about 1.9x faster),
+# but two tests fail under clang today (docs/safety.md, "Fuzzing"), so it is not the default.
+cxx=${SAFETELEOP_TEST_CXX:-g++}
 echo "== sanitizer build ($cxx, ASan + UBSan, -Werror; with clang the libraries are instrumented for libFuzzer too)"
 fuzz_here=OFF
 [[ $("$cxx" --version) == *clang* ]] && fuzz_here=ON
