@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Command 2 of the README: install what is missing, build and run every test.
 #   1. formatting check (clang-format)
-#   2. ONE build with AddressSanitizer + UndefinedBehaviorSanitizer and -Werror (-O1): the library, unit tests
-#      (precompiled gtest/Eigen headers), examples, CLI and benchmarks (with clang also the fuzz targets)
+#   2. ONE build with AddressSanitizer + UndefinedBehaviorSanitizer and -Werror (-O1): the library, unit tests,
+#      examples, CLI and benchmarks (with clang also the fuzz targets, and precompiled test headers)
 #   3. every test under the sanitizers (one ctest run): unit tests, CLI tests, examples, the e2e browser test
 #      and a smoke run of every benchmark (label bench)
 #   4. a libFuzzer smoke run of both fuzz targets (scripts/fuzz.sh: its own clang build, or this one with clang)
@@ -23,10 +23,11 @@ echo "== format check"
 cxx=${SAFETELEOP_TEST_CXX:-g++}
 echo "== sanitizer build ($cxx, ASan + UBSan, -Werror; with clang the libraries are instrumented for libFuzzer too)"
 fuzz_here=OFF
-[[ $("$cxx" --version) == *clang* ]] && fuzz_here=ON
+[[ $("$cxx" --version) == *clang* ]] && fuzz_here=ON  # clang: also precompiled test headers (-28 % per test
+# file measured; none with g++, whose time is code generation: 13.2 s vs 13.7 s for tests/geometry/test_polytope)
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DSAFETELEOP_SANITIZE=ON -DSAFETELEOP_FUZZ=$fuzz_here \
-  -DSAFETELEOP_FUZZ_LIBRARY_FLAGS="-fsanitize-coverage=inline-8bit-counters,pc-table" -DSAFETELEOP_PCH=ON \
+  -DSAFETELEOP_FUZZ_LIBRARY_FLAGS="-fsanitize-coverage=inline-8bit-counters,pc-table" -DSAFETELEOP_PCH=$fuzz_here \
   -DSAFETELEOP_WERROR=ON -DCMAKE_EXE_LINKER_FLAGS="-fuse-ld=lld" -DCMAKE_INSTALL_PREFIX="$build/install"
 "$root/scripts/web-deps.sh" "$build"  # npm: three + playwright-core for the page and its e2e test (docs/serve.md)
 cmake --build "$build" -j "$jobs"
