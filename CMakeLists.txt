@@ -60,8 +60,10 @@ safeteleop_add_module(mpc DEPS safeteleop::geometry safeteleop::region safeteleo
 safeteleop_add_module(assist DEPS safeteleop::mpc)
 safeteleop_add_module(sim DEPS safeteleop::geometry)
 safeteleop_add_module(operator DEPS safeteleop::geometry)
-safeteleop_add_module(io DEPS safeteleop::assist safeteleop::sim safeteleop::operator nlohmann_json::nlohmann_json
-                                yaml-cpp)
+safeteleop_add_module(io DEPS safeteleop::assist safeteleop::sim nlohmann_json::nlohmann_json yaml-cpp)
+safeteleop_add_module(flight DEPS safeteleop::io safeteleop::assist safeteleop::sim safeteleop::operator)
+safeteleop_add_module(report DEPS safeteleop::flight)
+safeteleop_add_module(campaign DEPS safeteleop::flight)
 if(SAFETELEOP_FUZZ)
   # Coverage instrumentation for libFuzzer, on the module libraries only (what the fuzz targets explore); the
   # tests and tools of the same build link these objects too (the sanitizer runtime provides the hooks).

@@ -37,16 +37,13 @@ endif()
 
 if(SAFETELEOP_BUILD_TESTS)
   # `safeteleop campaign` (docs/safety.md): the CI-sized campaign (label campaign; fails on a collision of a
-  # guaranteed method), exact replay of collision files, shard merge, soundness sampling, zero-allocation probe.
+  # guaranteed method), exact replay of collision files, shard merge, soundness sampling. (The zero-allocation
+  # check of the assistant over campaign scenes is a unit test: tests/campaign/test_alloc_probe.cpp.)
   set(campaign_check ${CMAKE_CURRENT_SOURCE_DIR}/tests/check_campaign.cmake)
-  find_program(SAFETELEOP_VALGRIND valgrind)
-  foreach(case ci replay merge soundness alloc)
-    if(case STREQUAL "alloc" AND NOT SAFETELEOP_SANITIZE AND NOT SAFETELEOP_VALGRIND)
-      continue()
-    endif()
+  foreach(case ci replay merge soundness)
     add_test(NAME cli.campaign_${case}
              COMMAND ${CMAKE_COMMAND} -DCLI=$<TARGET_FILE:safeteleop_cli> -DCASE=${case} -DWORK=${work}/campaign_${case}
-                     -DSANITIZED=${SAFETELEOP_SANITIZE} -DVALGRIND=${SAFETELEOP_VALGRIND} -P ${campaign_check})
+                     -P ${campaign_check})
     set_tests_properties(cli.campaign_${case} PROPERTIES LABELS "cli;campaign" TIMEOUT 900)
   endforeach()
   set_tests_properties(cli.campaign_ci PROPERTIES RUN_SERIAL TRUE)

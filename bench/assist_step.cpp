@@ -1,7 +1,8 @@
 // Assistant::step() latency (issue 4): closed loop (double integrator) through a seeded field of
 // box obstacles, operator pushing forward. Arguments: horizon steps N (at 30 Hz; the default limits need
-// N >= 24 to stop within the horizon), obstacle count, method. Counters: p50_ns / p99_ns / max_ns per step
-// (support/iteration_percentiles.hpp) and the mean time per stage (StageTimes) in µs.
+// N >= 31 to stop within the horizon: 0.5 m/s at 0.5 m/s^2 on y takes 30 steps), obstacle count, method.
+// Counters: p50_ns / p99_ns / max_ns per step (support/iteration_percentiles.hpp) and the mean time per stage
+// (StageTimes) in µs.
 #include <benchmark/benchmark.h>
 
 #include <random>
@@ -9,6 +10,7 @@
 
 #include "safeteleop/assist/assistant.hpp"
 #include "safeteleop/assist/diagnostics.hpp"
+#include "safeteleop/core/double_integrator.hpp"
 #include "support/iteration_percentiles.hpp"
 
 namespace {
@@ -63,8 +65,7 @@ void BM_AssistStep(benchmark::State& bs) {
     stage[3] += r.times.build_us;
     stage[4] += r.times.qp_us;
     active += r.status == Status::inactive ? 0 : 1;
-    s.p_W += Ts * s.v_W + 0.5 * Ts * Ts * r.a_assisted;
-    s.v_W += Ts * r.a_assisted;
+    s = State::from_stacked(safeteleop::DoubleIntegrator::step(s.stacked(), r.a_assisted, Ts));
     if (++cycle % 240 == 0) {  // restart the 8 s flight
       s = State{};
       assistant.reset();
@@ -92,7 +93,7 @@ BENCHMARK(BM_AssistStep)
     ->Args({45, 10, kReach})
     ->Args({45, 100, kReach})
     ->Args({45, 1000, kReach})
-    ->Args({30, 10, kReach})  // N < 24 cannot stop from 1.5 m/s at 2 m/s^2 (Options::validate)
+    ->Args({31, 10, kReach})  // N < 31 cannot stop from 0.5 m/s at 0.5 m/s^2 on y (Options::validate)
     ->Args({60, 10, kReach})
     ->Args({90, 10, kReach})
     ->Args({45, 10, kGuarded})

@@ -6,7 +6,7 @@
 
 #include <benchmark/benchmark.h>
 
-#include "safeteleop/io/runner.hpp"
+#include "safeteleop/flight/runner.hpp"
 #include "safeteleop/io/scenario.hpp"
 
 namespace {
@@ -45,12 +45,12 @@ operator:
 void BM_ClosedLoopOneMinute(benchmark::State& state, const std::string& method) {
   const safeteleop::io::Scenario scenario =
       safeteleop::io::parse_scenario(ten_obstacles_yaml(method), "bench");
-  safeteleop::io::RunOptions options;
+  safeteleop::flight::RunOptions options;
   options.snapshots = 0;
   double p99 = 0.0, median = 0.0;
   int collided = 0;
   for (auto _ : state) {
-    const safeteleop::io::RunOutput run = safeteleop::io::run_scenario(scenario, options);
+    const safeteleop::flight::RunOutput run = safeteleop::flight::run_scenario(scenario, options);
     benchmark::DoNotOptimize(run.summary.min_clearance_m);
     p99 = run.summary.cycle_us.p99;
     median = run.summary.cycle_us.median;

@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "safeteleop/assist/assistant.hpp"
+#include "safeteleop/core/double_integrator.hpp"
 #include "safeteleop/core/error.hpp"
 #include "safeteleop/geometry/polytope.hpp"
 #include "safeteleop/io/scenario.hpp"
@@ -193,8 +194,7 @@ inline std::string assistant_step(const std::uint8_t* data, std::size_t size) {
       x.v_W = in.vec3(-2, 2);
     } else if (x.p_W.allFinite() && x.v_W.allFinite()) {
       const double Ts = 1.0 / o.rate;
-      x.p_W += Ts * x.v_W + 0.5 * Ts * Ts * r.a_assisted;
-      x.v_W += Ts * r.a_assisted;
+      x = State::from_stacked(DoubleIntegrator::step(x.stacked(), r.a_assisted, Ts));
     }
     t += in.byte() % 8 == 0 ? in.number(-1, 1) : 1.0 / o.rate;
   }

@@ -1,6 +1,6 @@
 // `safeteleop compare SCENARIO --methods a,b,... [--seeds K] [--out DIR]`: flies the scenario with each
 // method and K seeds (scenario seed + 0..K-1), writes every run into DIR/<method>-s<seed>/, the tables
-// DIR/compare.md and DIR/compare.csv (one row per run, io::compare_markdown / compare_csv) and the
+// DIR/compare.md and DIR/compare.csv (one row per run, report::compare_markdown / compare_csv) and the
 // overlay of the trajectories (first seed of each method) DIR/overlay.svg; prints the markdown.
 
 #include <cstdint>
@@ -12,10 +12,11 @@
 
 #include "cli_method.hpp"
 #include "commands.hpp"
-#include "safeteleop/io/report.hpp"
-#include "safeteleop/io/runner.hpp"
+#include "safeteleop/flight/runner.hpp"
+#include "safeteleop/io/files.hpp"
 #include "safeteleop/io/scenario.hpp"
-#include "safeteleop/io/svg.hpp"
+#include "safeteleop/report/report.hpp"
+#include "safeteleop/report/svg.hpp"
 
 namespace safeteleop::cli {
 
@@ -42,35 +43,37 @@ int run_compare(const CompareArgs& args) {
   if (methods.empty()) throw InvalidArgument("--methods: no method given (got '" + args.methods + "')");
   const std::string dir = args.out.empty() ? "runs/" + scenario.name + "-compare" : args.out;
   std::vector<io::Summary> summaries;
-  std::vector<io::LabelledTrajectory> trajectories;
+  std::vector<report::LabelledTrajectory> trajectories;
   std::vector<geometry::Polytope> obstacles;
   double inflation = 0.0;
   for (const assist::Method method : methods) {
     for (int k = 0; k < args.seeds; ++k) {
-      io::RunOptions options;
+      flight::RunOptions options;
       options.method = method;
       options.seed = scenario.seed + static_cast<std::uint64_t>(k);
       options.record_timing = !args.no_timing;
       if (args.duration != 0.0) options.duration = args.duration;
-      const io::RunOutput run = io::run_scenario(scenario, options);
-      (void)io::write_run(run, (std::filesystem::path(dir) /
-                                (std::string(io::method_name(method)) + "-s" + std::to_string(run.seed)))
-                                   .string());
+      const flight::RunOutput run = flight::run_scenario(scenario, options);
+      (void)report::write_run(run, (std::filesystem::path(dir) / (std::string(assist::to_string(method)) +
+                                                                  "-s" + std::to_string(run.seed)))
+                                       .string());
       summaries.push_back(run.summary);
       if (k == 0) {
-        trajectories.push_back(io::labelled_trajectory(run, io::method_name(method)));
+        trajectories.push_back(report::labelled_trajectory(run, assist::to_string(method)));
         obstacles = run.obstacles;
         inflation = run.scenario.vehicle.radius + run.scenario.assist.safety_distance;
       }
-      std::cerr << "[compare] " << io::method_name(method) << " seed " << run.seed << " done\n";
+      std::cerr << "[compare] " << assist::to_string(method) << " seed " << run.seed << " done\n";
     }
   }
   const std::string markdown = "# " + scenario.name + ": " + std::to_string(methods.size()) + " methods, " +
-                               std::to_string(args.seeds) + " seed(s)\n\n" + io::compare_markdown(summaries);
+                               std::to_string(args.seeds) + " seed(s)\n\n" +
+                               report::compare_markdown(summaries);
   io::write_text_file((std::filesystem::path(dir) / "compare.md").string(), markdown);
-  io::write_text_file((std::filesystem::path(dir) / "compare.csv").string(), io::compare_csv(summaries));
-  io::write_text_file((std::filesystem::path(dir) / "overlay.svg").string(),
-                      io::overlay_svg(obstacles, inflation, trajectories, "Trajectories: " + scenario.name));
+  io::write_text_file((std::filesystem::path(dir) / "compare.csv").string(), report::compare_csv(summaries));
+  io::write_text_file(
+      (std::filesystem::path(dir) / "overlay.svg").string(),
+      report::overlay_svg(obstacles, inflation, trajectories, "Trajectories: " + scenario.name));
   std::cout << markdown << "report: " << dir
             << "/ (compare.md, compare.csv, overlay.svg, one directory per run)\n";
   return kExitOk;

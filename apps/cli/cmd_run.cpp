@@ -1,5 +1,5 @@
 // `safeteleop run SCENARIO.yaml [--method M] [--seed S] [--out DIR] [--dump-steps] [--duration T]`:
-// flies a scenario in closed loop (io::run_scenario) and writes the report (io::write_run).
+// flies a scenario in closed loop (flight::run_scenario) and writes the report (report::write_run).
 // Exit 0 when the run completed, whatever happened in it; 2 for bad input (one line naming the
 // file/field, printed by main).
 
@@ -11,9 +11,9 @@
 
 #include "cli_method.hpp"
 #include "commands.hpp"
-#include "safeteleop/io/report.hpp"
-#include "safeteleop/io/runner.hpp"
+#include "safeteleop/flight/runner.hpp"
 #include "safeteleop/io/scenario.hpp"
+#include "safeteleop/report/report.hpp"
 
 namespace safeteleop::cli {
 
@@ -34,7 +34,7 @@ struct RunArgs {
 int run_run(const RunArgs& args) {
   const io::Scenario scenario = io::load_scenario(args.scenario);
   print_warnings(scenario, args.scenario);
-  io::RunOptions options;
+  flight::RunOptions options;
   if (!args.method.empty()) options.method = parse_method_arg(args.method, "--method");
   if (args.seed_set) options.seed = args.seed;
   if (args.duration != 0.0) options.duration = args.duration;
@@ -56,14 +56,14 @@ int run_run(const RunArgs& args) {
       *next += 0.1 * total;
     };
   }
-  const io::RunOutput run = io::run_scenario(scenario, options);
+  const flight::RunOutput run = flight::run_scenario(scenario, options);
   if (options.progress && (args.progress || terminal)) std::cerr << '\n';
   const std::string dir =
-      args.out.empty() ? "runs/" + run.scenario.name + "-" + io::method_name(run.scenario.assist.method)
+      args.out.empty() ? "runs/" + run.scenario.name + "-" + assist::to_string(run.scenario.assist.method)
                        : args.out;
-  (void)io::write_run(run, dir);
-  std::cout << io::summary_table(run.summary, run.scenario.goal.has_value());
-  for (const std::string& note : io::run_notes(run)) std::cout << "  note: " << note << '\n';
+  (void)report::write_run(run, dir);
+  std::cout << report::summary_table(run.summary, run.scenario.goal.has_value());
+  for (const std::string& note : report::run_notes(run)) std::cout << "  note: " << note << '\n';
   if (run.vehicle_failures > 0) {
     std::cout << "  vehicle step failures  " << run.vehicle_failures << '\n';
   }

@@ -16,10 +16,10 @@
 #include "safeteleop/assist/diagnostics.hpp"
 #include "safeteleop/core/clock.hpp"
 #include "safeteleop/core/error.hpp"
+#include "safeteleop/flight/runner.hpp"
 #include "safeteleop/io/log.hpp"
-#include "safeteleop/io/report.hpp"
-#include "safeteleop/io/runner.hpp"
 #include "safeteleop/operator/hmi.hpp"
+#include "safeteleop/report/report.hpp"
 
 namespace safeteleop::serve {
 
@@ -64,8 +64,8 @@ const char* hud_status(assist::Status s) noexcept {
 /// Per-axis half-width of a box that contains 0 (the smaller side), at least 1e-6.
 Vec3 half_width(const assist::Box3& box) { return (-box.lower).cwiseMin(box.upper).cwiseMax(1e-6); }
 
-io::FlightOptions live_flight_options() {
-  io::FlightOptions o;
+flight::FlightOptions live_flight_options() {
+  flight::FlightOptions o;
   o.endless = true;
   o.record_timing = true;
   o.record_obstacle_log = true;
@@ -112,7 +112,7 @@ LiveSim::LiveSim(LiveOptions options, Broadcast broadcast, Reply reply)
     : options_(std::move(options)), broadcast_(std::move(broadcast)), reply_(std::move(reply)) {
   const io::Scenario scenario = io::load_scenario(options_.scenario_path);
   print_warnings(scenario, options_.scenario_path);
-  flight_ = std::make_unique<io::Flight>(scenario, live_flight_options());
+  flight_ = std::make_unique<flight::Flight>(scenario, live_flight_options());
   scenario_name_ = fs::path(options_.scenario_path).stem().string();
   restart_mapping();
   catalogue_ = list_scenarios(fs::path(options_.scenario_path));
@@ -208,9 +208,9 @@ void LiveSim::rebuild_hello() {
   for (const auto& [name, path] : catalogue_) names.push_back(name);
   j["scenarios"] = names;
   json methods = json::array();
-  for (const assist::Method method : assist::kAllMethods) methods.push_back(io::method_name(method));
+  for (const assist::Method method : assist::kAllMethods) methods.push_back(assist::to_string(method));
   j["methods"] = methods;
-  j["method"] = io::method_name(flight_->method());
+  j["method"] = assist::to_string(flight_->method());
   j["mapping"] = to_string(mapping_);
   j["paused"] = paused_;
   j["Ts"] = flight_->Ts();
@@ -255,7 +255,7 @@ void LiveSim::apply(const Command& command) {
     case ClientMessage::Type::method:
       try {
         flight_->set_method(m.method);
-        std::cerr << "[serve] method " << io::method_name(m.method) << '\n';
+        std::cerr << "[serve] method " << assist::to_string(m.method) << '\n';
       } catch (const std::exception& e) {
         send_error(command.client, std::string("method: ") + e.what());
       }
@@ -277,7 +277,7 @@ void LiveSim::apply(const Command& command) {
       try {
         const io::Scenario scenario = io::load_scenario(it->second);
         print_warnings(scenario, it->second);
-        auto flight = std::make_unique<io::Flight>(scenario, live_flight_options());
+        auto flight = std::make_unique<flight::Flight>(scenario, live_flight_options());
         flight_ = std::move(flight);
         scenario_name_ = it->first;
         min_clearance_ = std::numeric_limits<double>::infinity();
@@ -298,7 +298,7 @@ void LiveSim::apply(const Command& command) {
       restart_mapping();
       break;
     case ClientMessage::Type::save: {
-      auto run = std::make_shared<io::RunOutput>();
+      auto run = std::make_shared<flight::RunOutput>();
       run->scenario = flight_->scenario();
       run->seed = flight_->seed();
       run->obstacles = flight_->obstacles();
@@ -320,7 +320,7 @@ void LiveSim::apply(const Command& command) {
       const std::uint64_t client = command.client;
       writers_.emplace_back([this, run, dir, client] {
         try {
-          const std::vector<std::string> files = io::write_run(*run, dir);
+          const std::vector<std::string> files = report::write_run(*run, dir);
           std::cerr << "[serve] saved " << run->log.size() << " cycles to " << dir << '\n';
           reply_(client, shared(dump(json{{"type", "saved"}, {"dir", dir}, {"files", files}})));
         } catch (const std::exception& e) {
@@ -386,7 +386,7 @@ Vec3 LiveSim::operator_command(const Input& input) {
 
 // Called with flight_mutex_ held.
 std::string LiveSim::frame(const Input& input) const {
-  const io::Flight& f = *flight_;
+  const flight::Flight& f = *flight_;
   const State x = f.true_state();
   json j;
   j["type"] = "state";
@@ -396,7 +396,7 @@ std::string LiveSim::frame(const Input& input) const {
   j["input_received_unix_ms"] = input.received_unix_ms;
   j["frame_unix_ms"] = unix_ms();
   j["paused"] = paused_;
-  j["method"] = io::method_name(f.method());
+  j["method"] = assist::to_string(f.method());
   j["mapping"] = to_string(mapping_);
   j["source"] = to_string(input.source);
   j["p"] = vec(x.p_W);
@@ -415,7 +415,7 @@ std::string LiveSim::frame(const Input& input) const {
     j["active"] = 0;
   } else {
     const io::LogRow& row = f.log().back();
-    j["status"] = io::status_name(row.status);
+    j["status"] = assist::to_string(row.status);
     // "correcting" only while the command is changed: a QP whose answer equals the operator's
     // command is the assistant watching, not correcting.
     const bool changes = (row.a_assisted - row.a_operator).norm() > kCorrectingThreshold;

@@ -1,5 +1,5 @@
 #pragma once
-// The live flight of `safeteleop serve`: an io::Flight stepped in real time on its own thread, with a
+// The live flight of `safeteleop serve`: a flight::Flight stepped in real time on its own thread, with a
 // person's stick (keyboard or gamepad, from any connected page) as the operator and the assistant in
 // the loop. After every cycle it publishes one state frame (JSON) through a callback that must not
 // block (the server only queues it); commands from the pages (method, pause, reset, load, mapping,
@@ -35,7 +35,7 @@
 #include <vector>
 
 #include "protocol.hpp"
-#include "safeteleop/io/session.hpp"
+#include "safeteleop/flight/flight.hpp"
 #include "safeteleop/operator/hmi.hpp"
 
 namespace safeteleop::serve {
@@ -110,7 +110,7 @@ class LiveSim {
   std::map<std::string, std::string> catalogue_;  // name -> path
 
   mutable std::mutex flight_mutex_;  // flight_, scenario_name_, hello_; held by the sim thread per cycle
-  std::unique_ptr<io::Flight> flight_;
+  std::unique_ptr<flight::Flight> flight_;
   std::string scenario_name_;
   std::shared_ptr<const std::string> hello_;
   bool paused_ = false;

@@ -112,7 +112,7 @@ bool parse_client_message(std::string_view text, ClientMessage& out, std::string
       const std::string name = string_field(j, "method");
       bool found = false;
       for (const assist::Method method : assist::kAllMethods) {
-        if (name == io::method_name(method)) {
+        if (name == assist::to_string(method)) {
           m.method = method;
           found = true;
         }

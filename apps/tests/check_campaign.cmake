@@ -1,6 +1,5 @@
 # End-to-end checks of `safeteleop campaign` (docs/safety.md). Invoked by ctest as
-#   cmake -DCLI=<safeteleop> -DCASE=<case> -DWORK=<dir> [-DRUNS=n] [-DTHREADS=t] [-DSANITIZED=ON|OFF]
-#         [-DVALGRIND=<path>] -P check_campaign.cmake
+#   cmake -DCLI=<safeteleop> -DCASE=<case> -DWORK=<dir> [-DRUNS=n] [-DTHREADS=t] -P check_campaign.cmake
 # Cases:
 #   ci         the CI-sized campaign (RUNS scenarios x terminal,tube,guarded, timing off): fails on any
 #              collision of a guaranteed method in scope (--fail-on-collision) and on any needless
@@ -9,9 +8,6 @@
 #              --seed S --no-timing`, gives exactly the recorded minimum clearance
 #   merge      two shards merged == the unsharded campaign (table.json and runs.jsonl byte-identical)
 #   soundness  sampled trajectories inside the reach / deviation / mRPI ellipsoids: no violation
-#   alloc      the real-time path allocates nothing: under ASan the probe counts mallocs with the
-#              sanitizer's allocator hooks; otherwise valgrind's total heap usage must not depend on
-#              the number of stepped cycles
 cmake_minimum_required(VERSION 3.25)
 file(REMOVE_RECURSE "${WORK}")
 file(MAKE_DIRECTORY "${WORK}")
@@ -145,40 +141,6 @@ elseif(CASE STREQUAL "soundness")
     message(FATAL_ERROR "soundness: ${v} violations over ${t} trajectories")
   endif()
   message(STATUS "${out}")
-elseif(CASE STREQUAL "alloc")
-  if(SANITIZED)
-    foreach(method guarded tube terminal reach)
-      run_cli(0 out campaign alloc-probe --cycles 150 --method ${method})
-      if(NOT out MATCHES "mallocs during stepping \\(ASan hooks\\) 0\n")
-        message(FATAL_ERROR "alloc-probe ${method}: ${out}")
-      endif()
-    endforeach()
-  else()
-    if(NOT VALGRIND)
-      message(FATAL_ERROR "VALGRIND not given")
-    endif()
-    foreach(method guarded tube)
-      set(counts "")
-      foreach(cycles 5 80)
-        execute_process(COMMAND ${VALGRIND} --tool=memcheck --error-exitcode=3 --leak-check=no ${CLI} campaign
-                                alloc-probe --cycles ${cycles} --method ${method}
-                        RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
-        if(NOT rc EQUAL 0)
-          message(FATAL_ERROR "valgrind alloc-probe ${method} ${cycles}: exit ${rc}\n${out}\n${err}")
-        endif()
-        if(NOT err MATCHES "total heap usage: ([0-9,]+) allocs")
-          message(FATAL_ERROR "no heap summary from valgrind:\n${err}")
-        endif()
-        list(APPEND counts "${CMAKE_MATCH_1}")
-      endforeach()
-      list(GET counts 0 c0)
-      list(GET counts 1 c1)
-      if(NOT c0 STREQUAL c1)
-        message(FATAL_ERROR "${method}: heap allocations grow with the number of cycles (${c0} for 5, ${c1} for 80)")
-      endif()
-      message(STATUS "${method}: ${c0} allocations in total for 5 and for 80 cycles per scene (setup only)")
-    endforeach()
-  endif()
 else()
   message(FATAL_ERROR "unknown CASE ${CASE}")
 endif()

@@ -38,12 +38,6 @@ bool is_fallback(assist::Status s) {
 
 }  // namespace
 
-const char* status_name(assist::Status status) noexcept { return assist::to_string(status); }
-
-assist::Status parse_status(std::string_view text, std::string_view field) {
-  return assist::parse_status(text, field);
-}
-
 double percentile(std::vector<double> values, double q) {
   if (values.empty()) return 0.0;
   std::sort(values.begin(), values.end());
@@ -104,7 +98,7 @@ std::string log_csv(const std::vector<LogRow>& rows) {
     put3(out, r.state.v_W);
     put3(out, r.a_operator);
     put3(out, r.a_assisted);
-    out += status_name(r.status);
+    out += assist::to_string(r.status);
     out += ',';
     put(out, r.cycle_us);
     out += ',';
@@ -151,7 +145,7 @@ std::vector<LogRow> parse_log_csv(std::string_view text) {
     r.state.v_W = Vec3(num(4), num(5), num(6));
     r.a_operator = Vec3(num(7), num(8), num(9));
     r.a_assisted = Vec3(num(10), num(11), num(12));
-    r.status = parse_status(cells[13], "log.csv:" + std::to_string(line_no) + ": status");
+    r.status = assist::parse_status(cells[13], "log.csv:" + std::to_string(line_no) + ": status");
     r.cycle_us = num(14);
     r.clearance = num(15);
     r.clearance_min = num(16);

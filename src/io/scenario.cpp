@@ -29,17 +29,17 @@ struct NameEntry {
   E value;
 };
 
-constexpr std::array<NameEntry<assist::Method>, 9> kMethods{{
-    {"none", assist::Method::none},
-    {"svm", assist::Method::svm},
-    {"brod", assist::Method::brod},
-    {"reach", assist::Method::reach},
-    {"robust", assist::Method::robust},
-    {"terminal", assist::Method::terminal},
-    {"tube", assist::Method::tube},
-    {"guarded", assist::Method::guarded},
-    {"default", assist::kDefaultMethod},  // alias, written back under the method's own name
-}};
+// The method names are assist's (assist::to_string over assist::kAllMethods), plus the alias "default".
+const std::array<NameEntry<assist::Method>, assist::kAllMethods.size() + 1>& method_names() {
+  static const auto table = [] {
+    std::array<NameEntry<assist::Method>, assist::kAllMethods.size() + 1> t{};
+    for (std::size_t i = 0; i < assist::kAllMethods.size(); ++i)
+      t[i] = {assist::to_string(assist::kAllMethods[i]), assist::kAllMethods[i]};
+    t.back() = {"default", assist::kDefaultMethod};  // alias, written back under the method's own name
+    return t;
+  }();
+  return table;
+}
 constexpr std::array<NameEntry<assist::Predictor>, 2> kPredictors{{
     {"hold", assist::Predictor::hold},
     {"decay", assist::Predictor::decay},
@@ -91,7 +91,6 @@ const char* to_string(GeometryKind kind) noexcept {
 const char* to_string(OperatorModel model) noexcept { return name_of(kOperators, model); }
 const char* to_string(DisturbanceModel model) noexcept { return name_of(kDisturbances, model); }
 const char* vehicle_model_name(sim::VehicleModel model) noexcept { return name_of(kVehicles, model); }
-const char* method_name(assist::Method method) noexcept { return name_of(kMethods, method); }
 const char* predictor_name(assist::Predictor predictor) noexcept { return name_of(kPredictors, predictor); }
 
 std::string closest_key(std::string_view key, const std::vector<std::string_view>& allowed) {
@@ -518,7 +517,7 @@ void parse_assist(const Field& field, assist::Options& o) {
       field, {"method", "rate", "horizon", "safety_distance", "disturbance", "state_uncertainty", "predictor",
               "predictor_time_constant", "deadline_us", "max_obstacles", "max_vertices_per_obstacle",
               "max_halfspaces_per_obstacle", "brod_box_refinement", "tightening", "comfort_margin"});
-  if (auto f = m.optional("method")) o.method = f->as_enum(kMethods);
+  if (auto f = m.optional("method")) o.method = f->as_enum(method_names());
   if (auto f = m.optional("rate")) o.rate = f->as_positive();
   if (auto f = m.optional("horizon")) o.horizon = f->as_positive();
   if (auto f = m.optional("safety_distance")) o.safety_distance = f->as_nonnegative();
@@ -1055,7 +1054,7 @@ std::string write_scenario(const Scenario& s) {
   out << "  velocity: { lower: " << fmt_vec(a.velocity.lower) << ", upper: " << fmt_vec(a.velocity.upper)
       << " }\n";
   out << "assist:\n";
-  out << "  method: " << method_name(a.method) << "\n";
+  out << "  method: " << assist::to_string(a.method) << "\n";
   out << "  rate: " << fmt_double(a.rate) << "\n";
   out << "  horizon: " << fmt_double(a.horizon) << "\n";
   out << "  safety_distance: " << fmt_double(a.safety_distance) << "\n";

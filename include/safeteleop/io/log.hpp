@@ -99,10 +99,6 @@ struct SummaryGoal {
 /// Nearest-rank percentile q in (0, 1] of `values` (0 for an empty vector).
 [[nodiscard]] double percentile(std::vector<double> values, double q);
 
-[[nodiscard]] const char* status_name(assist::Status status) noexcept;
-/// Inverse of status_name; throws InvalidArgument naming `field`.
-[[nodiscard]] assist::Status parse_status(std::string_view text, std::string_view field = "status");
-
 [[nodiscard]] std::string log_csv(const std::vector<LogRow>& rows);
 /// Parses log_csv() output (header checked); throws InvalidArgument naming the line.
 [[nodiscard]] std::vector<LogRow> parse_log_csv(std::string_view text);

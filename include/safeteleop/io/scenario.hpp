@@ -199,12 +199,12 @@ inline constexpr std::size_t kMaxFileBytes =
 /// YAML text that parse_scenario() reads back into an equal Scenario (warnings excepted).
 [[nodiscard]] std::string write_scenario(const Scenario& scenario);
 
-/// Names used in the files (also for the writer and the CLI).
+/// Names used in the files (also for the writer and the CLI). Method and status names are assist's own
+/// (assist::to_string, assist::parse_method, assist::parse_status).
 [[nodiscard]] const char* to_string(GeometryKind kind) noexcept;
 [[nodiscard]] const char* to_string(OperatorModel model) noexcept;
 [[nodiscard]] const char* to_string(DisturbanceModel model) noexcept;
 [[nodiscard]] const char* vehicle_model_name(sim::VehicleModel model) noexcept;
-[[nodiscard]] const char* method_name(assist::Method method) noexcept;
 [[nodiscard]] const char* predictor_name(assist::Predictor predictor) noexcept;
 
 /// The allowed key closest to `key` by edit distance ("" when none is within 3 edits) — for

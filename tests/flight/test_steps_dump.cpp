@@ -20,10 +20,11 @@
 #include <set>
 #include <string>
 
-#include "safeteleop/io/runner.hpp"
+#include "safeteleop/core/double_integrator.hpp"
+#include "safeteleop/flight/runner.hpp"
 #include "safeteleop/io/scenario.hpp"
 
-namespace safeteleop::io {
+namespace safeteleop::flight {
 namespace {
 
 Vec3 vec_of(const nlohmann::json& j) {
@@ -40,7 +41,7 @@ struct DumpCounts {
 };
 
 void check_dump(const std::string& file, assist::Method method, DumpCounts& n) {
-  const Scenario s = load_scenario(std::string(SAFETELEOP_SOURCE_DIR) + "/scenarios/" + file);
+  const io::Scenario s = io::load_scenario(std::string(SAFETELEOP_SOURCE_DIR) + "/scenarios/" + file);
   RunOptions o;
   o.record_timing = false;
   o.method = method;
@@ -55,11 +56,11 @@ void check_dump(const std::string& file, assist::Method method, DumpCounts& n) {
   EXPECT_EQ(run.steps_jsonl.size(), run.log.size()) << file;
   for (std::size_t c = 0; c < run.steps_jsonl.size() && c < run.log.size(); ++c) {
     const nlohmann::json j = nlohmann::json::parse(run.steps_jsonl[c]);
-    const LogRow& row = run.log[c];
+    const io::LogRow& row = run.log[c];
     const std::string where = file + " cycle " + std::to_string(c) + " t=" + std::to_string(row.t);
     ++n.lines;
     EXPECT_DOUBLE_EQ(j.at("t").get<double>(), row.t) << where;
-    EXPECT_EQ(j.at("status").get<std::string>(), status_name(row.status)) << where;
+    EXPECT_EQ(j.at("status").get<std::string>(), assist::to_string(row.status)) << where;
     const int N = j.at("horizon").get<int>();
     const double Ts = j.at("Ts").get<double>();
     ASSERT_GE(N, 1) << where;
@@ -110,7 +111,7 @@ void check_dump(const std::string& file, assist::Method method, DumpCounts& n) {
     if (nominal_is_measured) {
       EXPECT_LT((p0 - row.state.p_W).norm(), 1e-12) << where;
       // p[1] = p + v Ts + a Ts^2 / 2 with the logged assisted command a (ZOH).
-      const Vec3 p1 = row.state.p_W + Ts * row.state.v_W + 0.5 * Ts * Ts * row.a_assisted;
+      const Vec3 p1 = DoubleIntegrator::step(row.state.stacked(), row.a_assisted, Ts).head<3>();
       EXPECT_LT((vec_of(plan.at(1)) - p1).norm(), 1e-9) << where;
     }
     for (int k = 1; k < N;
@@ -183,4 +184,4 @@ TEST(StepsDump, TubeKeepsTheTruePositionInsideItsRpiSetUnderTheWorstCaseDisturba
 }
 
 }  // namespace
-}  // namespace safeteleop::io
+}  // namespace safeteleop::flight

@@ -6,17 +6,17 @@
 
 #include <string>
 
-#include "safeteleop/io/runner.hpp"
+#include "safeteleop/flight/runner.hpp"
 #include "safeteleop/io/scenario.hpp"
 
-namespace safeteleop::io {
+namespace safeteleop::flight {
 namespace {
 
 TEST(SafetyFindings, InScopeCollisionsOfGuaranteedMethodsStayFixed) {
   const std::string dir = std::string(SAFETELEOP_SOURCE_DIR) + "/docs/safety-findings/";
   for (const char* file : {"c1-i1538-gap_narrow-guarded.yaml", "c1-i5827-gap_wide-guarded.yaml",
                            "c2026-i236-pillar_forest-guarded.yaml"}) {
-    const Scenario s = load_scenario(dir + file);
+    const io::Scenario s = io::load_scenario(dir + file);
     RunOptions o;
     o.record_timing = false;
     const RunOutput out = run_scenario(s, o);
@@ -26,4 +26,4 @@ TEST(SafetyFindings, InScopeCollisionsOfGuaranteedMethodsStayFixed) {
 }
 
 }  // namespace
-}  // namespace safeteleop::io
+}  // namespace safeteleop::flight

@@ -1,5 +1,5 @@
-// A flight stepped one assistant cycle at a time: see include/safeteleop/io/session.hpp.
-#include "safeteleop/io/session.hpp"
+// A flight stepped one assistant cycle at a time: see include/safeteleop/flight/flight.hpp.
+#include "safeteleop/flight/flight.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,17 +7,16 @@
 #include <memory>
 #include <utility>
 
-#include "runner_controller.hpp"
 #include "safeteleop/core/clock.hpp"
 #include "safeteleop/core/error.hpp"
+#include "safeteleop/core/seed.hpp"
 #include "safeteleop/geometry/distance.hpp"
-#include "safeteleop/io/runner.hpp"
 #include "safeteleop/operator/human_model.hpp"
 #include "safeteleop/operator/operator.hpp"
 #include "safeteleop/sim/disturbance.hpp"
 #include "safeteleop/sim/vehicle.hpp"
 
-namespace safeteleop::io {
+namespace safeteleop::flight {
 
 void FlightOptions::validate() const {
   if (duration) require(std::isfinite(*duration) && *duration > 0.0, "duration", "must be > 0", *duration);
@@ -28,62 +27,44 @@ namespace {
 // Seed tags of the random sources.
 constexpr std::uint64_t kTagDisturbance = 1, kTagSensor = 2, kTagOperator = 3, kTagObstacle = 100;
 
-/// Method `none`: a_assisted = a_operator clipped to the acceleration box.
-class PassThrough final : public detail::Controller {
- public:
-  explicit PassThrough(const assist::Box3& box) : box_(box) {}
-  assist::Result step(double, const State&, const Vec3& a_operator,
-                      std::span<const assist::Obstacle>) noexcept override {
-    assist::Result r;
-    r.a_assisted = a_operator.cwiseMax(box_.lower).cwiseMin(box_.upper);
-    r.a_corrective = r.a_assisted - a_operator;
-    r.status = assist::Status::inactive;
-    return r;
-  }
-  std::string dump_last_step(double) const override { return {}; }
-
- private:
-  assist::Box3 box_;
-};
-
 /// `script:` of the scenario file: piecewise constant, a(t) = entry with the largest t_i <= t (0 before).
 class StepScriptOperator final : public operators::Operator {
  public:
-  StepScriptOperator(std::vector<ScriptEntry> script, const operators::AccelerationLimits& limits,
+  StepScriptOperator(std::vector<io::ScriptEntry> script, const operators::AccelerationLimits& limits,
                      const operators::Goal& goal)
       : Operator(limits, goal), script_(std::move(script)) {}
 
  private:
   Vec3 do_command(double t, const State&) noexcept override {
     Vec3 a = Vec3::Zero();
-    for (const ScriptEntry& e : script_) {
+    for (const io::ScriptEntry& e : script_) {
       if (e.t <= t) a = e.acceleration;
     }
     return a;
   }
-  std::vector<ScriptEntry> script_;
+  std::vector<io::ScriptEntry> script_;
 };
 
-std::unique_ptr<operators::Operator> make_operator(const OperatorSpec& spec, const assist::Box3& box,
-                                                   const std::optional<GoalSpec>& goal_spec, double Ts,
+std::unique_ptr<operators::Operator> make_operator(const io::OperatorSpec& spec, const assist::Box3& box,
+                                                   const std::optional<io::GoalSpec>& goal_spec, double Ts,
                                                    std::uint64_t seed) {
   const operators::AccelerationLimits limits{box.lower, box.upper};
   operators::Goal goal;
   if (goal_spec) goal = {true, goal_spec->position, goal_spec->tolerance};
   switch (spec.model) {
-    case OperatorModel::constant:
+    case io::OperatorModel::constant:
       return std::make_unique<operators::ConstantOperator>(operators::ConstantOptions{spec.constant}, limits,
                                                            goal);
-    case OperatorModel::script:
+    case io::OperatorModel::script:
       return std::make_unique<StepScriptOperator>(spec.script, limits, goal);
-    case OperatorModel::pursuit: {
+    case io::OperatorModel::pursuit: {
       operators::PursuitOptions o;
       o.path = spec.path;
       o.speed = spec.speed;
       o.sample_time = Ts;
       o.seed = seed;
       if (goal_spec) o.goal_tolerance = goal_spec->tolerance;
-      const PursuitGains& g = spec.gains;
+      const io::PursuitGains& g = spec.gains;
       auto set = [](double& field, const std::optional<double>& value) {
         if (value) field = *value;
       };
@@ -109,15 +90,15 @@ std::unique_ptr<operators::Operator> make_operator(const OperatorSpec& spec, con
   throw InvalidArgument("operator.model: unknown model");
 }
 
-sim::DisturbanceModel to_sim(DisturbanceModel m) {
+sim::DisturbanceModel to_sim(io::DisturbanceModel m) {
   switch (m) {
-    case DisturbanceModel::none:
+    case io::DisturbanceModel::none:
       return sim::DisturbanceModel::kNone;
-    case DisturbanceModel::random:
+    case io::DisturbanceModel::random:
       return sim::DisturbanceModel::kRandom;
-    case DisturbanceModel::worst_case:
+    case io::DisturbanceModel::worst_case:
       return sim::DisturbanceModel::kWorstCase;
-    case DisturbanceModel::wind:
+    case io::DisturbanceModel::wind:
       return sim::DisturbanceModel::kWind;
   }
   return sim::DisturbanceModel::kNone;
@@ -127,10 +108,10 @@ sim::DisturbanceModel to_sim(DisturbanceModel m) {
 
 struct Flight::Impl {
   // ---- inputs (kept for reset) ----
-  Scenario input;
+  io::Scenario input;
   FlightOptions options;
   // ---- the flight as set up ----
-  Scenario sc;
+  io::Scenario sc;
   std::uint64_t seed = 0;
   double h = 0.0, Ts = 0.0, radius = 0.0;
   std::vector<geometry::Polytope> obstacles;
@@ -138,7 +119,7 @@ struct Flight::Impl {
   bool obstacles_move = false;
   std::vector<std::optional<sim::ObstacleMotion>> motions;
   std::vector<assist::Obstacle> seen;
-  std::unique_ptr<detail::Controller> controller;
+  std::unique_ptr<assist::Assistant> assistant;
   std::unique_ptr<sim::Vehicle> vehicle;
   std::unique_ptr<operators::Operator> pilot;
   Vec3 towards_nearest = Vec3::Zero();
@@ -159,12 +140,12 @@ struct Flight::Impl {
   assist::Result last_result;
   bool stepped = false;
   // ---- records ----
-  std::vector<LogRow> log;
-  std::vector<ObstacleRow> obstacle_log;
+  std::vector<io::LogRow> log;
+  std::vector<io::ObstacleRow> obstacle_log;
   std::vector<Vec3> physics_positions;
   int vehicle_failures = 0;
 
-  Impl(const Scenario& scenario_in, FlightOptions options_in)
+  Impl(const io::Scenario& scenario_in, FlightOptions options_in)
       : input(scenario_in), options(std::move(options_in)) {
     options.validate();
     sc = input;
@@ -191,8 +172,8 @@ struct Flight::Impl {
     obstacles.reserve(n_obs);
     motions.resize(n_obs);
     for (std::size_t i = 0; i < n_obs; ++i) {
-      const ObstacleSpec& spec = sc.obstacles[i];
-      obstacles.push_back(make_polytope(spec));
+      const io::ObstacleSpec& spec = sc.obstacles[i];
+      obstacles.push_back(io::make_polytope(spec));
       names.push_back(spec.name);
       if (spec.motion) {
         obstacles_move = true;
@@ -209,7 +190,7 @@ struct Flight::Impl {
         seen[i].Q_accel = sc.obstacles[i].motion->Q_accel;
       }
     }
-    build_controller();
+    build_assistant();
 
     vehicle = sim::make_vehicle(sc.vehicle.model, sc.vehicle.initial);
     pilot = make_operator(sc.pilot, sc.assist.acceleration, sc.goal, Ts,
@@ -240,15 +221,11 @@ struct Flight::Impl {
     clearance_now = clearance_at(vehicle->state().p_W);
   }
 
-  void build_controller() {
-    std::unique_ptr<detail::Controller> c;
-    if (sc.assist.method == assist::Method::none) {
-      c = std::make_unique<PassThrough>(sc.assist.acceleration);
-    } else {
-      c = detail::make_assistant_controller(sc.assist);
-    }
-    c->prepare(seen);
-    controller = std::move(c);
+  void build_assistant() {
+    // Method none never looks at the obstacles (its step returns before the registry): no prepare().
+    auto a = std::make_unique<assist::Assistant>(sc.assist);
+    if (sc.assist.method != assist::Method::none) a->prepare(seen);
+    assistant = std::move(a);
   }
 
   // Clearance to every true obstacle at the current offsets; also the direction to the nearest point.
@@ -273,7 +250,7 @@ struct Flight::Impl {
            static_cast<double>(step) * h >= static_cast<double>(k) * Ts - 1e-9;
   }
 
-  const LogRow& step_cycle(const std::optional<Vec3>& a_operator_override) {
+  const io::LogRow& step_cycle(const std::optional<Vec3>& a_operator_override) {
     require(!finished(), "step_cycle", "the flight has finished", static_cast<double>(k));
     // ---- the cycle at t_k (physics step j) ----
     {
@@ -289,12 +266,12 @@ struct Flight::Impl {
         }
       }
       const std::int64_t t0 = options.record_timing ? monotonic_ns() : 0;
-      const assist::Result result = controller->step(t, observed, a_operator, seen);
+      const assist::Result result = assistant->step(t, observed, a_operator, seen);
       const std::int64_t t1 = options.record_timing ? monotonic_ns() : 0;
       a_assisted = result.a_assisted;
       last_result = result;
       stepped = true;
-      LogRow row;
+      io::LogRow row;
       row.t = t;
       row.state = truth;
       row.a_operator = a_operator;
@@ -333,13 +310,13 @@ struct Flight::Impl {
   }
 };
 
-Flight::Flight(const Scenario& scenario, FlightOptions options)
+Flight::Flight(const io::Scenario& scenario, FlightOptions options)
     : impl_(std::make_unique<Impl>(scenario, std::move(options))) {}
 Flight::~Flight() = default;
 Flight::Flight(Flight&&) noexcept = default;
 Flight& Flight::operator=(Flight&&) noexcept = default;
 
-const LogRow& Flight::step_cycle(const std::optional<Vec3>& a_operator) {
+const io::LogRow& Flight::step_cycle(const std::optional<Vec3>& a_operator) {
   return impl_->step_cycle(a_operator);
 }
 bool Flight::finished() const noexcept { return impl_->finished(); }
@@ -355,7 +332,7 @@ void Flight::set_method(assist::Method method) {
   const assist::Method previous = s.sc.assist.method;
   s.sc.assist.method = method;
   try {
-    s.build_controller();
+    s.build_assistant();
   } catch (...) {
     s.sc.assist.method = previous;
     throw;
@@ -365,7 +342,7 @@ void Flight::set_method(assist::Method method) {
   s.stepped = false;
 }
 
-const Scenario& Flight::scenario() const noexcept { return impl_->sc; }
+const io::Scenario& Flight::scenario() const noexcept { return impl_->sc; }
 std::uint64_t Flight::seed() const noexcept { return impl_->seed; }
 assist::Method Flight::method() const noexcept { return impl_->sc.assist.method; }
 double Flight::Ts() const noexcept { return impl_->Ts; }
@@ -384,24 +361,26 @@ Vec3 Flight::obstacle_offset(std::size_t i) const noexcept {
 std::span<const assist::Obstacle> Flight::observed_obstacles() const noexcept { return impl_->seen; }
 const assist::Result& Flight::last_result() const noexcept { return impl_->last_result; }
 const assist::Diagnostics* Flight::diagnostics() const noexcept {
-  return impl_->stepped ? impl_->controller->diagnostics() : nullptr;
+  return impl_->stepped ? &impl_->assistant->diagnostics() : nullptr;
 }
-void Flight::fill_snapshot(SnapshotSets& sets) const { impl_->controller->fill_snapshot(sets); }
+void Flight::fill_snapshot(SnapshotSets& sets) const {
+  fill_snapshot_sets(impl_->assistant->diagnostics(), sets);
+}
 std::string Flight::dump_last_step() const {
   if (impl_->log.empty()) return {};
-  return impl_->controller->dump_last_step(impl_->log.back().t);
+  return step_json(impl_->assistant->diagnostics(), impl_->log.back().t);
 }
-const std::vector<LogRow>& Flight::log() const noexcept { return impl_->log; }
-const std::vector<ObstacleRow>& Flight::obstacle_log() const noexcept { return impl_->obstacle_log; }
+const std::vector<io::LogRow>& Flight::log() const noexcept { return impl_->log; }
+const std::vector<io::ObstacleRow>& Flight::obstacle_log() const noexcept { return impl_->obstacle_log; }
 const std::vector<Vec3>& Flight::physics_positions() const noexcept { return impl_->physics_positions; }
 int Flight::vehicle_failures() const noexcept { return impl_->vehicle_failures; }
 
-Summary Flight::summary() const {
+io::Summary Flight::summary() const {
   const Impl& s = *impl_;
-  std::optional<SummaryGoal> goal;
-  if (s.sc.goal) goal = SummaryGoal{s.sc.goal->position, s.sc.goal->tolerance};
-  return summarize(s.log, s.sc.name, method_name(s.sc.assist.method), s.seed, static_cast<double>(s.j) * s.h,
-                   goal);
+  std::optional<io::SummaryGoal> goal;
+  if (s.sc.goal) goal = io::SummaryGoal{s.sc.goal->position, s.sc.goal->tolerance};
+  return io::summarize(s.log, s.sc.name, assist::to_string(s.sc.assist.method), s.seed,
+                       static_cast<double>(s.j) * s.h, goal);
 }
 
-}  // namespace safeteleop::io
+}  // namespace safeteleop::flight

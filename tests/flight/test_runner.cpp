@@ -7,11 +7,11 @@
 
 #include <gtest/gtest.h>
 
+#include "safeteleop/flight/runner.hpp"
 #include "safeteleop/io/log.hpp"
-#include "safeteleop/io/runner.hpp"
 #include "safeteleop/io/scenario.hpp"
 
-namespace safeteleop::io {
+namespace safeteleop::flight {
 namespace {
 
 // A box in front of the start; the operator pushes straight at it (method none: it collides).
@@ -32,7 +32,7 @@ operator: { model: constant, constant: [0.6, 0.05, 0] }
 goal: { position: [1.0, 0.0, 0.5], tolerance: 0.2 }
 )";
 
-Scenario crash() { return parse_scenario(kCrashYaml, "crash.yaml"); }
+io::Scenario crash() { return io::parse_scenario(kCrashYaml, "crash.yaml"); }
 
 /// Exact signed distance point–box by clamping (inside: minus the distance to the nearest face).
 double box_signed_distance(const Vec3& p, const Vec3& lo, const Vec3& hi) {
@@ -63,23 +63,23 @@ TEST(Runner, RowsAtAssistantRateAndTimesAreExact) {
 
 TEST(Runner, SummaryRecomputedFromLogCsvMatches) {
   const RunOutput run = run_scenario(crash(), quiet());
-  const std::vector<LogRow> rows = parse_log_csv(log_csv(run.log));
+  const std::vector<io::LogRow> rows = io::parse_log_csv(io::log_csv(run.log));
   ASSERT_EQ(rows.size(), run.log.size());
   // Independent recomputation of every summary metric from the parsed CSV.
   double min_c = std::numeric_limits<double>::infinity(), sum_sq = 0.0, max_corr = 0.0;
   int fallback = 0, infeasible = 0;
   std::optional<double> t_goal;
-  for (const LogRow& r : rows) {
+  for (const io::LogRow& r : rows) {
     min_c = std::min({min_c, r.clearance, r.clearance_min});
     const double c = (r.a_assisted - r.a_operator).norm();
     sum_sq += c * c;
     max_corr = std::max(max_corr, c);
-    const std::string st = status_name(r.status);
+    const std::string st = assist::to_string(r.status);
     if (st == "fallback_previous_plan" || st == "fallback_previous_region" || st == "braking") ++fallback;
     if (st == "braking" || st == "invalid_input") ++infeasible;
     if (!t_goal && (r.state.p_W - Vec3(1.0, 0.0, 0.5)).norm() <= 0.2) t_goal = r.t;
   }
-  const Summary& s = run.summary;
+  const io::Summary& s = run.summary;
   EXPECT_EQ(s.steps, static_cast<int>(rows.size()));
   EXPECT_DOUBLE_EQ(s.min_clearance_m, min_c);
   EXPECT_EQ(s.collided, min_c < 0.0);
@@ -91,7 +91,7 @@ TEST(Runner, SummaryRecomputedFromLogCsvMatches) {
   EXPECT_TRUE(s.reached_goal);
   EXPECT_DOUBLE_EQ(*s.time_to_goal_s, *t_goal);
   // And through summary.json.
-  const Summary back = summary_from_json(nlohmann::json::parse(summary_to_json(s).dump()));
+  const io::Summary back = io::summary_from_json(nlohmann::json::parse(io::summary_to_json(s).dump()));
   EXPECT_EQ(back.steps, s.steps);
   EXPECT_DOUBLE_EQ(back.min_clearance_m, s.min_clearance_m);
   EXPECT_DOUBLE_EQ(back.intervention_rms, s.intervention_rms);
@@ -102,7 +102,7 @@ TEST(Runner, SummaryRecomputedFromLogCsvMatches) {
 TEST(Runner, ClearanceMatchesBruteForceBoxDistanceAndCollisionIsSeen) {
   const RunOutput run = run_scenario(crash(), quiet());
   const Vec3 lo_a(2.0, -0.5, 0.0), hi_a(2.4, 0.5, 1.0), lo_b(0.5, 1.0, 0.0), hi_b(1.5, 1.4, 1.0);
-  for (const LogRow& r : run.log) {
+  for (const io::LogRow& r : run.log) {
     const double brute =
         std::min(box_signed_distance(r.state.p_W, lo_a, hi_a), box_signed_distance(r.state.p_W, lo_b, hi_b)) -
         0.3;
@@ -121,28 +121,28 @@ TEST(Runner, ClearanceMatchesBruteForceBoxDistanceAndCollisionIsSeen) {
   // Pass-through into the front box: penetration, reported as a collision.
   EXPECT_TRUE(run.summary.collided);
   EXPECT_LT(run.summary.min_clearance_m, 0.0);
-  for (const LogRow& r : run.log) EXPECT_EQ(r.status, assist::Status::inactive);
+  for (const io::LogRow& r : run.log) EXPECT_EQ(r.status, assist::Status::inactive);
 }
 
 TEST(Runner, DeterministicForASeedAndSeedMatters) {
-  const std::string a = log_csv(run_scenario(crash(), quiet()).log);
-  const std::string b = log_csv(run_scenario(crash(), quiet()).log);
+  const std::string a = io::log_csv(run_scenario(crash(), quiet()).log);
+  const std::string b = io::log_csv(run_scenario(crash(), quiet()).log);
   EXPECT_EQ(a, b);
   RunOptions other = quiet();
   other.seed = 4;
-  const std::string c = log_csv(run_scenario(crash(), other).log);
+  const std::string c = io::log_csv(run_scenario(crash(), other).log);
   EXPECT_NE(a, c);  // the random disturbance depends on the run seed
 }
 
 TEST(Runner, NoDisturbanceConstantCommandMatchesClosedForm) {
-  Scenario s = crash();
-  s.disturbance.model = DisturbanceModel::none;
+  io::Scenario s = crash();
+  s.disturbance.model = io::DisturbanceModel::none;
   s.obstacles.pop_back();
   RunOptions o = quiet();
   o.duration = 1.0;
   const RunOutput run = run_scenario(s, o);
   // p(t) = p0 + a t² / 2 with a = (0.6, 0.05, 0) (double integrator, exact discretisation).
-  for (const LogRow& r : run.log) {
+  for (const io::LogRow& r : run.log) {
     const Vec3 expected = Vec3(0, 0, 0.5) + 0.5 * Vec3(0.6, 0.05, 0.0) * r.t * r.t;
     EXPECT_LT((r.state.p_W - expected).norm(), 1e-9) << "t = " << r.t;
     EXPECT_LT((r.a_assisted - Vec3(0.6, 0.05, 0.0)).norm(), 1e-15);
@@ -150,20 +150,20 @@ TEST(Runner, NoDisturbanceConstantCommandMatchesClosedForm) {
 }
 
 TEST(Runner, PassThroughClipsToTheAccelerationBox) {
-  Scenario s = crash();
+  io::Scenario s = crash();
   s.pilot.constant = Vec3(0.3, 0.9, 0.0);  // y beyond the 0.5 m/s² limit
   RunOptions o = quiet();
   o.duration = 0.5;
   const RunOutput run = run_scenario(s, o);
-  for (const LogRow& r : run.log) {
+  for (const io::LogRow& r : run.log) {
     EXPECT_LE(r.a_assisted.y(), 0.5 + 1e-15);
     EXPECT_GE(r.a_assisted.y(), -0.5 - 1e-15);
   }
 }
 
 TEST(Runner, MovingObstacleStaysWithinItsMotionBoundsAndIsLogged) {
-  Scenario s = crash();
-  MotionSpec m;
+  io::Scenario s = crash();
+  io::MotionSpec m;
   m.velocity = Vec3(0.0, -0.3, 0.0);
   m.acceleration_bound = Vec3(0.1, 0.1, 0.0);
   s.obstacles[1].motion = m;
@@ -171,7 +171,7 @@ TEST(Runner, MovingObstacleStaysWithinItsMotionBoundsAndIsLogged) {
   ASSERT_TRUE(run.obstacles_move);
   ASSERT_EQ(run.obstacle_log.size(), run.log.size());
   for (std::size_t k = 0; k < run.obstacle_log.size(); ++k) {
-    const ObstacleRow& r = run.obstacle_log[k];
+    const io::ObstacleRow& r = run.obstacle_log[k];
     EXPECT_EQ(r.obstacle, 1);
     EXPECT_DOUBLE_EQ(r.t, run.log[k].t);
     // |d - v t| <= a_max t² / 2 per axis.
@@ -185,21 +185,21 @@ TEST(Runner, MovingObstacleStaysWithinItsMotionBoundsAndIsLogged) {
     EXPECT_NEAR(run.log[k].clearance,
                 std::min(box_signed_distance(p, lo_a, hi_a), box_signed_distance(p, lo_b, hi_b)) - 0.3, 1e-9);
   }
-  const std::string csv = obstacles_csv(run.obstacle_log, run.obstacle_names);
+  const std::string csv = io::obstacles_csv(run.obstacle_log, run.obstacle_names);
   EXPECT_EQ(csv.rfind("t,name,dx,dy,dz\n", 0), 0u);
   EXPECT_EQ(static_cast<std::size_t>(std::count(csv.begin(), csv.end(), '\n')), run.obstacle_log.size() + 1);
   EXPECT_NE(csv.find(",side,"), std::string::npos);
 }
 
 TEST(Runner, PursuitOperatorReachesTheGoalWithoutObstacles) {
-  Scenario s = crash();
+  io::Scenario s = crash();
   s.obstacles.clear();
-  s.disturbance.model = DisturbanceModel::none;
-  s.pilot = OperatorSpec{};
-  s.pilot.model = OperatorModel::pursuit;
+  s.disturbance.model = io::DisturbanceModel::none;
+  s.pilot = io::OperatorSpec{};
+  s.pilot.model = io::OperatorModel::pursuit;
   s.pilot.path = {Vec3(0, 0, 0.5), Vec3(3, 0, 0.5)};
   s.pilot.speed = 0.8;
-  s.goal = GoalSpec{Vec3(3, 0, 0.5), 0.3};
+  s.goal = io::GoalSpec{Vec3(3, 0, 0.5), 0.3};
   s.duration = 10.0;
   const RunOutput run = run_scenario(s, quiet());
   EXPECT_TRUE(run.summary.reached_goal);
@@ -217,14 +217,14 @@ TEST(Runner, BadOptionsThrowNamingTheField) {
   } catch (const InvalidArgument& e) {
     EXPECT_NE(std::string(e.what()).find("duration"), std::string::npos);
   }
-  Scenario s = crash();
+  io::Scenario s = crash();
   s.physics.rate = 100.0;
   EXPECT_THROW((void)run_scenario(s, quiet()), InvalidArgument);
 }
 
 TEST(Runner, LogCsvRoundTripIsExact) {
   const RunOutput run = run_scenario(crash(), quiet());
-  const std::vector<LogRow> rows = parse_log_csv(log_csv(run.log));
+  const std::vector<io::LogRow> rows = io::parse_log_csv(io::log_csv(run.log));
   ASSERT_EQ(rows.size(), run.log.size());
   for (std::size_t k = 0; k < rows.size(); ++k) {
     EXPECT_EQ(rows[k].t, run.log[k].t);
@@ -232,17 +232,17 @@ TEST(Runner, LogCsvRoundTripIsExact) {
     EXPECT_EQ(rows[k].a_assisted, run.log[k].a_assisted);
     EXPECT_EQ(rows[k].clearance_min, run.log[k].clearance_min);
   }
-  EXPECT_THROW((void)parse_log_csv("t,px\n1,2\n"), InvalidArgument);
+  EXPECT_THROW((void)io::parse_log_csv("t,px\n1,2\n"), InvalidArgument);
 }
 
 }  // namespace
-}  // namespace safeteleop::io
+}  // namespace safeteleop::flight
 
-namespace safeteleop::io {
+namespace safeteleop::flight {
 namespace {
 
 TEST(RunnerWithAssistant, DefaultScenarioAssistedStaysClearWherePassThroughCollides) {
-  const Scenario s = load_scenario(std::string(SAFETELEOP_SOURCE_DIR) + "/scenarios/default.yaml");
+  const io::Scenario s = io::load_scenario(std::string(SAFETELEOP_SOURCE_DIR) + "/scenarios/default.yaml");
   RunOptions o;
   o.record_timing = false;
   o.method = assist::Method::none;
@@ -262,8 +262,36 @@ TEST(RunnerWithAssistant, DefaultScenarioAssistedStaysClearWherePassThroughColli
   EXPECT_EQ(static_cast<int>(j.at("halfspaces").size()), N);
   EXPECT_TRUE(j.at("planned_p").empty() || static_cast<int>(j.at("planned_p").size()) == N + 1);
   // The assisted command is a deterministic function of the seed too.
-  EXPECT_EQ(log_csv(assisted.log), log_csv(run_scenario(s, o).log));
+  EXPECT_EQ(io::log_csv(assisted.log), io::log_csv(run_scenario(s, o).log));
+}
+
+// Method none is the assistant's pass-through: each row's command is the operator's clipped to the
+// acceleration box, status inactive, no active obstacle; steps.jsonl has one line per cycle.
+TEST(RunnerWithAssistant, MethodNoneIsTheClippedCommandAndDumpsItsSteps) {
+  io::Scenario s = io::load_scenario(std::string(SAFETELEOP_SOURCE_DIR) + "/scenarios/default.yaml");
+  s.duration = 4.0;
+  RunOptions o;
+  o.record_timing = false;
+  o.method = assist::Method::none;
+  o.dump_steps = true;
+  const RunOutput run = run_scenario(s, o);
+  ASSERT_FALSE(run.log.empty());
+  const assist::Box3& box = run.scenario.assist.acceleration;
+  for (const io::LogRow& r : run.log) {
+    EXPECT_EQ(r.a_assisted, Vec3(r.a_operator.cwiseMax(box.lower).cwiseMin(box.upper))) << r.t;
+    EXPECT_EQ(r.status, assist::Status::inactive) << r.t;
+    EXPECT_EQ(r.active_obstacles, 0) << r.t;
+  }
+  ASSERT_EQ(run.steps_jsonl.size(), run.log.size());
+  const nlohmann::json j = nlohmann::json::parse(run.steps_jsonl.front());
+  EXPECT_EQ(j.at("status").get<std::string>(), "inactive");
+  EXPECT_TRUE(j.at("planned_p").empty());
+  for (const Snapshot& snap : run.snapshots) {
+    EXPECT_TRUE(snap.sets.planes.empty());
+    EXPECT_TRUE(snap.sets.ellipsoids.empty());
+    EXPECT_TRUE(snap.sets.planned_p_W.empty());
+  }
 }
 
 }  // namespace
-}  // namespace safeteleop::io
+}  // namespace safeteleop::flight

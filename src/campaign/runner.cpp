@@ -1,5 +1,5 @@
 // Campaign runs: flying one case, the independent per-cycle reachability evaluation, the JSONL records
-// and the table. See include/safeteleop/io/campaign.hpp.
+// and the table. See include/safeteleop/campaign/campaign.hpp.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -10,12 +10,12 @@
 #include <utility>
 #include <vector>
 
-#include "campaign_internal.hpp"
+#include "internal.hpp"
+#include "safeteleop/campaign/campaign.hpp"
 #include "safeteleop/core/error.hpp"
 #include "safeteleop/geometry/inflation.hpp"
-#include "safeteleop/io/campaign.hpp"
 
-namespace safeteleop::io {
+namespace safeteleop::campaign {
 
 // ---- cycle-time histogram ----
 void CycleHistogram::add(double us) {
@@ -68,8 +68,8 @@ bool is_fallback(assist::Status s) {
 
 }  // namespace
 
-CycleEvaluation evaluate_cycles(const RunOutput& run) {
-  const Scenario& s = run.scenario;
+CycleEvaluation evaluate_cycles(const flight::RunOutput& run) {
+  const io::Scenario& s = run.scenario;
   const detail::Margins m = detail::margins_of(s);
   const assist::Options& o = s.assist;
   const double T = m.T;
@@ -109,7 +109,7 @@ CycleEvaluation evaluate_cycles(const RunOutput& run) {
     if (i < s.obstacles.size() && s.obstacles[i].motion) moving_slot[i] = n_moving++;
   }
   for (std::size_t k = 0; k < rows; ++k) {
-    const LogRow& row = run.log[k];
+    const io::LogRow& row = run.log[k];
     const Vec3 p = row.state.p_W;
     const Vec3 v = row.state.v_W;
     Vec3 lo, hi;
@@ -129,7 +129,7 @@ CycleEvaluation evaluate_cycles(const RunOutput& run) {
           break;
         }
         offset = run.obstacle_log[e].offset_W;
-        const MotionSpec& mo = *s.obstacles[i].motion;
+        const io::MotionSpec& mo = *s.obstacles[i].motion;
         const Vec3 sweep = mo.velocity * T;
         Vec3 spread;
         for (int a = 0; a < 3; ++a) {
@@ -165,8 +165,8 @@ CycleEvaluation evaluate_cycles(const RunOutput& run) {
 }
 
 // ---- one case ----
-Scenario replay_scenario(const GeneratedScenario& generated, assist::Method method, double duration) {
-  Scenario s = generated.scenario;
+io::Scenario replay_scenario(const GeneratedScenario& generated, assist::Method method, double duration) {
+  io::Scenario s = generated.scenario;
   s.assist.method = method;
   s.duration = duration;
   s.warnings.clear();
@@ -174,30 +174,30 @@ Scenario replay_scenario(const GeneratedScenario& generated, assist::Method meth
 }
 
 RunRecord run_campaign_case(const GeneratedScenario& g, assist::Method method, const CampaignOptions& options,
-                            RunOutput* output) {
+                            flight::RunOutput* output) {
   RunRecord r;
   r.scenario = g.scenario.name;
   r.family = to_string(g.family);
   r.pilot = to_string(g.pilot);
-  r.method = method_name(method);
+  r.method = assist::to_string(method);
   r.seed = g.scenario.seed;
   r.static_obstacles = g.static_obstacles;
   r.disturbed = g.disturbed;
   r.attempts = g.attempts;
   const bool noise = !g.scenario.sensor_noise.shape.isZero(0.0);
-  const bool disturbance = g.scenario.disturbance.model != DisturbanceModel::none;
+  const bool disturbance = g.scenario.disturbance.model != io::DisturbanceModel::none;
   r.guaranteed = is_guaranteed_method(method) && g.static_obstacles && !noise &&
                  (method != assist::Method::terminal || !disturbance);
   r.deadline_us =
       g.scenario.assist.deadline_us > 0.0 ? g.scenario.assist.deadline_us : 0.5e6 / g.scenario.assist.rate;
-  RunOptions ro;
+  flight::RunOptions ro;
   ro.method = method;
   ro.seed = g.scenario.seed;
   ro.duration = options.duration;
   ro.record_timing = options.record_timing;
   ro.snapshots = 0;
-  RunOutput run = run_scenario(g.scenario, ro);
-  const Summary& su = run.summary;
+  flight::RunOutput run = flight::run_scenario(g.scenario, ro);
+  const io::Summary& su = run.summary;
   r.collided = su.collided;
   if (std::isfinite(su.min_clearance_m)) r.min_clearance_m = su.min_clearance_m;
   r.intervention_rms = su.intervention_rms;
@@ -212,7 +212,7 @@ RunRecord run_campaign_case(const GeneratedScenario& g, assist::Method method, c
   const CycleEvaluation ev = evaluate_cycles(run);
   bool all_free = !run.log.empty();
   for (std::size_t k = 0; k < run.log.size(); ++k) {
-    const LogRow& row = run.log[k];
+    const io::LogRow& row = run.log[k];
     r.cycle_histogram.add(row.cycle_us);
     if (row.cycle_us > r.deadline_us) {
       ++r.over_deadline;
@@ -383,7 +383,7 @@ namespace {
 
 int method_rank(const std::string& name) {
   for (std::size_t m = 0; m < assist::kAllMethods.size(); ++m) {
-    if (name == method_name(assist::kAllMethods[m])) return static_cast<int>(m);
+    if (name == assist::to_string(assist::kAllMethods[m])) return static_cast<int>(m);
   }
   return 100;
 }
@@ -433,9 +433,9 @@ CampaignGroup make_group(const std::string& method, const std::string& family,
   const std::int64_t ok = g.runs - g.errors;
   if (!clear.empty()) {
     g.min_clearance = *std::min_element(clear.begin(), clear.end());
-    g.clearance_p01 = percentile(clear, 0.01);
-    g.clearance_p05 = percentile(clear, 0.05);
-    g.clearance_p50 = percentile(clear, 0.5);
+    g.clearance_p01 = io::percentile(clear, 0.01);
+    g.clearance_p05 = io::percentile(clear, 0.05);
+    g.clearance_p50 = io::percentile(clear, 0.5);
   }
   g.free_rms = g.free_cycles > 0 ? std::sqrt(sq / static_cast<double>(g.free_cycles)) : 0.0;
   g.all_free_rms = g.all_free_runs > 0 ? std::sqrt(all_free_sq / static_cast<double>(g.all_free_runs)) : 0.0;
@@ -614,4 +614,4 @@ std::string table_markdown(const CampaignTable& t) {
   return md.str();
 }
 
-}  // namespace safeteleop::io
+}  // namespace safeteleop::campaign

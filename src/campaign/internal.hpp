@@ -8,9 +8,9 @@
 #include "safeteleop/geometry/polytope.hpp"
 #include "safeteleop/io/scenario.hpp"
 
-namespace safeteleop::io::detail {
+namespace safeteleop::campaign::detail {
 
-/// splitmix64 stream: the same numbers on every platform and standard library.
+/// splitmix64 stream (core/seed.hpp): the same numbers on every platform and standard library.
 class Rng {
  public:
   explicit Rng(std::uint64_t seed) noexcept : state_(seed) {}
@@ -34,10 +34,10 @@ struct Margins {
   double tube_p = 0.0;          ///< tube position margin (largest per-axis extent) [m]
 };
 /// Margins of a scenario (the tube of assist.disturbance, as mpc::make_tube builds it).
-[[nodiscard]] Margins margins_of(const Scenario& scenario);
+[[nodiscard]] Margins margins_of(const io::Scenario& scenario);
 
 /// Exact distance between the box [lo, hi] and P + offset (minimum-norm point of the Minkowski difference).
 [[nodiscard]] double box_polytope_distance(const Vec3& lo, const Vec3& hi, const geometry::Polytope& P,
                                            const Vec3& offset);
 
-}  // namespace safeteleop::io::detail
+}  // namespace safeteleop::campaign::detail

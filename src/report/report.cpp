@@ -1,5 +1,5 @@
-// Run output files and tables: see include/safeteleop/io/report.hpp.
-#include "safeteleop/io/report.hpp"
+// Run output files and tables: see include/safeteleop/report/report.hpp.
+#include "safeteleop/report/report.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -12,9 +12,10 @@
 #include <nlohmann/json.hpp>
 
 #include "safeteleop/core/error.hpp"
-#include "safeteleop/io/svg.hpp"
+#include "safeteleop/io/files.hpp"
+#include "safeteleop/report/svg.hpp"
 
-namespace safeteleop::io {
+namespace safeteleop::report {
 
 namespace {
 
@@ -25,7 +26,7 @@ std::string fmt(double v, const char* f = "%.4g") {
   return buf;
 }
 
-std::vector<std::string> cells(const Summary& s) {
+std::vector<std::string> cells(const io::Summary& s) {
   return {s.scenario,
           s.method,
           std::to_string(s.seed),
@@ -47,26 +48,19 @@ std::vector<std::string> cells(const Summary& s) {
 
 }  // namespace
 
-void write_text_file(const std::string& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  if (!out) throw InvalidArgument(path + ": cannot open for writing");
-  out << text;
-  if (!out) throw InvalidArgument(path + ": write failed");
-}
-
-std::vector<std::string> write_run(const RunOutput& run, const std::string& dir) {
+std::vector<std::string> write_run(const flight::RunOutput& run, const std::string& dir) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) throw InvalidArgument(dir + ": cannot create directory (" + ec.message() + ")");
   std::vector<std::string> written;
   auto emit = [&](const std::string& name, const std::string& text) {
     const std::string path = (std::filesystem::path(dir) / name).string();
-    write_text_file(path, text);
+    io::write_text_file(path, text);
     written.push_back(path);
   };
-  emit("log.csv", log_csv(run.log));
-  if (run.obstacles_move) emit("obstacles.csv", obstacles_csv(run.obstacle_log, run.obstacle_names));
-  nlohmann::json summary = summary_to_json(run.summary);
+  emit("log.csv", io::log_csv(run.log));
+  if (run.obstacles_move) emit("obstacles.csv", io::obstacles_csv(run.obstacle_log, run.obstacle_names));
+  nlohmann::json summary = io::summary_to_json(run.summary);
   const std::vector<std::string> notes = run_notes(run);
   if (!notes.empty()) summary["notes"] = notes;
   // Strings are valid UTF-8 (the loader checks); replace keeps a bad byte from losing the run.
@@ -83,13 +77,13 @@ std::vector<std::string> write_run(const RunOutput& run, const std::string& dir)
   return written;
 }
 
-std::vector<std::string> run_notes(const RunOutput& run) {
+std::vector<std::string> run_notes(const flight::RunOutput& run) {
   std::vector<std::string> notes;
   if (run.log.empty()) return notes;
   const Vec3 p0 = run.log.front().state.p_W;
   double travelled = 0.0, commanded = 0.0;
   int no_plan = 0;
-  for (const LogRow& r : run.log) {
+  for (const io::LogRow& r : run.log) {
     travelled = std::max(travelled, (r.state.p_W - p0).norm());
     commanded = std::max(commanded, r.a_operator.norm());
     if (r.status == assist::Status::braking || r.status == assist::Status::invalid_input ||
@@ -120,7 +114,7 @@ std::vector<std::string> run_notes(const RunOutput& run) {
   return notes;
 }
 
-std::string summary_table(const Summary& s, bool has_goal) {
+std::string summary_table(const io::Summary& s, bool has_goal) {
   std::ostringstream o;
   auto row = [&](const char* key, const std::string& value) {
     char buf[64];
@@ -175,12 +169,12 @@ std::vector<std::string> compare_columns() {
           "cycle_us_max"};
 }
 
-std::string compare_csv(const std::vector<Summary>& runs) {
+std::string compare_csv(const std::vector<io::Summary>& runs) {
   std::string out;
   const auto cols = compare_columns();
   for (std::size_t i = 0; i < cols.size(); ++i) out += (i ? "," : "") + cols[i];
   out += '\n';
-  for (const Summary& s : runs) {
+  for (const io::Summary& s : runs) {
     const auto c = cells(s);
     for (std::size_t i = 0; i < c.size(); ++i) out += (i ? "," : "") + c[i];
     out += '\n';
@@ -188,14 +182,14 @@ std::string compare_csv(const std::vector<Summary>& runs) {
   return out;
 }
 
-std::string compare_markdown(const std::vector<Summary>& runs) {
+std::string compare_markdown(const std::vector<io::Summary>& runs) {
   std::string out =
       "| method | seed | collided | min clearance [m] | intervention rms [m/s²] | max corrective [m/s²] "
       "| correcting | fallback | infeasible | reached goal | time to goal [s] | cycle median/p99 [µs] |\n"
       "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
-  std::map<std::string, std::vector<const Summary*>> by_method;
+  std::map<std::string, std::vector<const io::Summary*>> by_method;
   std::vector<std::string> order;
-  for (const Summary& s : runs) {
+  for (const io::Summary& s : runs) {
     if (!by_method.count(s.method)) order.push_back(s.method);
     by_method[s.method].push_back(&s);
     out += "| " + s.method + " | " + std::to_string(s.seed) + " | " + (s.collided ? "**yes**" : "no") +
@@ -210,7 +204,7 @@ std::string compare_markdown(const std::vector<Summary>& runs) {
     if (list.size() < 2) continue;
     double min_c = 0, rms = 0, maxc = 0, med = 0, p99 = 0;
     int collided = 0, reached = 0, corr = 0, fb = 0, inf = 0;
-    for (const Summary* s : list) {
+    for (const io::Summary* s : list) {
       min_c += s->min_clearance_m;
       rms += s->intervention_rms;
       maxc += s->max_corrective;
@@ -232,4 +226,4 @@ std::string compare_markdown(const std::vector<Summary>& runs) {
   return out;
 }
 
-}  // namespace safeteleop::io
+}  // namespace safeteleop::report

@@ -1,6 +1,6 @@
 #pragma once
 // A closed-loop flight that advances one assistant cycle at a time: the steppable core of
-// io::run_scenario (runner.hpp) and of `safeteleop serve` (a person flies it live in a browser).
+// flight::run_scenario (runner.hpp) and of `safeteleop serve` (a person flies it live in a browser).
 //
 // One step_cycle() is cycle k of the runner's time base (runner.hpp): at t_k = k Ts the observed
 // state, the operator command (the scenario's operator model, or the caller's a_operator), the
@@ -11,6 +11,10 @@
 // Bounded flights (FlightOptions::endless = false) end after the scenario's duration (finished());
 // endless flights (the live server) go on until reset, and their log grows by one row per cycle
 // (about 150 bytes: one hour at 30 Hz is 16 MB).
+// The flight owns one assist::Assistant built from the scenario's `assist:` options, for every method
+// (`none` included: the assistant's own pass-through, a_operator clipped to the acceleration box,
+// status inactive). The obstacle shapes are registered at setup (Assistant::prepare; not for `none`,
+// whose step never looks at obstacles).
 // Setup (constructor, reset(), set_method()) allocates and throws InvalidArgument naming the field;
 // step_cycle() allocates only for the log row (vector growth) and the optional records, never inside
 // the assistant's step.
@@ -30,9 +34,33 @@
 #include "safeteleop/io/log.hpp"
 #include "safeteleop/io/scenario.hpp"
 
-namespace safeteleop::io {
+namespace safeteleop::flight {
 
-struct SnapshotSets;
+/// A plane a^T p <= b of the assistant's region (|a| = 1, b already tightened by its margin).
+struct SnapshotPlane {
+  Vec3 a = Vec3::UnitX();
+  double b = 0.0;
+  int step = 1;  ///< horizon step k
+};
+/// Position reach ellipsoid E(center, shape) of horizon step k.
+struct SnapshotEllipsoid {
+  Vec3 center = Vec3::Zero();
+  Mat3 shape = Mat3::Zero();
+  int step = 0;
+};
+/// What the assistant showed at that instant (empty for method none).
+struct SnapshotSets {
+  std::vector<SnapshotPlane> planes;          ///< the half-spaces of horizon step 1
+  std::vector<SnapshotEllipsoid> ellipsoids;  ///< reach ellipsoids at k = N/4, N/2, 3N/4, N
+  std::vector<Vec3> planned_p_W;              ///< the plan p[0..N]
+};
+/// The vehicle and its surroundings at one instant (for the top-view figure).
+struct Snapshot {
+  double t = 0.0;
+  Vec3 p_W = Vec3::Zero();
+  std::vector<Vec3> obstacle_offsets_W;  ///< per obstacle
+  SnapshotSets sets;
+};
 
 struct FlightOptions {
   std::optional<assist::Method> method;  ///< overrides scenario.assist.method
@@ -54,7 +82,7 @@ class Flight {
  public:
   /// Applies the overrides, validates the rates and builds vehicle, operator, noise, disturbance,
   /// obstacle motion and assistant (throws InvalidArgument naming the field).
-  Flight(const Scenario& scenario, FlightOptions options = {});
+  Flight(const io::Scenario& scenario, FlightOptions options = {});
   ~Flight();
   Flight(Flight&&) noexcept;
   Flight& operator=(Flight&&) noexcept;
@@ -64,7 +92,7 @@ class Flight {
   /// One assistant cycle and the physics steps that follow it. `a_operator` replaces the scenario's
   /// operator model for this cycle (a person's command [m/s²]; the assistant clips it to the input
   /// box). Returns the cycle's log row (clearance_min complete). Precondition: !finished().
-  const LogRow& step_cycle(const std::optional<Vec3>& a_operator = std::nullopt);
+  const io::LogRow& step_cycle(const std::optional<Vec3>& a_operator = std::nullopt);
   /// Bounded flight: every cycle of the duration has run.
   [[nodiscard]] bool finished() const noexcept;
 
@@ -75,7 +103,7 @@ class Flight {
   void set_method(assist::Method method);
 
   // ---- what the flight is ----
-  [[nodiscard]] const Scenario& scenario() const noexcept;  ///< as flown (overrides applied)
+  [[nodiscard]] const io::Scenario& scenario() const noexcept;  ///< as flown (overrides applied)
   [[nodiscard]] std::uint64_t seed() const noexcept;
   [[nodiscard]] assist::Method method() const noexcept;
   [[nodiscard]] double Ts() const noexcept;                                         ///< assistant period [s]
@@ -95,24 +123,35 @@ class Flight {
   [[nodiscard]] std::span<const assist::Obstacle> observed_obstacles() const noexcept;
   /// What the assistant returned in the last cycle (default Result before the first).
   [[nodiscard]] const assist::Result& last_result() const noexcept;
-  /// Diagnostics of the last cycle; nullptr for method none (or before the first cycle).
+  /// Diagnostics of the last cycle (every method; nullptr before the first cycle and after set_method()).
   [[nodiscard]] const assist::Diagnostics* diagnostics() const noexcept;
-  /// Step-1 planes, reach ellipsoids k = N/4 … N and the plan of the last cycle (runner.hpp).
+  /// Step-1 planes, reach ellipsoids k = N/4 … N and the plan of the last cycle (fill_snapshot_sets).
   void fill_snapshot(SnapshotSets& sets) const;
-  /// One JSON object describing the last cycle for steps.jsonl ("" for method none).
+  /// One JSON object describing the last cycle for steps.jsonl (step_json of the diagnostics; "" before
+  /// the first cycle).
   [[nodiscard]] std::string dump_last_step() const;
 
   // ---- records since construction / reset ----
-  [[nodiscard]] const std::vector<LogRow>& log() const noexcept;
-  [[nodiscard]] const std::vector<ObstacleRow>& obstacle_log() const noexcept;
+  [[nodiscard]] const std::vector<io::LogRow>& log() const noexcept;
+  [[nodiscard]] const std::vector<io::ObstacleRow>& obstacle_log() const noexcept;
   [[nodiscard]] const std::vector<Vec3>& physics_positions() const noexcept;
   [[nodiscard]] int vehicle_failures() const noexcept;  ///< physics steps rejected or diverged
-  /// summarize() of the log so far; duration_s = simulated time flown.
-  [[nodiscard]] Summary summary() const;
+  /// io::summarize() of the log so far; duration_s = simulated time flown.
+  [[nodiscard]] io::Summary summary() const;
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
 
-}  // namespace safeteleop::io
+/// Copies the step-1 half-spaces (b tightened by its margin), the reach ellipsoids at k = N/4, N/2, 3N/4, N
+/// and the plan of `diagnostics` into `sets` (appends; nothing for a cycle without rows, reach or plan).
+void fill_snapshot_sets(const assist::Diagnostics& diagnostics, SnapshotSets& sets);
+
+/// One line of steps.jsonl: a JSON object (no newline) of `diagnostics` at cycle time t [s] with keys t,
+/// status, notes, horizon, Ts, active_obstacles, halfspaces (per step k = 1 … N: a, b, margin, obstacle;
+/// the constraint is aᵀ p[k] <= b − margin), planned_p, reach and rpi (per k: center, shape), qp
+/// (iterations, rows, objective). Numbers as nlohmann::json writes doubles (round trip exact).
+[[nodiscard]] std::string step_json(const assist::Diagnostics& diagnostics, double t);
+
+}  // namespace safeteleop::flight

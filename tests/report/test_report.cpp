@@ -11,12 +11,12 @@
 
 #include <gtest/gtest.h>
 
-#include "safeteleop/io/report.hpp"
-#include "safeteleop/io/runner.hpp"
+#include "safeteleop/flight/runner.hpp"
 #include "safeteleop/io/scenario.hpp"
-#include "safeteleop/io/svg.hpp"
+#include "safeteleop/report/report.hpp"
+#include "safeteleop/report/svg.hpp"
 
-namespace safeteleop::io {
+namespace safeteleop::report {
 namespace {
 
 constexpr const char* kYaml = R"(
@@ -87,11 +87,11 @@ XmlCheck check_xml(const std::string& doc) {
   return r;
 }
 
-RunOutput sample_run() {
-  RunOptions o;
+flight::RunOutput sample_run() {
+  flight::RunOptions o;
   o.record_timing = true;  // the histogram needs non-trivial values; its counts are still checked
   o.snapshots = 3;
-  return run_scenario(parse_scenario(kYaml, "report.yaml"), o);
+  return flight::run_scenario(io::parse_scenario(kYaml, "report.yaml"), o);
 }
 
 TEST(XmlChecker, RejectsBrokenDocuments) {
@@ -102,7 +102,7 @@ TEST(XmlChecker, RejectsBrokenDocuments) {
 }
 
 TEST(Svg, TopViewHasObstaclesInflationTrajectoryAndSnapshots) {
-  const RunOutput run = sample_run();
+  const flight::RunOutput run = sample_run();
   const XmlCheck x = check_xml(top_view_svg(run));
   ASSERT_TRUE(x.ok) << x.error;
   EXPECT_EQ(x.count.at("svg"), 1);
@@ -122,7 +122,7 @@ TEST(Svg, CommandsHaveThreePolylinesPerAxis) {
 }
 
 TEST(Svg, ClearanceAndHistogram) {
-  const RunOutput run = sample_run();
+  const flight::RunOutput run = sample_run();
   const XmlCheck c = check_xml(clearance_svg(run));
   ASSERT_TRUE(c.ok) << c.error;
   EXPECT_EQ(c.count.at("polyline.clearance"), 1);
@@ -132,7 +132,7 @@ TEST(Svg, ClearanceAndHistogram) {
 }
 
 TEST(Svg, OverlayHasOneTrajectoryPerRunAndEscapesLabels) {
-  const RunOutput run = sample_run();
+  const flight::RunOutput run = sample_run();
   std::vector<LabelledTrajectory> t = {labelled_trajectory(run, "none <a&b>"), labelled_trajectory(run, "x")};
   const std::string doc = overlay_svg(run.obstacles, 0.4, t, "title \"q\"");
   const XmlCheck x = check_xml(doc);
@@ -142,7 +142,7 @@ TEST(Svg, OverlayHasOneTrajectoryPerRunAndEscapesLabels) {
 }
 
 TEST(Report, WriteRunWritesEveryPromisedFile) {
-  const RunOutput run = sample_run();
+  const flight::RunOutput run = sample_run();
   const auto dir = std::filesystem::temp_directory_path() / "safeteleop_test_report";
   std::filesystem::remove_all(dir);
   const auto files = write_run(run, dir.string());
@@ -163,10 +163,10 @@ TEST(Report, WriteRunWritesEveryPromisedFile) {
 }
 
 TEST(Report, CompareTablesHaveOneRowPerRunAndMeans) {
-  std::vector<Summary> runs;
+  std::vector<io::Summary> runs;
   for (const char* m : {"none", "reach"}) {
     for (int seed = 0; seed < 3; ++seed) {
-      Summary s;
+      io::Summary s;
       s.scenario = "x";
       s.method = m;
       s.seed = static_cast<std::uint64_t>(seed);
@@ -239,7 +239,7 @@ operator: { model: constant, constant: [1.0, 0, 0] }
 )";
 
 TEST(Figures, EveryFigureClipsItsDataHasNiceTicksAndALegend) {
-  RunOutput run = sample_run();
+  flight::RunOutput run = sample_run();
   const std::vector<std::pair<std::string, std::string>> docs = {
       {"top_view", top_view_svg(run)},
       {"commands", commands_svg(run)},
@@ -275,7 +275,7 @@ TEST(Figures, EveryFigureClipsItsDataHasNiceTicksAndALegend) {
 }
 
 TEST(Figures, AxisLabelsCarryUnits) {
-  const RunOutput run = sample_run();
+  const flight::RunOutput run = sample_run();
   for (const std::string& doc : {top_view_svg(run), commands_svg(run), clearance_svg(run)}) {
     for (const std::string& label : texts_of_class(doc, "label")) {
       EXPECT_NE(label.find('['), std::string::npos) << label;
@@ -284,10 +284,10 @@ TEST(Figures, AxisLabelsCarryUnits) {
 }
 
 TEST(Figures, SnapshotLabelsNeverOverlap) {
-  RunOptions o;
+  flight::RunOptions o;
   o.snapshots = 16;  // a slow run: the instants crowd together
   o.record_timing = false;
-  const RunOutput run = run_scenario(parse_scenario(kYaml, "report.yaml"), o);
+  const flight::RunOutput run = flight::run_scenario(io::parse_scenario(kYaml, "report.yaml"), o);
   const std::string doc = top_view_svg(run);
   std::vector<std::pair<double, double>> at;
   for (std::size_t i = doc.find("<text class=\"instant\""); i != std::string::npos;
@@ -305,13 +305,13 @@ TEST(Figures, SnapshotLabelsNeverOverlap) {
 }
 
 TEST(Figures, OverlayMarksStopsCollisionsAndEndsInTheMethodsColours) {
-  RunOptions o;
+  flight::RunOptions o;
   o.record_timing = false;
-  const RunOutput crash = run_scenario(parse_scenario(kWall, "wall.yaml"), o);
+  const flight::RunOutput crash = flight::run_scenario(io::parse_scenario(kWall, "wall.yaml"), o);
   ASSERT_TRUE(crash.summary.collided);
   std::string still_yaml = kWall;
   still_yaml.replace(still_yaml.find("constant: [1.0, 0, 0]"), 21, "constant: [0.0, 0, 0]");
-  const RunOutput still = run_scenario(parse_scenario(still_yaml, "still.yaml"), o);
+  const flight::RunOutput still = flight::run_scenario(io::parse_scenario(still_yaml, "still.yaml"), o);
   const LabelledTrajectory a = labelled_trajectory(crash, "none");
   const LabelledTrajectory b = labelled_trajectory(still, "guarded");
   ASSERT_TRUE(a.collision_W.has_value());
@@ -335,4 +335,4 @@ TEST(Figures, OverlayMarksStopsCollisionsAndEndsInTheMethodsColours) {
 }
 
 }  // namespace
-}  // namespace safeteleop::io
+}  // namespace safeteleop::report

@@ -22,15 +22,15 @@
 #include <string_view>
 #include <vector>
 
+#include "safeteleop/flight/runner.hpp"
 #include "safeteleop/geometry/polytope.hpp"
-#include "safeteleop/io/runner.hpp"
 
-namespace safeteleop::io {
+namespace safeteleop::report {
 
-[[nodiscard]] std::string top_view_svg(const RunOutput& run);
-[[nodiscard]] std::string commands_svg(const RunOutput& run);
-[[nodiscard]] std::string clearance_svg(const RunOutput& run);
-[[nodiscard]] std::string cycle_histogram_svg(const RunOutput& run, int bins = 20);
+[[nodiscard]] std::string top_view_svg(const flight::RunOutput& run);
+[[nodiscard]] std::string commands_svg(const flight::RunOutput& run);
+[[nodiscard]] std::string clearance_svg(const flight::RunOutput& run);
+[[nodiscard]] std::string cycle_histogram_svg(const flight::RunOutput& run, int bins = 20);
 
 struct LabelledTrajectory {
   std::string label;
@@ -43,7 +43,7 @@ struct LabelledTrajectory {
 };
 /// The trajectory of `run` with its stop (speed < 0.05 m/s from some cycle to the end, for at least
 /// 0.5 s) and first collision, labelled and coloured by `label` (a method name).
-[[nodiscard]] LabelledTrajectory labelled_trajectory(const RunOutput& run, const std::string& label);
+[[nodiscard]] LabelledTrajectory labelled_trajectory(const flight::RunOutput& run, const std::string& label);
 
 /// The colour of an assistance method in every figure ("none", "svm", ...; others: black).
 [[nodiscard]] const char* method_color(std::string_view method) noexcept;
@@ -58,4 +58,4 @@ struct LabelledTrajectory {
 /// XML escaping of text content and attribute values (& < > " ').
 [[nodiscard]] std::string xml_escape(const std::string& text);
 
-}  // namespace safeteleop::io
+}  // namespace safeteleop::report

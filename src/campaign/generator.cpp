@@ -1,4 +1,4 @@
-// Campaign scenario generator and the feasible-start rule: see include/safeteleop/io/campaign.hpp and
+// Campaign scenario generator and the feasible-start rule: see include/safeteleop/campaign/campaign.hpp and
 // docs/safety.md (the families, their parameter ranges and the rule are documented there).
 #include <algorithm>
 #include <array>
@@ -9,13 +9,14 @@
 #include <utility>
 #include <vector>
 
-#include "campaign_internal.hpp"
+#include "internal.hpp"
+#include "safeteleop/campaign/campaign.hpp"
 #include "safeteleop/core/error.hpp"
+#include "safeteleop/core/seed.hpp"
 #include "safeteleop/geometry/distance.hpp"
-#include "safeteleop/io/campaign.hpp"
 #include "safeteleop/mpc/tube.hpp"
 
-namespace safeteleop::io {
+namespace safeteleop::campaign {
 
 namespace {
 
@@ -105,34 +106,28 @@ namespace detail {
 
 double Rng::uniform() noexcept { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
 
-std::uint64_t Rng::next() noexcept {
-  state_ += 0x9E3779B97F4A7C15ull;
-  std::uint64_t z = state_;
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
+std::uint64_t Rng::next() noexcept { return splitmix64_next(state_); }
 
 int Rng::integer(int lo, int hi) noexcept {
   const auto span = static_cast<std::uint64_t>(hi - lo + 1);
   return lo + static_cast<int>(next() % span);
 }
 
-Margins margins_of(const Scenario& s) {
+Margins margins_of(const io::Scenario& s) {
   Margins m;
   m.Ts = 1.0 / s.assist.rate;
   m.N = static_cast<int>(std::round(s.assist.horizon * s.assist.rate));
   m.T = m.N * m.Ts;
-  const DisturbanceSpec& d = s.disturbance;
+  const io::DisturbanceSpec& d = s.disturbance;
   for (int i = 0; i < 3; ++i) {
     switch (d.model) {
-      case DisturbanceModel::none:
+      case io::DisturbanceModel::none:
         break;
-      case DisturbanceModel::random:
-      case DisturbanceModel::worst_case:
+      case io::DisturbanceModel::random:
+      case io::DisturbanceModel::worst_case:
         m.w(i) = std::abs(d.center(i)) + std::sqrt(std::max(0.0, d.shape(i, i)));
         break;
-      case DisturbanceModel::wind:
+      case io::DisturbanceModel::wind:
         m.w(i) = std::abs(d.acceleration(i));
         break;
     }
@@ -169,7 +164,7 @@ double box_polytope_distance(const Vec3& lo, const Vec3& hi, const geometry::Pol
 
 }  // namespace detail
 
-StartCheck check_start(const Scenario& s) {
+StartCheck check_start(const io::Scenario& s) {
   StartCheck out;
   const detail::Margins m = detail::margins_of(s);
   const assist::Options& o = s.assist;
@@ -205,8 +200,8 @@ StartCheck check_start(const Scenario& s) {
   const Vec3 hi = p0.cwiseMax(stop);
   const double required = s.vehicle.radius + o.safety_distance + out.position_margin + 0.05;
   double worst = std::numeric_limits<double>::infinity();
-  for (const ObstacleSpec& spec : s.obstacles) {
-    const geometry::Polytope P = make_polytope(spec);
+  for (const io::ObstacleSpec& spec : s.obstacles) {
+    const geometry::Polytope P = io::make_polytope(spec);
     Vec3 dlo = Vec3::Zero(), dhi = Vec3::Zero();
     if (spec.motion) {
       const Vec3 sweep = spec.motion->velocity * t_brake;
@@ -232,10 +227,10 @@ namespace {
 
 using detail::Rng;
 
-ObstacleSpec box_spec(const std::string& name, const Vec3& lo, const Vec3& hi) {
-  ObstacleSpec o;
+io::ObstacleSpec box_spec(const std::string& name, const Vec3& lo, const Vec3& hi) {
+  io::ObstacleSpec o;
   o.name = name;
-  o.kind = GeometryKind::box;
+  o.kind = io::GeometryKind::box;
   o.box_min = lo;
   o.box_max = hi;
   return o;
@@ -243,7 +238,7 @@ ObstacleSpec box_spec(const std::string& name, const Vec3& lo, const Vec3& hi) {
 
 /// A box given as one of the four geometry kinds (exercises every loader path); `yaw` rotates it
 /// about the vertical axis through its centre (box kind only when yaw = 0).
-ObstacleSpec shaped_box(Rng& rng, const std::string& name, const Vec3& lo, const Vec3& hi, double yaw) {
+io::ObstacleSpec shaped_box(Rng& rng, const std::string& name, const Vec3& lo, const Vec3& hi, double yaw) {
   int kind = rng.integer(0, 3);
   if (yaw != 0.0 && kind == 0) kind = 1;
   if (kind == 0) return box_spec(name, lo, hi);
@@ -251,10 +246,10 @@ ObstacleSpec shaped_box(Rng& rng, const std::string& name, const Vec3& lo, const
   const Vec3 h = 0.5 * (hi - lo);
   const double cy = std::cos(yaw), sy = std::sin(yaw);
   auto rot = [&](const Vec3& v) { return Vec3(cy * v.x() - sy * v.y(), sy * v.x() + cy * v.y(), v.z()); };
-  ObstacleSpec o;
+  io::ObstacleSpec o;
   o.name = name;
   if (kind == 1 || kind == 3) {
-    o.kind = kind == 1 ? GeometryKind::vertices : GeometryKind::points;
+    o.kind = kind == 1 ? io::GeometryKind::vertices : io::GeometryKind::points;
     for (int k = 0; k < 8; ++k) {
       const Vec3 s((k & 1) ? 1.0 : -1.0, (k & 2) ? 1.0 : -1.0, (k & 4) ? 1.0 : -1.0);
       o.points.push_back(c + rot(s.cwiseProduct(h)));
@@ -268,7 +263,7 @@ ObstacleSpec shaped_box(Rng& rng, const std::string& name, const Vec3& lo, const
     }
     return o;
   }
-  o.kind = GeometryKind::halfspaces;
+  o.kind = io::GeometryKind::halfspaces;
   o.A.resize(6, 3);
   o.b.resize(6);
   const std::array<Vec3, 3> axes = {rot(Vec3::UnitX()), rot(Vec3::UnitY()), Vec3::UnitZ()};
@@ -283,16 +278,16 @@ ObstacleSpec shaped_box(Rng& rng, const std::string& name, const Vec3& lo, const
 }
 
 /// Vertical prism with a regular polygon section (pillar), as vertices or a point cloud.
-ObstacleSpec pillar(Rng& rng, const std::string& name, const Vec3& centre, double radius, double z_lo,
-                    double z_hi) {
+io::ObstacleSpec pillar(Rng& rng, const std::string& name, const Vec3& centre, double radius, double z_lo,
+                        double z_hi) {
   const int sides = rng.integer(0, 2) == 0 ? 4 : rng.integer(5, 8);
   if (sides == 4 && rng.uniform() < 0.5) {
     return shaped_box(rng, name, Vec3(centre.x() - radius, centre.y() - radius, z_lo),
                       Vec3(centre.x() + radius, centre.y() + radius, z_hi), 0.0);
   }
-  ObstacleSpec o;
+  io::ObstacleSpec o;
   o.name = name;
-  o.kind = rng.uniform() < 0.7 ? GeometryKind::vertices : GeometryKind::points;
+  o.kind = rng.uniform() < 0.7 ? io::GeometryKind::vertices : io::GeometryKind::points;
   const double phase = rng.uniform(0.0, 2.0 * std::numbers::pi);
   for (int k = 0; k < sides; ++k) {
     const double a = phase + 2.0 * std::numbers::pi * k / sides;
@@ -319,9 +314,9 @@ Vec3 full_towards(const Vec3& dir, const Vec3& a_max) {
   return a.cwiseMax(-a_max).cwiseMin(a_max);
 }
 
-std::vector<ScriptEntry> random_stick(Rng& rng, const Config& c, double duration, double forward_bias,
-                                      double scale = 1.0) {
-  std::vector<ScriptEntry> script;
+std::vector<io::ScriptEntry> random_stick(Rng& rng, const Config& c, double duration, double forward_bias,
+                                          double scale = 1.0) {
+  std::vector<io::ScriptEntry> script;
   double t = 0.0;
   while (t < duration) {
     Vec3 a = Vec3::Zero();
@@ -341,17 +336,17 @@ std::vector<ScriptEntry> random_stick(Rng& rng, const Config& c, double duration
   return script;
 }
 
-void set_pursuit(OperatorSpec& op, Rng& rng, const Config& c, std::vector<Vec3> path) {
-  op.model = OperatorModel::pursuit;
+void set_pursuit(io::OperatorSpec& op, Rng& rng, const Config& c, std::vector<Vec3> path) {
+  op.model = io::OperatorModel::pursuit;
   op.path = std::move(path);
   op.speed = c.v_max.x() * rng.uniform(0.5, 1.3);
 }
 
 struct Scene {
-  std::vector<ObstacleSpec> obstacles;
+  std::vector<io::ObstacleSpec> obstacles;
   State start{};
-  OperatorSpec pilot;
-  std::optional<GoalSpec> goal;
+  io::OperatorSpec pilot;
+  std::optional<io::GoalSpec> goal;
   bool moving = false;
 };
 
@@ -360,15 +355,15 @@ void finish_pilot(Scene& sc, Rng& rng, const Config& c, CampaignPilot pilot, con
   sc.pilot.seed = static_cast<std::uint64_t>(rng.integer(0, 1000));
   switch (pilot) {
     case CampaignPilot::full_acceleration:
-      sc.pilot.model = OperatorModel::constant;
+      sc.pilot.model = io::OperatorModel::constant;
       sc.pilot.constant = full_towards(towards, c.a_max);
       break;
     case CampaignPilot::random_stick:
-      sc.pilot.model = OperatorModel::script;
+      sc.pilot.model = io::OperatorModel::script;
       sc.pilot.script = random_stick(rng, c, duration, 0.7);
       break;
     case CampaignPilot::pursuit:
-      sc.goal = GoalSpec{path.back(), 0.3};
+      sc.goal = io::GoalSpec{path.back(), 0.3};
       set_pursuit(sc.pilot, rng, c, std::move(path));
       break;
   }
@@ -477,7 +472,7 @@ Scene wall_head_on(Rng& rng, const Config& c, const Vec3& budget, double Ts, dou
   sc.start.v_W = Vec3(v, 0, 0);
   if (pilot == CampaignPilot::random_stick) {
     sc.pilot.seed = static_cast<std::uint64_t>(rng.integer(0, 1000));
-    sc.pilot.model = OperatorModel::script;
+    sc.pilot.model = io::OperatorModel::script;
     sc.pilot.script = random_stick(rng, c, duration, 0.9);
     return sc;
   }
@@ -504,8 +499,8 @@ Scene overhead_beam(Rng& rng, const Config& c, CampaignPilot pilot, double durat
   return sc;
 }
 
-MotionSpec motion(const Vec3& velocity, const Vec3& bound) {
-  MotionSpec m;
+io::MotionSpec motion(const Vec3& velocity, const Vec3& bound) {
+  io::MotionSpec m;
   m.velocity = velocity;
   m.acceleration_bound = bound;
   // the per-axis box |a_i| <= bound_i lies in E(0, 3 diag(bound²)): what the assistant is told
@@ -523,8 +518,8 @@ Scene moving_crossing(Rng& rng, const Config& c, CampaignPilot pilot, double dur
     const double size = rng.uniform(0.3, 0.8);
     const double side = rng.uniform() < 0.5 ? -1.0 : 1.0;
     const Vec3 centre(rng.uniform(2.0, 8.0), side * rng.uniform(3.0, 5.0), c.z0);
-    ObstacleSpec o = shaped_box(rng, "crosser" + std::to_string(k), centre - Vec3::Constant(0.5 * size),
-                                centre + Vec3::Constant(0.5 * size), 0.0);
+    io::ObstacleSpec o = shaped_box(rng, "crosser" + std::to_string(k), centre - Vec3::Constant(0.5 * size),
+                                    centre + Vec3::Constant(0.5 * size), 0.0);
     const double b = rng.uniform(0.0, 0.2);
     o.motion = motion(Vec3(0, -side * rng.uniform(0.2, 0.7), 0), Vec3(b, b, 0));
     sc.obstacles.push_back(std::move(o));
@@ -540,8 +535,8 @@ Scene moving_approaching(Rng& rng, const Config& c, CampaignPilot pilot, double 
   sc.start.v_W = Vec3(forward_speed(rng, c), 0, 0);
   const double size = rng.uniform(0.3, 0.8);
   const Vec3 centre(rng.uniform(5.0, 9.0), rng.uniform(-0.3, 0.3), c.z0);
-  ObstacleSpec o = shaped_box(rng, "approacher", centre - Vec3::Constant(0.5 * size),
-                              centre + Vec3::Constant(0.5 * size), 0.0);
+  io::ObstacleSpec o = shaped_box(rng, "approacher", centre - Vec3::Constant(0.5 * size),
+                                  centre + Vec3::Constant(0.5 * size), 0.0);
   const double b = rng.uniform(0.0, 0.1);
   o.motion = motion(Vec3(-c.v_max.x() * rng.uniform(0.1, 0.5), 0, 0), Vec3(b, b, 0));
   sc.obstacles.push_back(std::move(o));
@@ -558,8 +553,8 @@ Scene other_vehicles(Rng& rng, const Config& c, CampaignPilot pilot, double dura
   for (int k = 0; k < count; ++k) {
     const double size = rng.uniform(0.3, 0.5);
     const Vec3 centre(rng.uniform(3.0, 12.0), rng.uniform(-4.0, 4.0), c.z0 + rng.uniform(-0.5, 0.5));
-    ObstacleSpec o = shaped_box(rng, "uav" + std::to_string(k), centre - Vec3::Constant(0.5 * size),
-                                centre + Vec3::Constant(0.5 * size), 0.0);
+    io::ObstacleSpec o = shaped_box(rng, "uav" + std::to_string(k), centre - Vec3::Constant(0.5 * size),
+                                    centre + Vec3::Constant(0.5 * size), 0.0);
     const double heading = rng.uniform(0.0, 2.0 * std::numbers::pi);
     const double speed = rng.uniform(0.2, 0.8);
     const double b = rng.uniform(0.0, 0.15);
@@ -586,7 +581,7 @@ Scene open_field(Rng& rng, const Config& c, double duration) {
   }
   sc.pilot.seed = static_cast<std::uint64_t>(rng.integer(0, 1000));
   if (rng.uniform() < 0.5) {  // a gentle random stick (inside the box)
-    sc.pilot.model = OperatorModel::script;
+    sc.pilot.model = io::OperatorModel::script;
     sc.pilot.script = random_stick(rng, c, duration, 0.5, rng.uniform(0.05, 0.3));
   } else {
     const double heading = rng.uniform(-0.5, 0.5);
@@ -603,7 +598,7 @@ GeneratedScenario candidate(std::uint64_t campaign_seed, std::int64_t index, Cam
   Rng rng(mix_seed(campaign_run_seed(campaign_seed, index), static_cast<std::uint64_t>(attempt)));
   GeneratedScenario g;
   g.family = family;
-  Scenario& s = g.scenario;
+  io::Scenario& s = g.scenario;
   s.duration = options.duration;
   s.seed = campaign_run_seed(campaign_seed, index);
   s.name = "c" + std::to_string(campaign_seed) + "-i" + std::to_string(index) + "-" + to_string(family);
@@ -640,9 +635,9 @@ GeneratedScenario candidate(std::uint64_t campaign_seed, std::int64_t index, Cam
     s.disturbance.shape = Q;
     s.disturbance.seed = static_cast<std::uint64_t>(rng.integer(0, 1000));
     if (rng.uniform() < 0.6) {
-      s.disturbance.model = DisturbanceModel::worst_case;
+      s.disturbance.model = io::DisturbanceModel::worst_case;
     } else {
-      s.disturbance.model = DisturbanceModel::random;
+      s.disturbance.model = io::DisturbanceModel::random;
       const std::array<double, 3> periods = {0.0, 0.1, 0.5};
       s.disturbance.period = periods[static_cast<std::size_t>(rng.integer(0, 2))];
     }
@@ -718,7 +713,7 @@ GeneratedScenario candidate(std::uint64_t campaign_seed, std::int64_t index, Cam
   }
   s.obstacles = std::move(sc.obstacles);
   if (options.ground) {
-    ObstacleSpec ground;
+    io::ObstacleSpec ground;
     ground.name = "ground";
     ground.box_min = Vec3(-30.0, -30.0, -1.0);
     ground.box_max = Vec3(60.0, 30.0, 0.0);
@@ -752,7 +747,7 @@ GeneratedScenario generate_scenario(std::uint64_t campaign_seed, std::int64_t in
     g.start = check_start(g.scenario);
     if (g.start.feasible) {
       // the loader's own checks (start outside every inflated obstacle, shapes, capacities)
-      g.scenario = parse_scenario(write_scenario(g.scenario), g.scenario.name);
+      g.scenario = io::parse_scenario(io::write_scenario(g.scenario), g.scenario.name);
       return g;
     }
     last = g.start.reason;
@@ -761,4 +756,4 @@ GeneratedScenario generate_scenario(std::uint64_t campaign_seed, std::int64_t in
                         to_string(family) + "): " + last);
 }
 
-}  // namespace safeteleop::io
+}  // namespace safeteleop::campaign

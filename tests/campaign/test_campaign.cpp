@@ -12,15 +12,16 @@
 
 #include <gtest/gtest.h>
 
+#include "../io/test_scenario_support.hpp"
 #include "safeteleop/assist/assistant.hpp"
+#include "safeteleop/campaign/campaign.hpp"
+#include "safeteleop/core/double_integrator.hpp"
+#include "safeteleop/flight/runner.hpp"
 #include "safeteleop/geometry/distance.hpp"
 #include "safeteleop/geometry/polytope.hpp"
-#include "safeteleop/io/campaign.hpp"
-#include "safeteleop/io/runner.hpp"
 #include "safeteleop/io/scenario.hpp"
-#include "test_scenario_support.hpp"
 
-namespace safeteleop::io {
+namespace safeteleop::campaign {
 namespace {
 
 CampaignOptions small_options(double duration = 3.0) {
@@ -43,12 +44,12 @@ TEST(Campaign, GeneratedScenariosAreFeasibleDeterministicAndRoundTrip) {
       EXPECT_TRUE(g.start.feasible) << g.start.reason;
       EXPECT_GE(g.start.braking_margin, 0.0);
       // the rule re-evaluated on the scenario as a file says the same
-      const Scenario back = parse_scenario(write_scenario(g.scenario));
-      testing::expect_equal(g.scenario, back);
+      const io::Scenario back = io::parse_scenario(io::write_scenario(g.scenario));
+      io::testing::expect_equal(g.scenario, back);
       EXPECT_TRUE(check_start(back).feasible);
       // the start is outside every obstacle inflated by R + d_s
-      for (const ObstacleSpec& spec : g.scenario.obstacles) {
-        const geometry::Polytope P = make_polytope(spec);
+      for (const io::ObstacleSpec& spec : g.scenario.obstacles) {
+        const geometry::Polytope P = io::make_polytope(spec);
         EXPECT_GT(
             geometry::sphere_signed_distance(P, g.scenario.vehicle.initial.p_W, g.scenario.vehicle.radius)
                 .distance,
@@ -57,7 +58,7 @@ TEST(Campaign, GeneratedScenariosAreFeasibleDeterministicAndRoundTrip) {
       }
       // deterministic
       const GeneratedScenario again = generate_scenario(seed, i, o);
-      EXPECT_EQ(write_scenario(again.scenario), write_scenario(g.scenario));
+      EXPECT_EQ(io::write_scenario(again.scenario), io::write_scenario(g.scenario));
     }
   }
   EXPECT_EQ(kinds.size(), 4u) << "every geometry kind of the loader is exercised";
@@ -73,10 +74,10 @@ TEST(Campaign, GroundSlabUnderEverySceneChangesNothingElse) {
   EXPECT_FALSE(without.ground);  // the default
   for (std::int64_t i = 0; i < 2 * kCampaignFamilyCount; ++i) {
     SCOPED_TRACE("run " + std::to_string(i));
-    const Scenario a = generate_scenario(5, i, with).scenario;
-    const Scenario b = generate_scenario(5, i, without).scenario;
+    const io::Scenario a = generate_scenario(5, i, with).scenario;
+    const io::Scenario b = generate_scenario(5, i, without).scenario;
     ASSERT_EQ(a.obstacles.size(), b.obstacles.size() + 1);
-    const ObstacleSpec& ground = a.obstacles.back();
+    const io::ObstacleSpec& ground = a.obstacles.back();
     EXPECT_EQ(ground.name, "ground");
     EXPECT_EQ(ground.box_max.z(), 0.0);
     EXPECT_GT(a.vehicle.initial.p_W.z(), a.vehicle.radius + a.assist.safety_distance);
@@ -84,7 +85,7 @@ TEST(Campaign, GroundSlabUnderEverySceneChangesNothingElse) {
       EXPECT_EQ(a.obstacles[j].name, b.obstacles[j].name);
       EXPECT_EQ(a.obstacles[j].points, b.obstacles[j].points);
       EXPECT_EQ(a.obstacles[j].box_min, b.obstacles[j].box_min);
-      const geometry::Polytope P = make_polytope(a.obstacles[j]);
+      const geometry::Polytope P = io::make_polytope(a.obstacles[j]);
       if (!a.obstacles[j].motion) {
         EXPECT_GE(P.vertices().row(2).minCoeff(), -1e-9);  // on or above the ground
       }
@@ -111,10 +112,10 @@ TEST(Campaign, StartRuleRejectsAStartThatCannotBrake) {
   GeneratedScenario g = generate_scenario(5, 0, o);
   ASSERT_TRUE(check_start(g.scenario).feasible);
   // move the start towards the wall until the braking box touches it: infeasible
-  Scenario s = g.scenario;
+  io::Scenario s = g.scenario;
   const double v = s.vehicle.initial.v_W.x();
   ASSERT_GT(v, 0.5);
-  const geometry::Polytope wall = make_polytope(s.obstacles[0]);
+  const geometry::Polytope wall = io::make_polytope(s.obstacles[0]);
   const double gap = geometry::distance(wall, s.vehicle.initial.p_W).distance;
   s.vehicle.initial.p_W.x() += gap - s.vehicle.radius - 0.05;  // still outside the wall, cannot stop
   const StartCheck c = check_start(s);
@@ -138,11 +139,11 @@ TEST(Campaign, UnreachableCyclesAreReallyUnreachable) {
   int checked = 0, unreachable = 0;
   for (std::int64_t i = 0; i < 2 * kCampaignFamilyCount; ++i) {
     const GeneratedScenario g = generate_scenario(21, i, o);
-    RunOutput run;
+    flight::RunOutput run;
     (void)run_campaign_case(g, assist::Method::none, o, &run);
     const CycleEvaluation ev = evaluate_cycles(run);
     ASSERT_EQ(ev.reachable.size(), run.log.size());
-    const Scenario& s = run.scenario;
+    const io::Scenario& s = run.scenario;
     const double Ts = 1.0 / s.assist.rate;
     const int N = static_cast<int>(std::round(s.assist.horizon * s.assist.rate));
     const double h = Ts / 8.0;
@@ -159,8 +160,9 @@ TEST(Campaign, UnreachableCyclesAreReallyUnreachable) {
             for (int ax = 0; ax < 3; ++ax)
               a(ax) = rng() % 2 ? s.assist.acceleration.upper(ax) : s.assist.acceleration.lower(ax);
           }
-          p += h * v + 0.5 * h * h * a;
-          v += h * a;
+          const Vec6 x = DoubleIntegrator::step((Vec6() << p, v).finished(), a, h);
+          p = x.head<3>();
+          v = x.tail<3>();
           for (std::size_t j = 0; j < run.obstacles.size(); ++j) {
             if (s.obstacles[j].motion) continue;  // static obstacles: exact position known
             const double d = geometry::sphere_signed_distance(run.obstacles[j], p, s.vehicle.radius).distance;
@@ -180,7 +182,7 @@ TEST(Campaign, FreeCycleNeedsNothingReachableAndCommandsInsideTheLimits) {
   CampaignOptions o = small_options(4.0);
   o.families = {CampaignFamily::open_field};
   const GeneratedScenario g = generate_scenario(4, 0, o);
-  RunOutput run;
+  flight::RunOutput run;
   (void)run_campaign_case(g, assist::Method::none, o, &run);
   const CycleEvaluation ev = evaluate_cycles(run);
   int free = 0;
@@ -194,18 +196,18 @@ TEST(Campaign, FreeCycleNeedsNothingReachableAndCommandsInsideTheLimits) {
   }
   EXPECT_GT(free, 0);
   // the same run with an obstacle placed right in front of the vehicle: its first cycles are reachable
-  Scenario s = g.scenario;
+  io::Scenario s = g.scenario;
   const Vec3 p0 = s.vehicle.initial.p_W;
-  ObstacleSpec near;
+  io::ObstacleSpec near;
   near.name = "near";
   near.box_min = p0 + Vec3(1.0, -0.5, -0.5);
   near.box_max = p0 + Vec3(1.5, 0.5, 0.5);
   s.obstacles.push_back(near);
-  RunOptions ro;
+  flight::RunOptions ro;
   ro.record_timing = false;
   ro.method = assist::Method::none;
   ro.duration = 1.0;
-  const RunOutput run2 = run_scenario(s, ro);
+  const flight::RunOutput run2 = flight::run_scenario(s, ro);
   EXPECT_EQ(evaluate_cycles(run2).reachable[0], 1);
 }
 
@@ -215,7 +217,7 @@ TEST(Campaign, FreeCycleNeedsNothingReachableAndCommandsInsideTheLimits) {
 // reachable box's corner at a distance s in (R + d_s + 0.05, sqrt(3)(R + d_s)) is no collision risk by
 // distance, but its U meets the box and `terminal` corrects (v[N] = 0): such a cycle is not free.
 TEST(Campaign, FreeCyclesAreCyclesTheAssistantPassesThrough) {
-  Scenario s;
+  io::Scenario s;
   s.name = "corner";
   s.vehicle.radius = 0.3;
   s.assist.vehicle_radius = 0.3;
@@ -226,7 +228,7 @@ TEST(Campaign, FreeCyclesAreCyclesTheAssistantPassesThrough) {
   State x0;
   x0.p_W = Vec3(0.0, 0.0, 2.0);
   x0.v_W = s.assist.velocity.lower;
-  LogRow row;
+  io::LogRow row;
   row.state = x0;
   row.a_operator = Vec3::Zero();
   const Vec3 diagonal = Vec3::Ones().normalized();
@@ -234,7 +236,7 @@ TEST(Campaign, FreeCyclesAreCyclesTheAssistantPassesThrough) {
   for (double dist = inflation + 0.06; dist < 2.5 * inflation; dist += 0.02) {
     const Vec3 lo = x0.p_W + dist * diagonal;
     const geometry::Polytope cube = geometry::Polytope::box(lo, lo + Vec3::Constant(0.4));
-    RunOutput run;
+    flight::RunOutput run;
     run.scenario = s;
     run.obstacles = {cube};
     run.log = {row};
@@ -366,11 +368,11 @@ TEST(Campaign, PassThroughIntoAWallCollidesAndTheReplayFileReproducesIt) {
     EXPECT_FALSE(r.guaranteed);
     if (!r.collided) continue;
     ++collided;
-    const Scenario file =
-        parse_scenario(write_scenario(replay_scenario(g, assist::Method::none, o.duration)));
-    RunOptions ro;
+    const io::Scenario file =
+        io::parse_scenario(io::write_scenario(replay_scenario(g, assist::Method::none, o.duration)));
+    flight::RunOptions ro;
     ro.record_timing = false;
-    const RunOutput again = run_scenario(file, ro);
+    const flight::RunOutput again = flight::run_scenario(file, ro);
     ASSERT_TRUE(r.min_clearance_m.has_value());
     EXPECT_EQ(again.summary.min_clearance_m, *r.min_clearance_m);
     EXPECT_TRUE(again.summary.collided);
@@ -383,7 +385,7 @@ TEST(Campaign, GuaranteeScopeFollowsTheDocumentedRule) {
   for (std::int64_t i = 0; i < kCampaignFamilyCount; ++i) {
     const GeneratedScenario g = generate_scenario(2, i, o);
     const bool noise = !g.scenario.sensor_noise.shape.isZero(0.0);
-    const bool dist = g.scenario.disturbance.model != DisturbanceModel::none;
+    const bool dist = g.scenario.disturbance.model != io::DisturbanceModel::none;
     for (const assist::Method m : {assist::Method::svm, assist::Method::terminal, assist::Method::tube}) {
       const RunRecord r = run_campaign_case(g, m, o);
       const bool expected = m != assist::Method::svm && g.static_obstacles && !noise &&
@@ -422,4 +424,4 @@ TEST(Campaign, BadOptionsThrowNamingTheField) {
 }
 
 }  // namespace
-}  // namespace safeteleop::io
+}  // namespace safeteleop::campaign

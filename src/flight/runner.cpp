@@ -1,6 +1,6 @@
-// The closed-loop scenario runner: see include/safeteleop/io/runner.hpp. The loop itself is
-// io::Flight (session.cpp), stepped to the end of the duration.
-#include "safeteleop/io/runner.hpp"
+// The closed-loop scenario runner: see include/safeteleop/flight/runner.hpp. The loop itself is
+// flight::Flight (flight.cpp), stepped to the end of the duration.
+#include "safeteleop/flight/runner.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,23 +8,16 @@
 #include <utility>
 
 #include "safeteleop/core/error.hpp"
-#include "safeteleop/io/session.hpp"
+#include "safeteleop/flight/flight.hpp"
 
-namespace safeteleop::io {
-
-std::uint64_t mix_seed(std::uint64_t a, std::uint64_t b) noexcept {
-  std::uint64_t z = a + 0x9E3779B97F4A7C15ull * (b + 1);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
+namespace safeteleop::flight {
 
 void RunOptions::validate() const {
   if (duration) require(std::isfinite(*duration) && *duration > 0.0, "duration", "must be > 0", *duration);
   require(snapshots >= 0, "snapshots", "must be >= 0", snapshots);
 }
 
-RunOutput run_scenario(const Scenario& scenario_in, const RunOptions& options) {
+RunOutput run_scenario(const io::Scenario& scenario_in, const RunOptions& options) {
   options.validate();
   FlightOptions flight_options;
   flight_options.method = options.method;
@@ -50,7 +43,7 @@ RunOutput run_scenario(const Scenario& scenario_in, const RunOptions& options) {
   }
   while (!flight.finished()) {
     const std::size_t k = flight.cycles();
-    const LogRow& row = flight.step_cycle();
+    const io::LogRow& row = flight.step_cycle();
     if (options.dump_steps) {
       std::string line = flight.dump_last_step();
       if (!line.empty()) out.steps_jsonl.push_back(std::move(line));
@@ -72,4 +65,4 @@ RunOutput run_scenario(const Scenario& scenario_in, const RunOptions& options) {
   return out;
 }
 
-}  // namespace safeteleop::io
+}  // namespace safeteleop::flight

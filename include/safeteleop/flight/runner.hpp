@@ -1,5 +1,5 @@
 #pragma once
-// The closed loop of Fig. 3.1, simulated: a Scenario in, a log and a summary out.
+// The closed loop of Fig. 3.1, simulated: an io::Scenario in, a log and a summary out.
 //
 // Time base: physics at h = 1 / scenario.physics.rate (>= 500 Hz, default 1 kHz); the assistant at
 // Ts = 1 / assist.rate, cycle k at t_k = k Ts (the first physics step j with j h >= t_k − 1e-9 s).
@@ -9,15 +9,16 @@
 //      closing its loop on y (sample time Ts);
 //   3. the obstacles as the assistant sees them: current offset and velocity of each moving obstacle
 //      and the uncertainty shapes of its `motion:` (Q_state (6.50), Q_accel (6.51));
-//   4. a_assisted = assistant(t_k, y, a_operator, obstacles) (method `none`: a_operator clipped to the
-//      acceleration box), held (zero-order hold) over [t_k, t_k+1);
+//   4. a_assisted = assistant(t_k, y, a_operator, obstacles) (an assist::Assistant for every method; `none`
+//      is its pass-through: a_operator clipped to the acceleration box), held (zero-order hold) over [t_k,
+//      t_k+1);
 //   5. physics steps: w = disturbance (none | random in E(q_w, Q_w), resampled every `period` s |
 //      worst case = support point of E(q_w, Q_w) towards the nearest point of the nearest TRUE
 //      obstacle | wind), vehicle.step(h, a_assisted, w), every moving obstacle advanced
 //      (constant velocity + bounded random acceleration, sim::ObstacleMotion); after each step the
 //      clearance = min_i sphere_signed_distance(P_i + d_i(t), p(t), R) (exact, geometry/distance.hpp).
-// Seeds: the run seed (RunOptions::seed, else scenario.seed) is mixed (splitmix64) with each source's
-// own seed from the file (disturbance, sensor noise, operator, obstacle i), so a run is a
+// Seeds: the run seed (RunOptions::seed, else scenario.seed) is mixed (mix_seed, core/seed.hpp) with each
+// source's own seed from the file (disturbance, sensor noise, operator, obstacle i), so a run is a
 // deterministic function of (scenario, method, seed); with RunOptions::record_timing = false the
 // log is byte-identical between runs.
 // Failure modes: bad scenario/option values throw InvalidArgument naming the field (the CLI exits 2);
@@ -29,11 +30,12 @@
 #include <string>
 #include <vector>
 
+#include "safeteleop/flight/flight.hpp"
 #include "safeteleop/geometry/polytope.hpp"
 #include "safeteleop/io/log.hpp"
 #include "safeteleop/io/scenario.hpp"
 
-namespace safeteleop::io {
+namespace safeteleop::flight {
 
 struct RunOptions {
   std::optional<assist::Method> method;  ///< overrides scenario.assist.method
@@ -50,52 +52,23 @@ struct RunOptions {
   void validate() const;
 };
 
-/// A plane a^T p <= b of the assistant's region (|a| = 1, b already tightened by its margin).
-struct SnapshotPlane {
-  Vec3 a = Vec3::UnitX();
-  double b = 0.0;
-  int step = 1;  ///< horizon step k
-};
-/// Position reach ellipsoid E(center, shape) of horizon step k.
-struct SnapshotEllipsoid {
-  Vec3 center = Vec3::Zero();
-  Mat3 shape = Mat3::Zero();
-  int step = 0;
-};
-/// What the assistant showed at that instant (empty for method none).
-struct SnapshotSets {
-  std::vector<SnapshotPlane> planes;          ///< the half-spaces of horizon step 1
-  std::vector<SnapshotEllipsoid> ellipsoids;  ///< reach ellipsoids at k = N/4, N/2, 3N/4, N
-  std::vector<Vec3> planned_p_W;              ///< the plan p[0..N]
-};
-/// The vehicle and its surroundings at one instant (for the top-view figure).
-struct Snapshot {
-  double t = 0.0;
-  Vec3 p_W = Vec3::Zero();
-  std::vector<Vec3> obstacle_offsets_W;  ///< per obstacle
-  SnapshotSets sets;
-};
-
 struct RunOutput {
-  Scenario scenario;  ///< the scenario as flown (overrides applied)
+  io::Scenario scenario;  ///< the scenario as flown (overrides applied)
   std::uint64_t seed = 0;
   std::vector<geometry::Polytope> obstacles;  ///< true geometry at offset 0, scenario order
   std::vector<std::string> obstacle_names;
   bool obstacles_move = false;
-  std::vector<LogRow> log;
-  std::vector<ObstacleRow> obstacle_log;  ///< one row per cycle per moving obstacle
-  std::vector<Vec3> physics_positions_W;  ///< true p at every 10th physics step (figures)
+  std::vector<io::LogRow> log;
+  std::vector<io::ObstacleRow> obstacle_log;  ///< one row per cycle per moving obstacle
+  std::vector<Vec3> physics_positions_W;      ///< true p at every 10th physics step (figures)
   std::vector<Snapshot> snapshots;
   std::vector<std::string> steps_jsonl;  ///< one JSON line per cycle when dump_steps
   int vehicle_failures = 0;              ///< physics steps the vehicle rejected or that diverged
-  Summary summary;
+  io::Summary summary;
 };
 
 /// Flies `scenario` (see the header comment). Throws InvalidArgument for bad options or a
 /// method that cannot be built.
-[[nodiscard]] RunOutput run_scenario(const Scenario& scenario, const RunOptions& options = {});
+[[nodiscard]] RunOutput run_scenario(const io::Scenario& scenario, const RunOptions& options = {});
 
-/// splitmix64 of (a, b): the seed mixing used by run_scenario.
-[[nodiscard]] std::uint64_t mix_seed(std::uint64_t a, std::uint64_t b) noexcept;
-
-}  // namespace safeteleop::io
+}  // namespace safeteleop::flight

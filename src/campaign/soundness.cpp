@@ -1,5 +1,5 @@
 // Soundness at scale: sampled trajectories inside the reach, deviation and mRPI ellipsoids of the
-// assistant, for the configurations of the campaign generator. See include/safeteleop/io/campaign.hpp.
+// assistant, for the configurations of the campaign generator. See include/safeteleop/campaign/campaign.hpp.
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -8,15 +8,16 @@
 #include <thread>
 #include <vector>
 
-#include "campaign_internal.hpp"
+#include "internal.hpp"
+#include "safeteleop/campaign/campaign.hpp"
 #include "safeteleop/core/double_integrator.hpp"
 #include "safeteleop/core/error.hpp"
-#include "safeteleop/io/campaign.hpp"
+#include "safeteleop/core/seed.hpp"
 #include "safeteleop/mpc/tube.hpp"
 #include "safeteleop/reach/deviation.hpp"
 #include "safeteleop/reach/forward.hpp"
 
-namespace safeteleop::io {
+namespace safeteleop::campaign {
 
 namespace {
 
@@ -333,4 +334,4 @@ nlohmann::json soundness_to_json(const SoundnessReport& r) {
   return j;
 }
 
-}  // namespace safeteleop::io
+}  // namespace safeteleop::campaign

@@ -1,5 +1,5 @@
-// SVG figures of a run: see include/safeteleop/io/svg.hpp.
-#include "safeteleop/io/svg.hpp"
+// SVG figures of a run: see include/safeteleop/report/svg.hpp.
+#include "safeteleop/report/svg.hpp"
 
 #include <algorithm>
 #include <array>
@@ -13,7 +13,7 @@
 #include "safeteleop/io/log.hpp"
 #include "safeteleop/io/scenario.hpp"
 
-namespace safeteleop::io {
+namespace safeteleop::report {
 
 std::string xml_escape(const std::string& text) {
   std::string out;
@@ -326,10 +326,10 @@ std::string obstacles_layer(const Frame& f, const std::vector<geometry::Polytope
 
 }  // namespace
 
-std::string top_view_svg(const RunOutput& run) {
+std::string top_view_svg(const flight::RunOutput& run) {
   const double inflation = run.scenario.vehicle.radius + run.scenario.assist.safety_distance;
   const Frame f = top_frame(run.obstacles, inflation, {run.physics_positions_W});
-  const std::string method = method_name(run.scenario.assist.method);
+  const std::string method = assist::to_string(run.scenario.assist.method);
   const char* color = method_color(method);
   std::string s =
       header(f.width + 90, f.height + 120, "Top view: " + run.scenario.name + " (" + method + ")");
@@ -337,13 +337,13 @@ std::string top_view_svg(const RunOutput& run) {
   s += clip_begin(f);
   std::vector<Vec3> first_offsets(run.obstacles.size(), Vec3::Zero());
   if (!run.log.empty()) {
-    for (const ObstacleRow& r : run.obstacle_log) {
+    for (const io::ObstacleRow& r : run.obstacle_log) {
       if (r.t == run.log.front().t) first_offsets[static_cast<std::size_t>(r.obstacle)] = r.offset_W;
     }
   }
   s += obstacles_layer(f, run.obstacles, first_offsets, inflation);
   if (run.obstacles_move) {
-    for (const Snapshot& snap : run.snapshots) {
+    for (const flight::Snapshot& snap : run.snapshots) {
       for (std::size_t i = 0; i < run.obstacles.size(); ++i) {
         if (!run.scenario.obstacles[i].motion) continue;
         s += polygon(f, footprint(run.obstacles[i], snap.obstacle_offsets_W[i], 0.0), "obstacle-moved",
@@ -357,14 +357,14 @@ std::string top_view_svg(const RunOutput& run) {
   const double r_px = run.scenario.vehicle.radius / (f.x1 - f.x0) * f.width;
   std::string labels;
   LabelPlacer placer;
-  for (const Snapshot& snap : run.snapshots) {
+  for (const flight::Snapshot& snap : run.snapshots) {
     placer.taken.push_back({f.X(snap.p_W.x()) - r_px, f.Y(snap.p_W.y()) - r_px, f.X(snap.p_W.x()) + r_px,
                             f.Y(snap.p_W.y()) + r_px});
   }
   bool any_plane = false, any_reach = false, any_plan = false;
-  for (const Snapshot& snap : run.snapshots) {
+  for (const flight::Snapshot& snap : run.snapshots) {
     // Separating planes of horizon step 1, cut by the plane z = p_z: a_x x + a_y y = b - a_z p_z.
-    for (const SnapshotPlane& plane : snap.sets.planes) {
+    for (const flight::SnapshotPlane& plane : snap.sets.planes) {
       const Point2 a_xy(plane.a.x(), plane.a.y());
       if (a_xy.norm() < 1e-6) continue;
       const double rhs = plane.b - plane.a.z() * snap.p_W.z();
@@ -375,7 +375,7 @@ std::string top_view_svg(const RunOutput& run) {
       any_plane = true;
     }
     // Position reach ellipsoids projected on x-y: E(q_xy, Q_xy) (projection = the 2x2 block).
-    for (const SnapshotEllipsoid& e : snap.sets.ellipsoids) {
+    for (const flight::SnapshotEllipsoid& e : snap.sets.ellipsoids) {
       const Eigen::Matrix2d Q = e.shape.topLeftCorner<2, 2>();
       const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(Q);
       const Eigen::Matrix2d L = eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal();
@@ -416,11 +416,11 @@ std::string top_view_svg(const RunOutput& run) {
   return s;
 }
 
-std::string commands_svg(const RunOutput& run) {
+std::string commands_svg(const flight::RunOutput& run) {
   const double width = 700, panel_h = 150;
   std::string s = header(width + 90, 3 * (panel_h + 50) + 40,
                          "Commands: operator, corrective, assisted (" +
-                             std::string(method_name(run.scenario.assist.method)) + ")");
+                             std::string(assist::to_string(run.scenario.assist.method)) + ")");
   const double t_end = run.log.empty() ? 1.0 : run.log.back().t;
   static constexpr std::array<const char*, 3> kAxis = {"x", "y", "z"};
   for (int axis = 0; axis < 3; ++axis) {
@@ -435,7 +435,7 @@ std::string commands_svg(const RunOutput& run) {
     f.y0 = std::numeric_limits<double>::infinity();
     f.y1 = -f.y0;
     std::vector<Point2> op, corr, as;
-    for (const LogRow& r : run.log) {
+    for (const io::LogRow& r : run.log) {
       const double c = r.a_assisted(axis) - r.a_operator(axis);
       op.emplace_back(r.t, r.a_operator(axis));
       corr.emplace_back(r.t, c);
@@ -460,7 +460,7 @@ std::string commands_svg(const RunOutput& run) {
   return s;
 }
 
-std::string clearance_svg(const RunOutput& run) {
+std::string clearance_svg(const flight::RunOutput& run) {
   Frame f;
   f.width = 700;
   f.height = 300;
@@ -469,14 +469,14 @@ std::string clearance_svg(const RunOutput& run) {
   f.y0 = 0.0;
   f.y1 = 0.0;
   std::vector<Point2> pts;
-  for (const LogRow& r : run.log) {
+  for (const io::LogRow& r : run.log) {
     if (!std::isfinite(r.clearance_min)) continue;
     pts.emplace_back(r.t, r.clearance_min);
     f.y0 = std::min(f.y0, r.clearance_min);
     f.y1 = std::max(f.y1, r.clearance_min);
   }
   pad_range(f.y0, f.y1, 0.05);
-  const std::string method = method_name(run.scenario.assist.method);
+  const std::string method = assist::to_string(run.scenario.assist.method);
   std::string s =
       header(f.width + 90, f.height + 100, "Clearance to the nearest true obstacle (" + method + ")");
   s += axes(f, "t [s]", "clearance [m]");
@@ -491,13 +491,13 @@ std::string clearance_svg(const RunOutput& run) {
   return s;
 }
 
-std::string cycle_histogram_svg(const RunOutput& run, int bins) {
+std::string cycle_histogram_svg(const flight::RunOutput& run, int bins) {
   bins = std::max(bins, 1);
   double hi = 0.0;
-  for (const LogRow& r : run.log) hi = std::max(hi, r.cycle_us);
+  for (const io::LogRow& r : run.log) hi = std::max(hi, r.cycle_us);
   if (hi <= 0.0) hi = 1.0;
   std::vector<int> count(static_cast<std::size_t>(bins), 0);
-  for (const LogRow& r : run.log) {
+  for (const io::LogRow& r : run.log) {
     const int b = std::min(bins - 1, static_cast<int>(r.cycle_us / hi * bins));
     ++count[static_cast<std::size_t>(std::max(b, 0))];
   }
@@ -510,7 +510,7 @@ std::string cycle_histogram_svg(const RunOutput& run, int bins) {
   f.y1 = std::max(1, *std::max_element(count.begin(), count.end())) * 1.05;
   std::string s =
       header(f.width + 90, f.height + 100,
-             "Assistant cycle time (" + std::string(method_name(run.scenario.assist.method)) + ")");
+             "Assistant cycle time (" + std::string(assist::to_string(run.scenario.assist.method)) + ")");
   s += axes(f, "cycle time [µs]", "cycles");
   s += clip_begin(f);
   for (int b = 0; b < bins; ++b) {
@@ -522,8 +522,8 @@ std::string cycle_histogram_svg(const RunOutput& run, int bins) {
   }
   std::vector<double> times;
   times.reserve(run.log.size());
-  for (const LogRow& r : run.log) times.push_back(r.cycle_us);
-  const double median = percentile(times, 0.5), p99 = percentile(times, 0.99);
+  for (const io::LogRow& r : run.log) times.push_back(r.cycle_us);
+  const double median = io::percentile(times, 0.5), p99 = io::percentile(times, 0.99);
   s += polyline(f, {Point2(median, f.y0), Point2(median, f.y1)}, "median", "#2ca02c", 1.5);
   s += polyline(f, {Point2(p99, f.y0), Point2(p99, f.y1)}, "p99", kCollisionColor, 1.5, "4,3");
   s += clip_end();
@@ -628,11 +628,11 @@ const char* method_color(std::string_view method) noexcept {
   return "#000000";
 }
 
-LabelledTrajectory labelled_trajectory(const RunOutput& run, const std::string& label) {
+LabelledTrajectory labelled_trajectory(const flight::RunOutput& run, const std::string& label) {
   LabelledTrajectory out;
   out.label = label;
   out.p_W = run.physics_positions_W;
-  for (const LogRow& r : run.log) {
+  for (const io::LogRow& r : run.log) {
     if (r.clearance_min < 0.0) {
       out.collision_W = r.state.p_W;
       out.collision_t = r.t;
@@ -649,4 +649,4 @@ LabelledTrajectory labelled_trajectory(const RunOutput& run, const std::string& 
   return out;
 }
 
-}  // namespace safeteleop::io
+}  // namespace safeteleop::report

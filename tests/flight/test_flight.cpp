@@ -1,4 +1,4 @@
-// io::Flight, the steppable flight: stepping it by hand gives exactly run_scenario's log; an operator
+// flight::Flight, the steppable flight: stepping it by hand gives exactly run_scenario's log; an operator
 // command from outside replaces the model; reset starts over; a method switch goes on from where the
 // vehicle is; an endless flight never finishes; the assistant stops a person who pushes into a wall.
 #include <cmath>
@@ -6,12 +6,12 @@
 
 #include <gtest/gtest.h>
 
+#include "safeteleop/flight/flight.hpp"
+#include "safeteleop/flight/runner.hpp"
 #include "safeteleop/io/log.hpp"
-#include "safeteleop/io/runner.hpp"
 #include "safeteleop/io/scenario.hpp"
-#include "safeteleop/io/session.hpp"
 
-namespace safeteleop::io {
+namespace safeteleop::flight {
 namespace {
 
 // A wall across the way at x = 2; the model operator pushes at it (constant), with random disturbance
@@ -34,7 +34,7 @@ disturbance: { model: random, shape: [0.05, 0.05, 0.05], seed: 5 }
 operator: { model: constant, constant: [1.0, 0.0, 0] }
 )";
 
-Scenario wall() { return parse_scenario(kWallYaml, "wall.yaml"); }
+io::Scenario wall() { return io::parse_scenario(kWallYaml, "wall.yaml"); }
 
 FlightOptions quiet() {
   FlightOptions o;
@@ -49,13 +49,13 @@ TEST(Flight, SteppedByHandEqualsRunScenario) {
   Flight flight(wall(), quiet());
   std::size_t cycles = 0;
   while (!flight.finished()) {
-    const LogRow& row = flight.step_cycle();
+    const io::LogRow& row = flight.step_cycle();
     EXPECT_EQ(row.t, run.log[cycles].t);
     ++cycles;
   }
   EXPECT_EQ(cycles, run.log.size());
-  EXPECT_EQ(log_csv(flight.log()), log_csv(run.log));
-  EXPECT_EQ(summary_to_json(flight.summary()).dump(), summary_to_json(run.summary).dump());
+  EXPECT_EQ(io::log_csv(flight.log()), io::log_csv(run.log));
+  EXPECT_EQ(io::summary_to_json(flight.summary()).dump(), io::summary_to_json(run.summary).dump());
   EXPECT_EQ(flight.obstacle_log().size(), run.obstacle_log.size());
   EXPECT_THROW((void)flight.step_cycle(), InvalidArgument);
 }
@@ -74,13 +74,13 @@ TEST(Flight, OperatorCommandFromOutsideReplacesTheModel) {
 TEST(Flight, ResetStartsOverWithTheSameNumbers) {
   Flight flight(wall(), quiet());
   for (int k = 0; k < 20; ++k) (void)flight.step_cycle();
-  const std::string first = log_csv(flight.log());
+  const std::string first = io::log_csv(flight.log());
   flight.reset();
   EXPECT_EQ(flight.cycles(), 0u);
   EXPECT_EQ(flight.t(), 0.0);
   EXPECT_TRUE(flight.log().empty());
   for (int k = 0; k < 20; ++k) (void)flight.step_cycle();
-  EXPECT_EQ(log_csv(flight.log()), first);
+  EXPECT_EQ(io::log_csv(flight.log()), first);
 }
 
 TEST(Flight, MethodSwitchGoesOnFromWhereTheVehicleIs) {
@@ -89,8 +89,11 @@ TEST(Flight, MethodSwitchGoesOnFromWhereTheVehicleIs) {
   Flight flight(wall(), o);
   for (int k = 0; k < 10; ++k) (void)flight.step_cycle();
   const Vec3 p_before = flight.true_state().p_W;
-  EXPECT_EQ(flight.diagnostics(), nullptr);
+  ASSERT_NE(flight.diagnostics(), nullptr);  // method none is the assistant's pass-through too
+  EXPECT_EQ(flight.diagnostics()->status, assist::Status::inactive);
+  EXPECT_FALSE(flight.dump_last_step().empty());
   flight.set_method(assist::Method::svm);
+  EXPECT_EQ(flight.diagnostics(), nullptr);  // no cycle of the new assistant yet
   EXPECT_EQ(flight.method(), assist::Method::svm);
   EXPECT_EQ(flight.true_state().p_W, p_before);
   (void)flight.step_cycle();
@@ -111,7 +114,7 @@ TEST(Flight, EndlessFlightGoesBeyondTheDurationAndIsStoppedAtTheWall) {
   // targets to the reachable top facet; the default `guarded` stops, v[N] = 0.)
   bool corrected = false;
   for (int k = 0; k < 240; ++k) {
-    const LogRow& row = flight.step_cycle(Vec3(1.5, 0.0, 0.0));
+    const io::LogRow& row = flight.step_cycle(Vec3(1.5, 0.0, 0.0));
     corrected = corrected || row.status == assist::Status::correcting;
   }
   EXPECT_FALSE(flight.finished());
@@ -125,4 +128,4 @@ TEST(Flight, EndlessFlightGoesBeyondTheDurationAndIsStoppedAtTheWall) {
 }
 
 }  // namespace
-}  // namespace safeteleop::io
+}  // namespace safeteleop::flight

@@ -12,26 +12,24 @@
 #include <string>
 #include <vector>
 
+#include "safeteleop/flight/runner.hpp"
 #include "safeteleop/io/log.hpp"
-#include "safeteleop/io/runner.hpp"
 
-namespace safeteleop::io {
+namespace safeteleop::report {
 
-[[nodiscard]] std::vector<std::string> write_run(const RunOutput& run, const std::string& dir);
-/// Writes `text` to `path` (throws InvalidArgument naming the path on failure).
-void write_text_file(const std::string& path, const std::string& text);
+[[nodiscard]] std::vector<std::string> write_run(const flight::RunOutput& run, const std::string& dir);
 
 /// has_goal = false: "reached goal" reads "– (no goal in the scenario)" instead of "no".
-[[nodiscard]] std::string summary_table(const Summary& summary, bool has_goal = true);
+[[nodiscard]] std::string summary_table(const io::Summary& summary, bool has_goal = true);
 
 /// Plain-language notes on a run a user would otherwise puzzle over (empty when there is nothing
 /// to say), e.g. why the vehicle never moved. `safeteleop run` prints them; summary.json carries
 /// them as "notes".
-[[nodiscard]] std::vector<std::string> run_notes(const RunOutput& run);
+[[nodiscard]] std::vector<std::string> run_notes(const flight::RunOutput& run);
 
 /// Column names of compare_csv (first line).
 [[nodiscard]] std::vector<std::string> compare_columns();
-[[nodiscard]] std::string compare_csv(const std::vector<Summary>& runs);
-[[nodiscard]] std::string compare_markdown(const std::vector<Summary>& runs);
+[[nodiscard]] std::string compare_csv(const std::vector<io::Summary>& runs);
+[[nodiscard]] std::string compare_markdown(const std::vector<io::Summary>& runs);
 
-}  // namespace safeteleop::io
+}  // namespace safeteleop::report

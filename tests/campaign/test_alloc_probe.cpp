@@ -1,0 +1,99 @@
+// The real-time path allocates nothing over campaign scenes: the assistant of each method is built and
+// prepared for five generated scenes (pillar forest, moving crossing, disturbance, wall head-on, narrow
+// gap), then stepped 150 cycles per scene with a full-acceleration pilot (correcting and braking cycles,
+// moving obstacles); the stepping phase must make zero heap allocations (operator new counted by
+// tests/support/alloc_counter.hpp). This was `safeteleop campaign alloc-probe` (ASan malloc hooks).
+#include <gtest/gtest.h>
+
+#include <memory>
+#include <vector>
+
+#include "alloc_counter.hpp"
+#include "safeteleop/assist/assistant.hpp"
+#include "safeteleop/campaign/generator.hpp"
+#include "safeteleop/core/double_integrator.hpp"
+#include "safeteleop/io/scenario.hpp"
+
+namespace safeteleop::campaign {
+namespace {
+
+struct Scene {
+  std::vector<geometry::Polytope> shapes;
+  std::vector<assist::Obstacle> obstacles;
+  std::unique_ptr<assist::Assistant> assistant;
+  State state;
+};
+
+std::vector<Scene> probe_scenes(assist::Method method, std::uint64_t seed) {
+  CampaignOptions o;
+  o.families = {CampaignFamily::pillar_forest, CampaignFamily::moving_crossing, CampaignFamily::disturbance,
+                CampaignFamily::wall_head_on, CampaignFamily::gap_narrow};
+  std::vector<Scene> scenes(5);
+  for (int i = 0; i < 5; ++i) {
+    const io::Scenario sc = generate_scenario(seed, i, o).scenario;
+    Scene& u = scenes[static_cast<std::size_t>(i)];
+    for (const io::ObstacleSpec& spec : sc.obstacles) u.shapes.push_back(io::make_polytope(spec));
+    for (std::size_t k = 0; k < u.shapes.size(); ++k) {
+      assist::Obstacle ob;
+      ob.shape = &u.shapes[k];
+      ob.id = static_cast<int>(k);
+      if (sc.obstacles[k].motion) {
+        ob.velocity_W = sc.obstacles[k].motion->velocity;
+        ob.Q_accel = sc.obstacles[k].motion->Q_accel;
+      }
+      u.obstacles.push_back(ob);
+    }
+    assist::Options opt = sc.assist;
+    opt.method = method;
+    opt.deadline_us = 1e9;
+    u.assistant = std::make_unique<assist::Assistant>(opt);
+    u.assistant->prepare(u.obstacles);
+    u.state = sc.vehicle.initial;
+  }
+  return scenes;
+}
+
+class AllocationProbe : public ::testing::TestWithParam<assist::Method> {};
+
+TEST_P(AllocationProbe, SteppingOverCampaignScenesAllocatesNothing) {
+  const assist::Method method = GetParam();
+  std::vector<Scene> scenes = probe_scenes(method, 1);
+  constexpr int kCycles = 150;
+  std::size_t statuses[assist::kAllStatuses.size()] = {};
+  std::size_t allocations = 0;
+  {
+    // ---- stepping phase: nothing below may allocate ----
+    const safeteleop::testing::AllocationScope scope;
+    for (int k = 0; k < kCycles; ++k) {
+      for (Scene& u : scenes) {
+        const double Ts = 1.0 / u.assistant->options().rate;
+        const double t = k * Ts;
+        for (assist::Obstacle& ob : u.obstacles) ob.offset_W = t * ob.velocity_W;
+        const Vec3 a_h(u.assistant->options().acceleration.upper.x(), (k / 20) % 2 == 0 ? 0.3 : -0.3, 0.0);
+        const assist::Result r = u.assistant->step(t, u.state, a_h, u.obstacles);
+        ++statuses[static_cast<int>(r.status)];
+        const Vec6 x = DoubleIntegrator::step(u.state.stacked(), r.a_assisted, Ts);
+        u.state.p_W = x.head<3>();
+        u.state.v_W = x.tail<3>();
+      }
+    }
+    allocations = scope.allocations();
+  }
+  EXPECT_EQ(allocations, 0u) << assist::to_string(method);
+  // The probe is not vacuous: the pilot pushes into obstacles, so the assistant acts.
+  std::size_t acting = 0;
+  for (std::size_t i = 0; i < assist::kAllStatuses.size(); ++i) {
+    if (assist::is_obstacle_status(assist::kAllStatuses[i])) acting += statuses[i];
+  }
+  EXPECT_GT(acting, 0u) << assist::to_string(method);
+}
+
+INSTANTIATE_TEST_SUITE_P(Methods, AllocationProbe,
+                         ::testing::Values(assist::Method::guarded, assist::Method::tube,
+                                           assist::Method::terminal, assist::Method::reach),
+                         [](const ::testing::TestParamInfo<assist::Method>& info) {
+                           return std::string(assist::to_string(info.param));
+                         });
+
+}  // namespace
+}  // namespace safeteleop::campaign
