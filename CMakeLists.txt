@@ -37,6 +37,7 @@ include(cmake/SafeteleopModule.cmake)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(yaml-cpp 0.7 REQUIRED)
+find_package(Threads REQUIRED)  # campaign: the worker pool
 
 # Warnings and sanitizers apply to everything built here (not exported to consumers).
 add_library(safeteleop_build_flags INTERFACE)
@@ -49,21 +50,23 @@ if(SAFETELEOP_SANITIZE)
 endif()
 
 # ---- Modules (one library each; one-way dependencies, see docs/architecture.md) ----
-#   core <- geometry <- {reach, region};  {geometry, region, qp} <- mpc <- assist;
-#   {core, geometry} <- {sim, operator};  then io, then apps.
+# Real time:   core <- geometry <- reach <- region;  qp <- region;  {geometry, reach, qp} <- mpc;
+#              {mpc, region} <- assist.   Simulation: core <- operator;  geometry <- sim.
+# Above them:  {assist, sim} <- io (formats) <- flight (+ operator; the closed loop) <- {report, campaign}
+#              <- apps. No module includes one to its right (checked by grep of the #include lines).
 safeteleop_add_module(core DEPS Eigen3::Eigen)
 safeteleop_add_module(geometry DEPS safeteleop::core)
 safeteleop_add_module(reach DEPS safeteleop::geometry)
 safeteleop_add_module(region DEPS safeteleop::geometry safeteleop::reach safeteleop::qp)
 safeteleop_add_module(qp DEPS safeteleop::core)
-safeteleop_add_module(mpc DEPS safeteleop::geometry safeteleop::region safeteleop::qp safeteleop::reach)
-safeteleop_add_module(assist DEPS safeteleop::mpc)
+safeteleop_add_module(mpc DEPS safeteleop::geometry safeteleop::qp safeteleop::reach)
+safeteleop_add_module(assist DEPS safeteleop::mpc safeteleop::region)
 safeteleop_add_module(sim DEPS safeteleop::geometry)
-safeteleop_add_module(operator DEPS safeteleop::geometry)
+safeteleop_add_module(operator DEPS safeteleop::core)
 safeteleop_add_module(io DEPS safeteleop::assist safeteleop::sim nlohmann_json::nlohmann_json yaml-cpp)
 safeteleop_add_module(flight DEPS safeteleop::io safeteleop::assist safeteleop::sim safeteleop::operator)
 safeteleop_add_module(report DEPS safeteleop::flight)
-safeteleop_add_module(campaign DEPS safeteleop::flight)
+safeteleop_add_module(campaign DEPS safeteleop::flight Threads::Threads)
 if(SAFETELEOP_FUZZ)
   # Coverage instrumentation for libFuzzer, on the module libraries only (what the fuzz targets explore); the
   # tests and tools of the same build link these objects too (the sanitizer runtime provides the hooks).
