@@ -67,10 +67,6 @@ int run_run(const RunArgs& args) {
   if (run.vehicle_failures > 0) {
     std::cout << "  vehicle step failures  " << run.vehicle_failures << '\n';
   }
-  if (args.dump_steps && run.steps_jsonl.empty()) {
-    std::cout << "  steps.jsonl            not written (method " << run.summary.method
-              << " has no per-step diagnostics)\n";
-  }
   std::cout << "report: " << dir << "/ (log.csv, summary.json, top_view.svg, commands.svg, clearance.svg, "
             << "cycle_time.svg" << (run.obstacles_move ? ", obstacles.csv" : "") << ")\n";
   return kExitOk;

@@ -1,10 +1,14 @@
 // The real-time path allocates nothing over campaign scenes: the assistant of each method is built and
 // prepared for five generated scenes (pillar forest, moving crossing, disturbance, wall head-on, narrow
 // gap), then stepped 150 cycles per scene with a full-acceleration pilot (correcting and braking cycles,
-// moving obstacles); the stepping phase must make zero heap allocations (operator new counted by
-// tests/support/alloc_counter.hpp). This was `safeteleop campaign alloc-probe` (ASan malloc hooks).
+// moving obstacles); the stepping phase must make zero heap allocations: operator new counted by
+// tests/support/alloc_counter.hpp, and under AddressSanitizer also every malloc (the sanitizer's allocator
+// hooks; this sees what operator new does not, e.g. Eigen's heap storage, which uses std::malloc).
+// This was `safeteleop campaign alloc-probe`.
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <cstddef>
 #include <memory>
 #include <vector>
 
@@ -14,8 +18,31 @@
 #include "safeteleop/core/double_integrator.hpp"
 #include "safeteleop/io/scenario.hpp"
 
+#if defined(__SANITIZE_ADDRESS__)
+#define SAFETELEOP_TEST_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define SAFETELEOP_TEST_ASAN 1
+#endif
+#endif
+
+#ifdef SAFETELEOP_TEST_ASAN
+extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void*,
+                                                                             std::size_t),
+                                                         void (*free_hook)(const volatile void*));
+#endif
+
 namespace safeteleop::campaign {
 namespace {
+
+#ifdef SAFETELEOP_TEST_ASAN
+std::atomic<bool> g_counting{false};
+std::atomic<long> g_mallocs{0};
+void on_malloc(const volatile void*, std::size_t) {
+  if (g_counting.load(std::memory_order_relaxed)) g_mallocs.fetch_add(1, std::memory_order_relaxed);
+}
+void on_free(const volatile void*) {}
+#endif
 
 struct Scene {
   std::vector<geometry::Polytope> shapes;
@@ -61,6 +88,12 @@ TEST_P(AllocationProbe, SteppingOverCampaignScenesAllocatesNothing) {
   constexpr int kCycles = 150;
   std::size_t statuses[assist::kAllStatuses.size()] = {};
   std::size_t allocations = 0;
+#ifdef SAFETELEOP_TEST_ASAN
+  static const bool hooked = __sanitizer_install_malloc_and_free_hooks(on_malloc, on_free) != 0;
+  ASSERT_TRUE(hooked);
+  g_mallocs = 0;
+  g_counting = true;
+#endif
   {
     // ---- stepping phase: nothing below may allocate ----
     const safeteleop::testing::AllocationScope scope;
@@ -80,6 +113,10 @@ TEST_P(AllocationProbe, SteppingOverCampaignScenesAllocatesNothing) {
     allocations = scope.allocations();
   }
   EXPECT_EQ(allocations, 0u) << assist::to_string(method);
+#ifdef SAFETELEOP_TEST_ASAN
+  g_counting = false;
+  EXPECT_EQ(g_mallocs.load(), 0) << assist::to_string(method) << ": mallocs during stepping (ASan hooks)";
+#endif
   // The probe is not vacuous: the pilot pushes into obstacles, so the assistant acts.
   std::size_t acting = 0;
   for (std::size_t i = 0; i < assist::kAllStatuses.size(); ++i) {

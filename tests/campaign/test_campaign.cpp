@@ -1,5 +1,5 @@
-// The safety campaign (io/campaign.hpp): generated scenarios are valid, feasible and replayable files;
-// the reachability test is conservative (checked against sampled bang-bang trajectories); records
+// The safety campaign (include/safeteleop/campaign/): generated scenarios are valid, feasible and replayable
+// files; the reachability test is conservative (checked against sampled bang-bang trajectories); records
 // round-trip through JSON; the table is a pure function of the record set (shards merge exactly);
 // soundness sampling finds nothing outside the sets yet does reach their boundary.
 #include <algorithm>

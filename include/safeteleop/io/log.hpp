@@ -1,7 +1,7 @@
 #pragma once
 // Closed-loop run logs and their summary (what `safeteleop run` writes: log.csv, obstacles.csv,
 // summary.json). The summary is a pure function of the log rows (summarize()), so anyone can
-// recompute it from log.csv (tests/io/test_runner.cpp does).
+// recompute it from log.csv (tests/flight/test_runner.cpp does).
 //
 // log.csv: one row per assistant cycle k at t_k = k Ts, columns (SI units, world frame, z up)
 //   t, px,py,pz, vx,vy,vz      TRUE vehicle state at t_k [s, m, m/s]
