@@ -44,10 +44,14 @@ constexpr std::array<NameEntry<assist::Predictor>, 2> kPredictors{{
     {"hold", assist::Predictor::hold},
     {"decay", assist::Predictor::decay},
 }};
-constexpr std::array<NameEntry<mpc::TighteningKind>, 2> kTightenings{{
-    {"ellipsoidal", mpc::TighteningKind::ellipsoidal},
-    {"exact", mpc::TighteningKind::exact},
-}};
+// The tightening names are mpc's (mpc::to_string).
+const std::array<NameEntry<mpc::TighteningKind>, 2>& tightening_names() {
+  static const std::array<NameEntry<mpc::TighteningKind>, 2> table{{
+      {mpc::to_string(mpc::TighteningKind::ellipsoidal), mpc::TighteningKind::ellipsoidal},
+      {mpc::to_string(mpc::TighteningKind::exact), mpc::TighteningKind::exact},
+  }};
+  return table;
+}
 constexpr std::array<NameEntry<sim::VehicleModel>, 3> kVehicles{{
     {"double_integrator", sim::VehicleModel::kDoubleIntegrator},
     {"omnicopter", sim::VehicleModel::kOmnicopter},
@@ -531,7 +535,7 @@ void parse_assist(const Field& field, assist::Options& o) {
   if (auto f = m.optional("max_halfspaces_per_obstacle"))
     o.max_halfspaces_per_obstacle = f->as_int(4, 100000);
   if (auto f = m.optional("brod_box_refinement")) o.brod_box_refinement = f->as_bool();
-  if (auto f = m.optional("tightening")) o.tightening = f->as_enum(kTightenings);
+  if (auto f = m.optional("tightening")) o.tightening = f->as_enum(tightening_names());
   if (auto f = m.optional("comfort_margin")) {
     o.comfort_margin = f->as_nonnegative();
     if (o.comfort_margin > 0.9)
@@ -1069,7 +1073,7 @@ std::string write_scenario(const Scenario& s) {
   out << "  max_vertices_per_obstacle: " << a.max_vertices_per_obstacle << "\n";
   out << "  max_halfspaces_per_obstacle: " << a.max_halfspaces_per_obstacle << "\n";
   out << "  brod_box_refinement: " << (a.brod_box_refinement ? "true" : "false") << "\n";
-  out << "  tightening: " << name_of(kTightenings, a.tightening) << "\n";
+  out << "  tightening: " << mpc::to_string(a.tightening) << "\n";
   out << "  comfort_margin: " << fmt_double(a.comfort_margin) << "\n";
   if (s.obstacles.empty()) {
     out << "obstacles: []\n";
