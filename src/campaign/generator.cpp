@@ -1,4 +1,4 @@
-// Campaign scenario generator and the feasible-start rule: see include/safeteleop/campaign/campaign.hpp and
+// Campaign scenario generator and the feasible-start rule: see include/safeteleop/campaign/generator.hpp and
 // docs/safety.md (the families, their parameter ranges and the rule are documented there).
 #include <algorithm>
 #include <array>
@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "internal.hpp"
-#include "safeteleop/campaign/campaign.hpp"
+#include "safeteleop/campaign/generator.hpp"
 #include "safeteleop/core/error.hpp"
 #include "safeteleop/core/seed.hpp"
 #include "safeteleop/geometry/distance.hpp"

@@ -1,5 +1,5 @@
 // Soundness at scale: sampled trajectories inside the reach, deviation and mRPI ellipsoids of the
-// assistant, for the configurations of the campaign generator. See include/safeteleop/campaign/campaign.hpp.
+// assistant, for the configurations of the campaign generator. See include/safeteleop/campaign/soundness.hpp.
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -9,7 +9,8 @@
 #include <vector>
 
 #include "internal.hpp"
-#include "safeteleop/campaign/campaign.hpp"
+#include "safeteleop/campaign/generator.hpp"
+#include "safeteleop/campaign/soundness.hpp"
 #include "safeteleop/core/double_integrator.hpp"
 #include "safeteleop/core/error.hpp"
 #include "safeteleop/core/seed.hpp"
