@@ -11,10 +11,11 @@
 // Bounded flights (FlightOptions::endless = false) end after the scenario's duration (finished());
 // endless flights (the live server) go on until reset, and their log grows by one row per cycle
 // (about 150 bytes: one hour at 30 Hz is 16 MB).
-// The flight owns one assist::Assistant built from the scenario's `assist:` options, for every method
-// (`none` included: the assistant's own pass-through, a_operator clipped to the acceleration box,
-// status inactive). The obstacle shapes are registered at setup (Assistant::prepare; not for `none`,
-// whose step never looks at obstacles).
+// The flight owns one assist::Assistant built from the scenario's `assist:` options, for every method;
+// `none` is the assistant's own pass-through (a_operator clipped to the acceleration box, status
+// inactive; like every method it answers a non-finite or out-of-range state or command with
+// invalid_input and braking). The obstacle shapes are registered at setup (Assistant::prepare; not for
+// `none`, whose step never looks at the obstacles).
 // Setup (constructor, reset(), set_method()) allocates and throws InvalidArgument naming the field;
 // step_cycle() allocates only for the log row (vector growth) and the optional records, never inside
 // the assistant's step.

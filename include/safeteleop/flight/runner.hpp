@@ -45,7 +45,7 @@ struct RunOptions {
   /// QP deadline is lifted (1e9 µs) so that the result does not depend on machine load
   /// (byte-identical logs). true: the assistant runs with its real-time deadline, as on the vehicle.
   bool record_timing = true;
-  bool dump_steps = false;  ///< fill RunOutput::steps_jsonl (needs assist diagnostics)
+  bool dump_steps = false;  ///< fill RunOutput::steps_jsonl (one line per cycle, every method)
   int snapshots = 4;        ///< instants drawn on the top view (>= 0)
   /// Called about once per simulated second with (t, duration); for progress lines.
   std::function<void(double, double)> progress;
