@@ -29,25 +29,29 @@ struct NameEntry {
   E value;
 };
 
-constexpr std::array<NameEntry<assist::Method>, 9> kMethods{{
-    {"none", assist::Method::none},
-    {"svm", assist::Method::svm},
-    {"brod", assist::Method::brod},
-    {"reach", assist::Method::reach},
-    {"robust", assist::Method::robust},
-    {"terminal", assist::Method::terminal},
-    {"tube", assist::Method::tube},
-    {"guarded", assist::Method::guarded},
-    {"default", assist::kDefaultMethod},  // alias, written back under the method's own name
-}};
+// The method names are assist's (assist::to_string over assist::kAllMethods), plus the alias "default".
+const std::array<NameEntry<assist::Method>, assist::kAllMethods.size() + 1>& method_names() {
+  static const auto table = [] {
+    std::array<NameEntry<assist::Method>, assist::kAllMethods.size() + 1> t{};
+    for (std::size_t i = 0; i < assist::kAllMethods.size(); ++i)
+      t[i] = {assist::to_string(assist::kAllMethods[i]), assist::kAllMethods[i]};
+    t.back() = {"default", assist::kDefaultMethod};  // alias, written back under the method's own name
+    return t;
+  }();
+  return table;
+}
 constexpr std::array<NameEntry<assist::Predictor>, 2> kPredictors{{
     {"hold", assist::Predictor::hold},
     {"decay", assist::Predictor::decay},
 }};
-constexpr std::array<NameEntry<mpc::TighteningKind>, 2> kTightenings{{
-    {"ellipsoidal", mpc::TighteningKind::ellipsoidal},
-    {"exact", mpc::TighteningKind::exact},
-}};
+// The tightening names are mpc's (mpc::to_string).
+const std::array<NameEntry<mpc::TighteningKind>, 2>& tightening_names() {
+  static const std::array<NameEntry<mpc::TighteningKind>, 2> table{{
+      {mpc::to_string(mpc::TighteningKind::ellipsoidal), mpc::TighteningKind::ellipsoidal},
+      {mpc::to_string(mpc::TighteningKind::exact), mpc::TighteningKind::exact},
+  }};
+  return table;
+}
 constexpr std::array<NameEntry<sim::VehicleModel>, 3> kVehicles{{
     {"double_integrator", sim::VehicleModel::kDoubleIntegrator},
     {"omnicopter", sim::VehicleModel::kOmnicopter},
@@ -91,7 +95,6 @@ const char* to_string(GeometryKind kind) noexcept {
 const char* to_string(OperatorModel model) noexcept { return name_of(kOperators, model); }
 const char* to_string(DisturbanceModel model) noexcept { return name_of(kDisturbances, model); }
 const char* vehicle_model_name(sim::VehicleModel model) noexcept { return name_of(kVehicles, model); }
-const char* method_name(assist::Method method) noexcept { return name_of(kMethods, method); }
 const char* predictor_name(assist::Predictor predictor) noexcept { return name_of(kPredictors, predictor); }
 
 std::string closest_key(std::string_view key, const std::vector<std::string_view>& allowed) {
@@ -518,7 +521,7 @@ void parse_assist(const Field& field, assist::Options& o) {
       field, {"method", "rate", "horizon", "safety_distance", "disturbance", "state_uncertainty", "predictor",
               "predictor_time_constant", "deadline_us", "max_obstacles", "max_vertices_per_obstacle",
               "max_halfspaces_per_obstacle", "brod_box_refinement", "tightening", "comfort_margin"});
-  if (auto f = m.optional("method")) o.method = f->as_enum(kMethods);
+  if (auto f = m.optional("method")) o.method = f->as_enum(method_names());
   if (auto f = m.optional("rate")) o.rate = f->as_positive();
   if (auto f = m.optional("horizon")) o.horizon = f->as_positive();
   if (auto f = m.optional("safety_distance")) o.safety_distance = f->as_nonnegative();
@@ -532,7 +535,7 @@ void parse_assist(const Field& field, assist::Options& o) {
   if (auto f = m.optional("max_halfspaces_per_obstacle"))
     o.max_halfspaces_per_obstacle = f->as_int(4, 100000);
   if (auto f = m.optional("brod_box_refinement")) o.brod_box_refinement = f->as_bool();
-  if (auto f = m.optional("tightening")) o.tightening = f->as_enum(kTightenings);
+  if (auto f = m.optional("tightening")) o.tightening = f->as_enum(tightening_names());
   if (auto f = m.optional("comfort_margin")) {
     o.comfort_margin = f->as_nonnegative();
     if (o.comfort_margin > 0.9)
@@ -1055,7 +1058,7 @@ std::string write_scenario(const Scenario& s) {
   out << "  velocity: { lower: " << fmt_vec(a.velocity.lower) << ", upper: " << fmt_vec(a.velocity.upper)
       << " }\n";
   out << "assist:\n";
-  out << "  method: " << method_name(a.method) << "\n";
+  out << "  method: " << assist::to_string(a.method) << "\n";
   out << "  rate: " << fmt_double(a.rate) << "\n";
   out << "  horizon: " << fmt_double(a.horizon) << "\n";
   out << "  safety_distance: " << fmt_double(a.safety_distance) << "\n";
@@ -1070,7 +1073,7 @@ std::string write_scenario(const Scenario& s) {
   out << "  max_vertices_per_obstacle: " << a.max_vertices_per_obstacle << "\n";
   out << "  max_halfspaces_per_obstacle: " << a.max_halfspaces_per_obstacle << "\n";
   out << "  brod_box_refinement: " << (a.brod_box_refinement ? "true" : "false") << "\n";
-  out << "  tightening: " << name_of(kTightenings, a.tightening) << "\n";
+  out << "  tightening: " << mpc::to_string(a.tightening) << "\n";
   out << "  comfort_margin: " << fmt_double(a.comfort_margin) << "\n";
   if (s.obstacles.empty()) {
     out << "obstacles: []\n";

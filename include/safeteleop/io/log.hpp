@@ -1,7 +1,7 @@
 #pragma once
 // Closed-loop run logs and their summary (what `safeteleop run` writes: log.csv, obstacles.csv,
 // summary.json). The summary is a pure function of the log rows (summarize()), so anyone can
-// recompute it from log.csv (tests/io/test_runner.cpp does).
+// recompute it from log.csv (tests/flight/test_runner.cpp does).
 //
 // log.csv: one row per assistant cycle k at t_k = k Ts, columns (SI units, world frame, z up)
 //   t, px,py,pz, vx,vy,vz      TRUE vehicle state at t_k [s, m, m/s]
@@ -98,10 +98,6 @@ struct SummaryGoal {
 
 /// Nearest-rank percentile q in (0, 1] of `values` (0 for an empty vector).
 [[nodiscard]] double percentile(std::vector<double> values, double q);
-
-[[nodiscard]] const char* status_name(assist::Status status) noexcept;
-/// Inverse of status_name; throws InvalidArgument naming `field`.
-[[nodiscard]] assist::Status parse_status(std::string_view text, std::string_view field = "status");
 
 [[nodiscard]] std::string log_csv(const std::vector<LogRow>& rows);
 /// Parses log_csv() output (header checked); throws InvalidArgument naming the line.
