@@ -7,6 +7,17 @@
 
 namespace safeteleop::assist::detail {
 
+region::BoxReachLimits box_reach_limits(const Options& options, int N) noexcept {
+  region::BoxReachLimits limits;
+  limits.a_lower = options.acceleration.lower;
+  limits.a_upper = options.acceleration.upper;
+  limits.v_lower = options.velocity.lower;
+  limits.v_upper = options.velocity.upper;
+  limits.Ts = 1.0 / options.rate;
+  limits.steps = N;
+  return limits;
+}
+
 ReachStage::ReachStage(const Options& options, const mpc::Formulation& form, int N,
                        const geometry::Ellipsoid3& input_set, const mpc::Tightening& tightening)
     : N_(N),
@@ -59,12 +70,7 @@ ReachStage::ReachStage(const Options& options, const mpc::Formulation& form, int
   predicted_.assign(n1, Vec3::Zero());
   box_lo_.assign(n1, Vec3::Zero());
   box_hi_.assign(n1, Vec3::Zero());
-  limits_.a_lower = options.acceleration.lower;
-  limits_.a_upper = options.acceleration.upper;
-  limits_.v_lower = options.velocity.lower;
-  limits_.v_upper = options.velocity.upper;
-  limits_.Ts = Ts_;
-  limits_.steps = N;
+  limits_ = box_reach_limits(options, N);
 }
 
 void ReachStage::targets(const Vec6& x0, std::span<const Vec3> u_h) noexcept {

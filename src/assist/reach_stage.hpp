@@ -24,6 +24,10 @@ namespace safeteleop::assist::detail {
 
 class ObstacleRegistry;
 
+/// The input and velocity boxes of `options` over N steps, for the exact per-axis box reachability
+/// (region::reachable_box, region::BrodSvmRegion::set_box_refinement).
+[[nodiscard]] region::BoxReachLimits box_reach_limits(const Options& options, int N) noexcept;
+
 class ReachStage {
  public:
   /// `input_set`: Löwner-John ellipsoid of the input box (4.21); `tightening`: the formulation's margins.

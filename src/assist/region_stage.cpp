@@ -2,6 +2,7 @@
 
 #include <optional>
 
+#include "reach_stage.hpp"
 #include "safeteleop/region/reach_region.hpp"
 
 namespace safeteleop::assist::detail {
@@ -39,16 +40,7 @@ class BrodRegionStage final : public RegionStage {
     bo.reach.horizon = N_ * (1.0 / options_.rate);
     bo.reach.steps = N_;
     brod_.emplace(field, velocity_set_, input_set_, bo);
-    if (options_.brod_box_refinement) {
-      region::BoxReachLimits limits;
-      limits.a_lower = options_.acceleration.lower;
-      limits.a_upper = options_.acceleration.upper;
-      limits.v_lower = options_.velocity.lower;
-      limits.v_upper = options_.velocity.upper;
-      limits.Ts = 1.0 / options_.rate;
-      limits.steps = N_;
-      brod_->set_box_refinement(limits);
-    }
+    if (options_.brod_box_refinement) brod_->set_box_refinement(box_reach_limits(options_, N_));
   }
   region::RegionInfo update(const region::ObstacleField& field, const RegionInput& in,
                             region::StepRegions& out) noexcept override {
