@@ -22,12 +22,12 @@ echo "== format check"
 # but two tests fail under clang today (docs/safety.md, "Fuzzing"), so it is not the default.
 cxx=${SAFETELEOP_TEST_CXX:-g++}
 echo "== sanitizer build ($cxx, ASan + UBSan, -Werror; with clang the libraries are instrumented for libFuzzer too)"
-fuzz_here=OFF
-[[ $("$cxx" --version) == *clang* ]] && fuzz_here=ON  # clang: also precompiled test headers (-28 % per test
+clang_build=OFF
+[[ $("$cxx" --version) == *clang* ]] && clang_build=ON  # clang: fuzz targets here, precompiled test headers (-28 % per test
 # file measured; none with g++, whose time is code generation: 13.2 s vs 13.7 s for tests/geometry/test_polytope)
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DSAFETELEOP_SANITIZE=ON -DSAFETELEOP_FUZZ=$fuzz_here \
-  -DSAFETELEOP_FUZZ_LIBRARY_FLAGS="-fsanitize-coverage=inline-8bit-counters,pc-table" -DSAFETELEOP_PCH=$fuzz_here \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DSAFETELEOP_SANITIZE=ON -DSAFETELEOP_FUZZ=$clang_build \
+  -DSAFETELEOP_FUZZ_LIBRARY_FLAGS="-fsanitize-coverage=inline-8bit-counters,pc-table" -DSAFETELEOP_PCH=$clang_build \
   -DSAFETELEOP_WERROR=ON -DCMAKE_EXE_LINKER_FLAGS="-fuse-ld=lld" -DCMAKE_INSTALL_PREFIX="$build/install"
 "$root/scripts/web-deps.sh" "$build"  # npm: three + playwright-core for the page and its e2e test (docs/serve.md)
 cmake --build "$build" -j "$jobs"
@@ -38,7 +38,7 @@ echo "== tests (unit, cli, examples, e2e, benchmark smoke) under the sanitizers"
 ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 900
 
 # == libFuzzer (docs/safety.md): the fuzz targets of this build, both at once
-if [[ $fuzz_here == ON ]]; then
+if [[ $clang_build == ON ]]; then
   SAFETELEOP_FUZZ_BUILD="$build" "$root/scripts/fuzz.sh" "${SAFETELEOP_FUZZ_SECONDS:-30}"
 else
   "$root/scripts/fuzz.sh" "${SAFETELEOP_FUZZ_SECONDS:-30}"
