@@ -314,6 +314,26 @@ void DualActiveSet::rebuild(RowOracle& oracle, const Settings& settings, bool ke
 
 Status DualActiveSet::run(RowOracle& oracle, const Settings& settings, WarmStart warm) noexcept {
   const std::int64_t t0 = settings.time_limit_us > 0.0 ? monotonic_ns() : 0;
+  const Status first = run_once(oracle, settings, warm);
+  if (first != Status::infeasible_unverified || !(settings.unverified_retry_singular_factor > 1.0))
+    return first;
+  // Neither candidate ray verified: the dual diverged through nearly dependent rows that the pivot test
+  // accepted. Once more from cold, those rows counted as dependent
+  // (Settings::unverified_retry_singular_factor).
+  Settings retry = settings;
+  retry.singular_tolerance *= settings.unverified_retry_singular_factor;
+  if (settings.time_limit_us > 0.0) {
+    retry.time_limit_us = settings.time_limit_us - 1e-3 * static_cast<double>(monotonic_ns() - t0);
+    if (!(retry.time_limit_us > 0.0)) return first;
+  }
+  const int first_iterations = iterations_;
+  const Status second = run_once(oracle, retry, WarmStart::cold);
+  iterations_ += first_iterations;
+  return second;
+}
+
+Status DualActiveSet::run_once(RowOracle& oracle, const Settings& settings, WarmStart warm) noexcept {
+  const std::int64_t t0 = settings.time_limit_us > 0.0 ? monotonic_ns() : 0;
   const std::int64_t budget_ns = static_cast<std::int64_t>(settings.time_limit_us * 1e3);
   iterations_ = 0;
   for (int r = 0; r < rows_; ++r) ray_[r] = 0.0;

@@ -62,6 +62,8 @@ class DualActiveSet {
 
  private:
   bool is_free(int r) const noexcept { return lo_[r] == up_[r]; }
+  /// One solve with these settings (run() adds the retry of Settings::unverified_retry_singular_factor).
+  Status run_once(RowOracle& oracle, const Settings& settings, WarmStart warm) noexcept;
   double slack_at_xu(int i) const noexcept;  // b_i − s_i a_iᵀ x_u for W position i
   void solve_kkt() noexcept;                 // λ* = −M_WW⁻¹ d_W
   bool try_append(int r, int8_t side, double lambda, double sing_tol) noexcept;

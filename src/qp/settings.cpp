@@ -37,6 +37,10 @@ void Settings::validate() const {
           dual_tolerance);
   require(std::isfinite(singular_tolerance) && singular_tolerance > 0.0 && singular_tolerance < 1.0,
           "singular_tolerance", "must be in (0, 1)", singular_tolerance);
+  require(std::isfinite(unverified_retry_singular_factor) && unverified_retry_singular_factor >= 1.0 &&
+              singular_tolerance * unverified_retry_singular_factor < 1.0,
+          "unverified_retry_singular_factor", "must be >= 1 with singular_tolerance * factor < 1",
+          unverified_retry_singular_factor);
 }
 
 double KktResiduals::max() const noexcept { return std::max({primal, dual, complementarity, stationarity}); }

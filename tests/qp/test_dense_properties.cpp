@@ -223,6 +223,17 @@ TEST(DenseSolver, InvalidInputIsRejected) {
   Settings bad;
   bad.primal_tolerance = -1.0;
   EXPECT_THROW(bad.validate(), safeteleop::InvalidArgument);
+  for (const double factor : {0.5, 1e12, std::numeric_limits<double>::quiet_NaN()}) {
+    Settings retry;
+    retry.unverified_retry_singular_factor = factor;  // < 1, or singular_tolerance · factor >= 1, or NaN
+    try {
+      retry.validate();
+      ADD_FAILURE() << "no throw for factor " << factor;
+    } catch (const safeteleop::InvalidArgument& e) {
+      EXPECT_NE(std::string(e.what()).find("unverified_retry_singular_factor"), std::string::npos)
+          << e.what();
+    }
+  }
   EXPECT_STREQ(to_string(Status::infeasible), "infeasible");
 }
 

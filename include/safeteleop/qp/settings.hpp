@@ -50,6 +50,13 @@ struct Settings {
   /// of 54 for the dense 6×6 and 6×3 products). false: dense products. Same answer up to round-off.
   /// DenseSolver ignores it.
   bool chain_axis_kernels = true;
+  /// When a solve ends infeasible but neither candidate ray verifies (a dual that diverged through nearly
+  /// dependent rows the pivot test accepted), solve once more from a cold start with singular_tolerance
+  /// multiplied by this factor, within what is left of time_limit_us: the nearly dependent rows then count
+  /// as dependent and the exact null-direction ray is found. 1 = no retry (infeasible_unverified at once).
+  /// Measured: the one unverified case of the qp tests under clang (a diverged dual at |λ| = 2e25)
+  /// verifies with factors 10 to 1e5. >= 1.
+  double unverified_retry_singular_factor = 1e3;
   void validate() const;
 };
 
