@@ -25,6 +25,10 @@ Options base_options(Method m) {
   o.rate = 30.0;
   o.horizon = 1.5;
   o.max_obstacles = 8;
+  // The closed-loop properties tested here must not depend on the machine's speed: an instrumented build
+  // (sanitizers, coverage counters) runs a cycle several times slower and would overrun the default
+  // deadline (half the period) and fall back. The deadline path has its own test below.
+  o.deadline_us = 1e6;
   return o;
 }
 
