@@ -7,12 +7,12 @@ foreach(src ${bench_sources})
   target_include_directories(bench_${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(bench_${name} PRIVATE safeteleop::safeteleop benchmark::benchmark_main
                                               safeteleop_build_flags)
-  # Smoke run under ctest (scripts/test.sh): the harness and every registered argument set work; timings
-  # of such a run (sanitizers, one iteration) mean nothing.
+  # Smoke run under ctest (scripts/test.sh): the harness and every registered argument set work, on the
+  # smaller workloads of SAFETELEOP_BENCH_SMOKE (support/smoke.hpp); timings of such a run mean nothing.
   if(SAFETELEOP_BUILD_TESTS)
     add_test(NAME bench.${name} COMMAND bench_${name} --benchmark_min_time=0.001 --benchmark_repetitions=1
                                         --benchmark_out_format=json --benchmark_out=${CMAKE_CURRENT_BINARY_DIR}/smoke_${name}.json)
-    set_tests_properties(bench.${name} PROPERTIES LABELS "bench" TIMEOUT 600)
+    set_tests_properties(bench.${name} PROPERTIES LABELS "bench" TIMEOUT 600 ENVIRONMENT SAFETELEOP_BENCH_SMOKE=1)
   endif()
 endforeach()
 

@@ -173,13 +173,13 @@ void BM_DenseSequence(benchmark::State& state) {
   out.report(state);
 }
 
-/// Random set: 16 problems per (n, m, kind); one benchmark iteration = one pass over the 16, each solved
-/// cold with DenseChanges::all (every problem is new); KKT / Farkas checks on the first pass.
+/// Random set: 16 problems per (n, m, kind) (2 in a smoke run); one benchmark iteration = one pass over the
+/// 16, each solved cold with DenseChanges::all (every problem is new); KKT / Farkas checks on the first pass.
 void BM_DenseSet(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
   const int m = static_cast<int>(state.range(1));
   const auto kind = static_cast<RandomKind>(state.range(2));
-  const auto problems = st::bench::random_dense_set(n, m, kind, 16);
+  const auto problems = st::bench::random_dense_set(n, m, kind, st::bench::workload(16, 2));
   qp::DenseSolver solver(n, n / 10, m);
   SolveSamples out;
   bool first_pass = true;

@@ -38,6 +38,7 @@
 #include "safeteleop/qp/kkt.hpp"
 #include "safeteleop/qp/lti_chain_solver.hpp"
 #include "support/iteration_percentiles.hpp"
+#include "support/smoke.hpp"
 
 namespace {
 
@@ -99,6 +100,7 @@ const Sequence& cached(int horizon, int halfspaces, bool hard) {
       hard ? st::mpc::BenchmarkProblemOptions::hard() : st::mpc::BenchmarkProblemOptions::easy();
   o.horizon = horizon;
   o.halfspaces_per_step = halfspaces;
+  o.cycles = st::bench::workload(o.cycles, 25);  // smoke run (support/smoke.hpp): 25 cycles
   cache.push_back({horizon, halfspaces, hard, std::make_unique<Sequence>(make_sequence(o))});
   return *cache.back().seq;
 }

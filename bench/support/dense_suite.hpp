@@ -22,6 +22,7 @@
 #include "safeteleop/qp/kkt.hpp"
 #include "safeteleop/qp/lti_chain_solver.hpp"
 #include "safeteleop/qp/problem.hpp"
+#include "support/smoke.hpp"
 
 namespace safeteleop::bench {
 
@@ -117,11 +118,12 @@ inline std::vector<qp::DenseProblem> random_dense_set(int n, int m, RandomKind k
   return out;
 }
 
-/// Dense forms of the 1000 cycles of a benchmark sequence (bench_qp_mpc's closed loop).
+/// Dense forms of the 1000 cycles of a benchmark sequence (bench_qp_mpc's closed loop; 25 in a smoke run).
 inline std::vector<qp::DenseProblem> sequence_dense(bool hard, int horizon = 50) {
   mpc::BenchmarkProblemOptions o =
       hard ? mpc::BenchmarkProblemOptions::hard() : mpc::BenchmarkProblemOptions::easy();
   o.horizon = horizon;
+  o.cycles = workload(o.cycles, 25);
   mpc::BenchmarkSequence seq(o);
   qp::LtiChainSolver solver(horizon, 3, 6, static_cast<int>(seq.chain().C.rows()));
   std::vector<qp::DenseProblem> out;
