@@ -17,10 +17,10 @@ build=${SAFETELEOP_TEST_BUILD:-$root/build/test}
 echo "== format check"
 "$root/scripts/format.sh" --check
 
-# The tests build with g++ (SAFETELEOP_TEST_CXX); the fuzz run then uses scripts/fuzz.sh's own clang build of
-# the libraries. SAFETELEOP_TEST_CXX=clang++ makes ONE clang build serve both (compiles about 1.9x faster),
-# but two tests fail under clang today (docs/safety.md, "Fuzzing"), so it is not the default.
-cxx=${SAFETELEOP_TEST_CXX:-g++}
+# ONE clang build serves the tests and the fuzz targets (clang compiles our test files about 1.9x faster than
+# g++, precompiled headers save another 28 %; docs/safety.md, "CI time"). SAFETELEOP_TEST_CXX=g++ builds the
+# tests with g++ instead; the fuzz run then uses scripts/fuzz.sh's own clang build of the libraries.
+cxx=${SAFETELEOP_TEST_CXX:-clang++}
 echo "== sanitizer build ($cxx, ASan + UBSan, -Werror; with clang the libraries are instrumented for libFuzzer too)"
 clang_build=OFF
 [[ $("$cxx" --version) == *clang* ]] && clang_build=ON  # clang: fuzz targets here, precompiled test headers (-28 % per test
