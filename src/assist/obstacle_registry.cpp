@@ -43,9 +43,12 @@ int ObstacleRegistry::register_obstacle(const Obstacle& o) {
   if (static_cast<int>(entries_.size()) >= capacity_) return -1;
   const int index = static_cast<int>(entries_.size());
   if (moving) {
-    region::MovingObstacleModel model;  // (6.50)-(6.51); a zero shape keeps the field's default model
-    if (!o.Q_state.isZero(0.0)) model.Q_c0 = o.Q_state + 1e-12 * Mat6::Identity();
-    if (!o.Q_accel.isZero(0.0)) model.Q_uc = o.Q_accel + 1e-12 * Mat3::Identity();
+    // (6.50)-(6.51) with exactly the stated shapes: zero means known exactly (the regularisation keeps the
+    // ellipsoids non-degenerate, 1e-6 m). Until issue 13 a zero shape silently became the thesis's example
+    // model (region::MovingObstacleModel's defaults), so the assistant avoided an uncertainty nobody stated.
+    region::MovingObstacleModel model;
+    model.Q_c0 = o.Q_state + 1e-12 * Mat6::Identity();
+    model.Q_uc = o.Q_accel + 1e-12 * Mat3::Identity();
     field_.add_moving(index, *o.shape, model);
   } else {
     field_.add_static(index, *o.shape);

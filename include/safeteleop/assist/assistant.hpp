@@ -142,9 +142,9 @@ struct Obstacle {
   const geometry::Polytope* shape = nullptr;  ///< true geometry, at offset 0
   Vec3 offset_W = Vec3::Zero();               ///< translation of `shape` at time t [m]
   Vec3 velocity_W = Vec3::Zero();             ///< velocity estimate [m/s] (6.30)
-  Mat6 Q_state = Mat6::Zero();                ///< shape of the [offset; velocity] uncertainty (6.50)
-  Mat3 Q_accel = Mat3::Zero();                ///< shape of its unknown acceleration set [m/s²] (6.51)
-  int id = -1;                                ///< stable identity across cycles (diagnostics, caching)
+  Mat6 Q_state = Mat6::Zero();  ///< shape of the [offset; velocity] uncertainty (6.50); zero = exact
+  Mat3 Q_accel = Mat3::Zero();  ///< shape of its unknown acceleration set [m/s²] (6.51); zero = none
+  int id = -1;                  ///< stable identity across cycles (diagnostics, caching)
 };
 
 /// What the assistant did this cycle (the HUD shows it). Every status but `correcting`, the fallbacks
