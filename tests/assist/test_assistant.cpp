@@ -258,13 +258,18 @@ TEST(AssistPlans, EveryPlanSatisfiesDynamicsLimitsAndHalfspaces) {
     a.prepare(scene.obstacles);
     int checked = 0;
     for (int i = 0; i < 150; ++i) {
-      const State s =
-          at(Vec3(1.5 + u(rng), 0.8 * u(rng), 0.3 * u(rng)), Vec3(1.2 * std::abs(u(rng)), 0.3 * u(rng), 0));
-      const Vec3 a_op(2.0 * u(rng), 0.5 * u(rng), 2.0 * u(rng));
+      // one draw per declarator, in order (function arguments have no evaluation order: g++ and clang
+      // would draw different samples)
+      const double px = u(rng), py = u(rng), pz = u(rng), vx = u(rng), vy = u(rng);
+      const double ax = u(rng), ay = u(rng), az = u(rng);
+      const State s = at(Vec3(1.5 + px, 0.8 * py, 0.3 * pz), Vec3(1.2 * std::abs(vx), 0.3 * vy, 0));
+      const Vec3 a_op(2.0 * ax, 0.5 * ay, 2.0 * az);
       const Result r = a.step(0.0, s, a_op, scene.obstacles);
       ASSERT_TRUE(r.a_assisted.allFinite());
       const auto& d = a.diagnostics();
-      if (r.status == Status::correcting && d.plan_valid) {
+      // the plan behind every obstacle decision: the QP's (correcting) or the safety filter's backup plan
+      // that starts with the pilot's command (guarded, monitoring)
+      if ((r.status == Status::correcting || r.status == Status::monitoring) && d.plan_valid) {
         ++checked;
         EXPECT_LE(testing::check_plan(d, a.options(), true), 1e-6) << to_string(m);
         EXPECT_LE(d.plan_max_violation, 1e-6);
@@ -293,8 +298,10 @@ TEST(AssistFuzz, NeverNanNeverThrowsStatusExplains) {
   int explained_nan = 0, explained_huge = 0, explained_inside = 0;
   for (int i = 0; i < 10000; ++i) {
     Assistant& a = *as[static_cast<std::size_t>(i) % as.size()];
-    State s = at(Vec3(3.0 * u(rng) + 1.5, 2.0 * u(rng), u(rng)), Vec3(2.0 * u(rng), u(rng), u(rng)));
-    Vec3 a_op(3.0 * u(rng), u(rng), 3.0 * u(rng));
+    const double px = u(rng), py = u(rng), pz = u(rng), vx = u(rng), vy = u(rng), vz = u(rng);
+    const double ax = u(rng), ay = u(rng), az = u(rng);  // in order (see above)
+    State s = at(Vec3(3.0 * px + 1.5, 2.0 * py, pz), Vec3(2.0 * vx, vy, vz));
+    Vec3 a_op(3.0 * ax, ay, 3.0 * az);
     Scene local = scene;
     const int k = kind(rng);
     if (k == 0) s.p_W.x() = nan;
