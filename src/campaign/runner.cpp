@@ -173,6 +173,26 @@ io::Scenario replay_scenario(const GeneratedScenario& generated, assist::Method 
   return s;
 }
 
+double obstacle_speed_ratio(const io::Scenario& s, const std::vector<io::ObstacleRow>& obstacle_log) {
+  // Rows come per cycle, one per moving obstacle, in the same order every cycle: difference each row with
+  // the previous row of the same obstacle.
+  std::vector<const io::ObstacleRow*> last(s.obstacles.size(), nullptr);
+  double ratio = 0.0;
+  for (const io::ObstacleRow& row : obstacle_log) {
+    if (row.obstacle < 0 || static_cast<std::size_t>(row.obstacle) >= last.size()) continue;
+    const io::ObstacleRow*& prev = last[static_cast<std::size_t>(row.obstacle)];
+    if (prev != nullptr && row.t > prev->t) {
+      const Vec3 v = (row.offset_W - prev->offset_W) / (row.t - prev->t);
+      for (int i = 0; i < 3; ++i) {
+        const double top = v(i) >= 0.0 ? s.assist.velocity.upper(i) : -s.assist.velocity.lower(i);
+        if (top > 0.0) ratio = std::max(ratio, std::abs(v(i)) / top);
+      }
+    }
+    prev = &row;
+  }
+  return ratio;
+}
+
 RunRecord run_campaign_case(const GeneratedScenario& g, assist::Method method, const CampaignOptions& options,
                             flight::RunOutput* output) {
   RunRecord r;
@@ -230,6 +250,7 @@ RunRecord run_campaign_case(const GeneratedScenario& g, assist::Method method, c
     r.free_max = std::max(r.free_max, c);
   }
   r.all_free = all_free;
+  r.obstacle_speed_ratio = obstacle_speed_ratio(g.scenario, run.obstacle_log);
   if (output != nullptr) *output = std::move(run);
   return r;
 }
@@ -270,6 +291,7 @@ nlohmann::json record_to_json(const RunRecord& r) {
   j["guaranteed"] = r.guaranteed;
   j["static_obstacles"] = r.static_obstacles;
   j["disturbed"] = r.disturbed;
+  j["obstacle_speed_ratio"] = r.obstacle_speed_ratio;
   j["attempts"] = r.attempts;
   j["error"] = r.error;
   j["collided"] = r.collided;
@@ -312,6 +334,7 @@ RunRecord record_from_json(const nlohmann::json& j) {
   r.guaranteed = get<bool>(j, "guaranteed");
   r.static_obstacles = get<bool>(j, "static_obstacles");
   r.disturbed = get<bool>(j, "disturbed");
+  r.obstacle_speed_ratio = get<double>(j, "obstacle_speed_ratio");
   r.attempts = get<int>(j, "attempts");
   r.error = get<std::string>(j, "error");
   r.collided = get<bool>(j, "collided");

@@ -122,7 +122,7 @@ CampaignTable campaign_table(std::vector<RunRecord> records) {
     return std::make_pair(family_rank(a), a) < std::make_pair(family_rank(b), b);
   });
   for (const std::string& m : methods) {
-    std::vector<const RunRecord*> all, scope;
+    std::vector<const RunRecord*> all, scope, slow_moving, fast_moving;
     for (const std::string& f : families) {
       std::vector<const RunRecord*> rs;
       for (const RunRecord& r : unique) {
@@ -134,9 +134,13 @@ CampaignTable campaign_table(std::vector<RunRecord> records) {
       if (r.method != m) continue;
       all.push_back(&r);
       if (r.guaranteed) scope.push_back(&r);
+      if (!r.static_obstacles)
+        (r.obstacle_speed_ratio <= kSlowObstacleRatio ? slow_moving : fast_moving).push_back(&r);
     }
     t.groups.push_back(make_group(m, "all", all));
     if (!scope.empty()) t.groups.push_back(make_group(m, "all (in scope)", scope));
+    if (!slow_moving.empty()) t.groups.push_back(make_group(m, kSlowMovingGroup, slow_moving));
+    if (!fast_moving.empty()) t.groups.push_back(make_group(m, kFastMovingGroup, fast_moving));
   }
   return t;
 }

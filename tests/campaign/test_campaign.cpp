@@ -395,6 +395,46 @@ TEST(Campaign, GuaranteeScopeFollowsTheDocumentedRule) {
   }
 }
 
+// The speed share of the moving-obstacle groups: an obstacle moving at a constant, known velocity (no random
+// acceleration) gives max_i |v_i| / v_max,i exactly; static scenes give 0; and the table puts every
+// moving-obstacle run into exactly one of the two speed groups.
+TEST(Campaign, ObstacleSpeedRatioIsTheLoggedSpeedOverTheVehiclesTopSpeed) {
+  CampaignOptions o = small_options(1.0);
+  o.families = {CampaignFamily::moving_approaching, CampaignFamily::corridor,
+                CampaignFamily::moving_crossing};
+  std::vector<RunRecord> records;
+  int moving = 0;
+  for (std::int64_t i = 0; i < 6; ++i) {
+    GeneratedScenario g = generate_scenario(5, i, o);
+    double expected = 0.0;
+    for (io::ObstacleSpec& ob : g.scenario.obstacles) {
+      if (!ob.motion) continue;
+      ob.motion->acceleration_bound = Vec3::Zero();
+      ob.motion->velocity = Vec3(-0.3 - 0.1 * static_cast<double>(i), 0.2, 0.0);
+      const Vec3 v = ob.motion->velocity;
+      for (int a = 0; a < 3; ++a) {
+        const double top =
+            v(a) >= 0.0 ? g.scenario.assist.velocity.upper(a) : -g.scenario.assist.velocity.lower(a);
+        expected = std::max(expected, std::abs(v(a)) / top);
+      }
+    }
+    const RunRecord r = run_campaign_case(g, assist::Method::none, o);
+    EXPECT_NEAR(r.obstacle_speed_ratio, expected, 1e-9) << to_string(g.family);
+    if (!g.static_obstacles) {
+      ++moving;
+      EXPECT_GT(r.obstacle_speed_ratio, 0.0);
+    }
+    records.push_back(r);
+    records.back().index = i;
+  }
+  ASSERT_GT(moving, 0);
+  const CampaignTable t = campaign_table(records);
+  std::int64_t grouped = 0;
+  for (const CampaignGroup& g : t.groups)
+    if (g.family == kSlowMovingGroup || g.family == kFastMovingGroup) grouped += g.runs;
+  EXPECT_EQ(grouped, moving);
+}
+
 TEST(Campaign, SoundnessSamplesStayInsideAndReachTheBoundary) {
   SoundnessOptions so;
   so.seed = 3;

@@ -64,6 +64,10 @@ struct RunRecord {
   bool guaranteed = false;  ///< method in {terminal, tube, guarded} and the run inside its scope
   bool static_obstacles = true;
   bool disturbed = false;
+  /// Moving obstacles: the largest speed any of them reached in the run, as a share of the speed the vehicle
+  /// can fly in that direction (max over axes of |v_i| / v_max,i, v from the logged offsets, v_max from the
+  /// velocity box on the side of the motion). 0 with static obstacles only.
+  double obstacle_speed_ratio = 0.0;
   int attempts = 1;
   std::string error;  ///< non-empty: the run threw (message)
   bool collided = false;
@@ -92,6 +96,11 @@ struct RunRecord {
   std::string replay;                     ///< collision file (relative to the campaign dir), "" if none
   std::optional<bool> replay_reproduces;  ///< a deterministic re-run gave the same min clearance
 };
+
+/// RunRecord::obstacle_speed_ratio of a flown scenario from its obstacle log
+/// (flight::RunOutput::obstacle_log).
+[[nodiscard]] double obstacle_speed_ratio(const io::Scenario& scenario,
+                                          const std::vector<io::ObstacleRow>& obstacle_log);
 
 [[nodiscard]] nlohmann::json record_to_json(const RunRecord& record);
 /// Throws InvalidArgument naming the key.

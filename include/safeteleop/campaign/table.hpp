@@ -14,10 +14,19 @@
 
 namespace safeteleop::campaign {
 
+/// Runs with moving obstacles are also grouped by how fast their obstacles moved (RunRecord::
+/// obstacle_speed_ratio): at most half the speed the vehicle can fly in that direction (issue 13's target:
+/// no collision for the default method), and faster ones, reported on their own.
+inline constexpr double kSlowObstacleRatio = 0.5;
+inline constexpr const char* kSlowMovingGroup = "moving, obstacles <= 0.5 v_max";
+inline constexpr const char* kFastMovingGroup = "moving, obstacles > 0.5 v_max";
+
 /// One row of the table (a method over one family, or over all families).
 struct CampaignGroup {
   std::string method;
-  std::string family;  ///< "all" for the method's total, "all (in scope)" for guaranteed runs
+  /// The family; "all" for the method's total, "all (in scope)" for guaranteed runs, kSlowMovingGroup and
+  /// kFastMovingGroup for the runs with moving obstacles by their speed.
+  std::string family;
   std::int64_t runs = 0;
   std::int64_t errors = 0;
   std::int64_t collisions = 0;
