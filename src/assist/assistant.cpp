@@ -267,6 +267,7 @@ region::ObstacleFieldOptions field_options(const Options& o, const mpc::Formulat
   fo.horizon = N;
   fo.capacity = capacity;
   fo.lowner_john = f.region == mpc::RegionKind::brod;
+  fo.exact_obstacle_support = f.exact_obstacle_support;
   return fo;
 }
 

@@ -104,12 +104,42 @@ int ObstacleField::add_moving(int id, const geometry::Polytope& shape_B, const M
   e.A.reserve(n_steps);
   e.b_rel.reserve(n_steps);
   e.V_rel.reserve(n_steps);
+  // Exact support (options_.exact_obstacle_support): factors of the two shapes and the position rows of
+  // A_d^k (state part) and of A_d^j B_d (input part, summed over j < k).
+  const Eigen::LLT<Mat6> llt0(model.Q_c0);
+  const Eigen::LLT<Mat3> lltu(model.Q_uc);
+  const bool exact =
+      options_.exact_obstacle_support && llt0.info() == Eigen::Success && lltu.info() == Eigen::Success;
+  const Mat6 L0 = exact ? Mat6(llt0.matrixL()) : Mat6::Zero();
+  const Mat3 Lu = exact ? Mat3(lltu.matrixL()) : Mat3::Zero();
+  const geometry::HalfspaceMatrix& A_B = shape_B.A();
+  VecX input_support = VecX::Zero(A_B.rows());  // sum over j < k of |L_u^T G_j^T a_r|, per facet r
+  Mat6 Ak = Mat6::Identity();                   // A_d^k
   for (std::size_t k = 0; k < n_steps; ++k) {
     Mat3 Q_pp = shapes[k].topLeftCorner<3, 3>();  // shadow onto position (6.32)-(6.34), App. C.3
     Q_pp = 0.5 * (Q_pp + Q_pp.transpose());
     const geometry::Ellipsoid3 E(Vec3::Zero(), Q_pp, "Q_pp[" + std::to_string(k) + "]");
     // Proposition 1 (6.35)-(6.42): b + |A L|_row about the centre, then + R_u + d_s (4.5).
-    const geometry::Polytope U = sphere_inflated(geometry::inflate(shape_B, E), options_.inflation_radius());
+    geometry::Polytope inflated = geometry::inflate(shape_B, E);
+    if (exact) {
+      // Same normals, offsets b + h(a): never larger than Proposition 1's (the ellipsoid contains the set).
+      const Eigen::Matrix<double, 3, 6> Pk = Ak.topRows<3>();
+      VecX b_exact = shape_B.b();
+      for (Eigen::Index r = 0; r < A_B.rows(); ++r) {
+        const Vec3 a = A_B.row(r).transpose();
+        b_exact(r) += (L0.transpose() * (Pk.transpose() * a)).norm() + input_support(r);
+      }
+      try {
+        inflated = geometry::Polytope::from_halfspaces(A_B, b_exact);
+      } catch (const InvalidArgument&) {
+        // a degenerate (flat) result keeps Proposition 1's polytope, a valid outer set
+      }
+      const Eigen::Matrix<double, 3, 3> Gk = (Ak * B_d_).topRows<3>();  // G_k joins the sum for k + 1
+      for (Eigen::Index r = 0; r < A_B.rows(); ++r)
+        input_support(r) += (Lu.transpose() * (Gk.transpose() * A_B.row(r).transpose())).norm();
+      Ak = A_d_ * Ak;
+    }
+    const geometry::Polytope U = sphere_inflated(inflated, options_.inflation_radius());
     e.A.push_back(U.A());
     e.b_rel.push_back(U.b());
     e.V_rel.push_back(U.vertices());

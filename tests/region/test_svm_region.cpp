@@ -389,6 +389,62 @@ TEST(MovingObstacle, SampledTrajectoriesStayInsidePerStepInflatedPolytope) {
   EXPECT_GT(f.offsets_relative(i, o.horizon).sum(), f.offsets_relative(i, 0).sum());
 }
 
+// ObstacleFieldOptions::exact_obstacle_support: every facet offset is the exact support of the obstacle's
+// reachable positions (attained by one admissible trajectory, built here from the support's maximiser),
+// never more than the thesis's ellipsoidal offset, and strictly less for the input part at the horizon.
+TEST(MovingObstacle, ExactSupportIsAttainedAndNeverLargerThanTheEllipsoid) {
+  ObstacleFieldOptions o;
+  o.horizon = 60;
+  o.Ts = 1.0 / 30.0;
+  o.vehicle_radius = 0.0;
+  o.safety_distance = 0.0;
+  o.lowner_john = false;
+  ObstacleFieldOptions o_exact = o;
+  o_exact.exact_obstacle_support = true;
+  ObstacleField thesis(o), exact(o_exact);
+  const auto body = geometry::Polytope::box(Vec3(-0.3, -0.2, 0.0), Vec3(0.3, 0.2, 0.5));
+  MovingObstacleModel m;
+  m.Q_c0 = (Vec6() << 0.04 * 0.04, 0.02 * 0.02, 1e-6, 0.1 * 0.1, 0.05 * 0.05, 1e-6).finished().asDiagonal();
+  m.Q_uc = Vec3(0.18 * 0.18, 0.18 * 0.18, 1e-6).asDiagonal();
+  m.Q_uc(0, 1) = m.Q_uc(1, 0) = 0.01;  // not axis-aligned
+  const int it = thesis.add_moving(1, body, m), ie = exact.add_moving(1, body, m);
+  const Mat6 A_d = DoubleIntegrator::A_d(o.Ts);
+  const Mat63 B_d = DoubleIntegrator::B_d(o.Ts);
+  const Mat6 Q0 = m.Q_c0;
+  const Mat3 Qu = m.Q_uc;
+  double smaller = 0.0;
+  for (int k = 0; k <= o.horizon; ++k) {
+    const auto& A = exact.normals(ie, k);
+    const VecX& b = exact.offsets_relative(ie, k);
+    const VecX& b_thesis = thesis.offsets_relative(it, k);
+    ASSERT_EQ(A.rows(), body.A().rows());
+    for (Eigen::Index r = 0; r < A.rows(); ++r) {
+      EXPECT_LE(b(r), b_thesis(r) + 1e-12) << "k=" << k;
+      // the maximiser of a^T p_k: x0 = Q0 P^T a / |.|_Q0, u_j = Qu G_j^T a / |.|_Qu, simulated
+      const Vec3 a = A.row(r).transpose();
+      Mat6 Ak = Mat6::Identity();
+      for (int j = 0; j < k; ++j) Ak = A_d * Ak;
+      const Vec6 c0 = Ak.topRows<3>().transpose() * a;
+      Vec6 x = Q0 * c0 / std::sqrt(c0.dot(Q0 * c0));
+      for (int j = 0; j < k; ++j) {
+        Mat6 Aj = Mat6::Identity();
+        for (int l = 0; l < k - 1 - j; ++l) Aj = A_d * Aj;  // u_j enters through A_d^(k-1-j) B_d
+        const Vec3 cu = (Aj * B_d).topRows<3>().transpose() * a;
+        const Vec3 u = cu.norm() > 0.0 ? Vec3(Qu * cu / std::sqrt(cu.dot(Qu * cu))) : Vec3::Zero();
+        x = A_d * x + B_d * u;
+      }
+      double reach = -1e300;  // max over the body's vertices of a^T (p_k + v) - b
+      for (int j = 0; j < body.num_vertices(); ++j)
+        reach = std::max(reach, a.dot(x.head<3>() + body.vertices().col(j)) - b(r));
+      EXPECT_NEAR(reach, 0.0, 1e-9) << "k=" << k << " facet " << r << ": the offset is attained";
+    }
+    if (k == o.horizon) smaller = (b_thesis - b).maxCoeff();
+  }
+  std::printf("horizon: exact offsets up to %.3f m inside the ellipsoid's\n", smaller);
+  EXPECT_GT(smaller, 0.01)
+      << "the exact offsets are strictly inside the ellipsoid's at the horizon (x, y facets)";
+}
+
 TEST(PointCloud, ClustersAreDeterministicAndHullsContainTheirPoints) {
   std::mt19937_64 rng(77);
   std::uniform_real_distribution<double> u(-0.2, 0.2);

@@ -11,6 +11,7 @@
 //   tube      SVM planes at the nominal state   mRPI tube (7.27), u = ū − K e  v[N] = 0  1000 I → I (7.31)
 //   guarded   forward reach at the nominal      mRPI tube (when W ≠ {0})   v[N] = 0  1000 I → I
 //             + the safety filter on the first input (filter_first_input, while W = {0})
+//             + exact predicted sets of moving obstacles (exact_obstacle_support)
 //
 // reach, robust, terminal, tube and guarded also drop rows of obstacles that no admissible plan can
 // reach at that step (`reach_box_filter`, exact; beyond the thesis).
@@ -58,6 +59,12 @@ struct Formulation {
   /// inactive (W = {0}): with a disturbance set the tube's nominal plan, not the applied input, is what
   /// the constraints hold for, so the formulation's own QP decides (docs/methods.md).
   bool filter_first_input = false;
+  /// Beyond the thesis: a moving obstacle's predicted set U_i[k] uses the exact support of its reachable
+  /// positions instead of the recursive ellipsoid (6.32)-(6.34) (region::ObstacleFieldOptions::
+  /// exact_obstacle_support). On for guarded only: with the Ch. 7 methods the tighter sets removed their 13
+  /// needless cycles but let one approaching obstacle through (campaign seed 1, run 268; docs/safety.md),
+  /// so they keep the thesis's sets.
+  bool exact_obstacle_support = false;
 
   [[nodiscard]] static Formulation none() noexcept { return {}; }
   [[nodiscard]] static Formulation svm() noexcept {
@@ -79,7 +86,7 @@ struct Formulation {
     return {RegionKind::svm, Robustness::tube, true, 1000.0, 1.0, true, true};  // (7.31)
   }
   [[nodiscard]] static Formulation guarded() noexcept {
-    return {RegionKind::reach, Robustness::tube, true, 1000.0, 1.0, true, true, true, true};
+    return {RegionKind::reach, Robustness::tube, true, 1000.0, 1.0, true, true, true, true, true};
   }
 };
 

@@ -41,6 +41,13 @@ struct ObstacleFieldOptions {
   int horizon = 45;              ///< N (moving obstacles get sets for k = 0..N), >= 1
   int capacity = 1024;           ///< maximum number of obstacles, >= 1
   bool lowner_john = true;       ///< compute the Loewner-John ellipsoids (needed for BROD only)
+  /// Moving obstacles: facet offsets from the EXACT support of the obstacle's reachable positions at step k,
+  /// h(a) = |L_0^T P_k^T a| + sum_j |L_u^T G_j^T a| (P_k, G_j the position rows of A_d^k and A_d^j B_d), the
+  /// tightest offsets with the shape's normals of shape (+) (A_d^k E(0, Q_c0) (+) sum_j A_d^j B_d E(0,
+  /// Q_uc)). false (default): the thesis's (6.38) with the recursive ellipsoidal over-approximation of that
+  /// sum (6.32)-(6.34), which is larger. The position ellipsoids position_reach() are the thesis's either
+  /// way.
+  bool exact_obstacle_support = false;
 
   /// Throws InvalidArgument naming the bad field and value.
   void validate() const;
