@@ -82,7 +82,9 @@ CycleEvaluation evaluate_cycles(const flight::RunOutput& run) {
   CycleEvaluation ev;
   const std::size_t rows = run.log.size();
   ev.reachable.assign(rows, 1);
+  ev.reachable_true.assign(rows, 1);
   ev.free.assign(rows, 0);
+  ev.free_true.assign(rows, 0);
 
   // undesirable sets (4.5) and their bounding spheres (at offset 0) for a quick rejection
   const std::size_t n_obs = run.obstacles.size();
@@ -117,25 +119,30 @@ CycleEvaluation evaluate_cycles(const flight::RunOutput& run) {
       lo(i) = p(i) + min_disp(v(i) - m.noise_v(i), o.acceleration.lower(i) - m.w(i), T) - m.noise_p(i);
       hi(i) = p(i) + max_disp(v(i) + m.noise_v(i), o.acceleration.upper(i) + m.w(i), T) + m.noise_p(i);
     }
-    bool reachable = false;
-    for (std::size_t i = 0; i < n_obs && !reachable; ++i) {
+    // Moving obstacle i over [0, T] from its logged offset and the velocity the assistant was told:
+    // displaced by [min(0, v T), max(0, v T)] +- spread. `stated`: the spread of what the assistant was
+    // told, the per-axis extents of the state uncertainty E(0, Q_state) and of (T²/2) E(0, Q_accel) (the
+    // exact set of the stated acceleration model, projected); otherwise the true bound of the simulated
+    // motion, (T²/2) acceleration_bound (its state is exact). Both are also bounded below by the other.
+    auto obstacle_reachable = [&](std::size_t i, bool stated) {
       Vec3 offset = Vec3::Zero(), dlo = Vec3::Zero(), dhi = Vec3::Zero();
       if (moving_slot[i] >= 0) {
         const std::size_t e =
             k * static_cast<std::size_t>(n_moving) + static_cast<std::size_t>(moving_slot[i]);
         if (e >= run.obstacle_log.size() || run.obstacle_log[e].t != row.t ||
             run.obstacle_log[e].obstacle != static_cast<int>(i)) {
-          reachable = true;  // cannot tell: conservatively reachable
-          break;
+          return true;  // cannot tell: conservatively reachable
         }
         offset = run.obstacle_log[e].offset_W;
         const io::MotionSpec& mo = *s.obstacles[i].motion;
-        const Vec3 sweep = mo.velocity * T;
+        const Vec3 sweep = run.obstacle_log[e].velocity_W * T;
         Vec3 spread;
         for (int a = 0; a < 3; ++a) {
-          spread(a) = mo.acceleration_bound(a) * (row.t * T + 0.5 * T * T) +
-                      std::sqrt(std::max(0.0, mo.Q_state(a, a))) +
-                      std::sqrt(std::max(0.0, mo.Q_state(a + 3, a + 3))) * T;
+          const double true_spread = 0.5 * T * T * mo.acceleration_bound(a);
+          const double stated_spread = 0.5 * T * T * std::sqrt(std::max(0.0, mo.Q_accel(a, a))) +
+                                       std::sqrt(std::max(0.0, mo.Q_state(a, a))) +
+                                       std::sqrt(std::max(0.0, mo.Q_state(a + 3, a + 3))) * T;
+          spread(a) = stated ? std::max(true_spread, stated_spread) : true_spread;
         }
         dlo = sweep.cwiseMin(Vec3::Zero()) - spread;
         dhi = sweep.cwiseMax(Vec3::Zero()) + spread;
@@ -143,11 +150,18 @@ CycleEvaluation evaluate_cycles(const flight::RunOutput& run) {
       const Vec3 blo = lo - dhi, bhi = hi - dlo;  // relative reachable box
       const Vec3 bc = 0.5 * (blo + bhi);
       const double bh = 0.5 * (bhi - blo).norm();
-      if ((bc - centre[i] - offset).norm() - bh - radius[i] > required[i]) continue;
-      if (detail::box_polytope_distance(blo, bhi, undesirable[i], offset) <= required[i]) reachable = true;
+      if ((bc - centre[i] - offset).norm() - bh - radius[i] > required[i]) return false;
+      return detail::box_polytope_distance(blo, bhi, undesirable[i], offset) <= required[i];
+    };
+    bool reachable = false, reachable_true = false;
+    for (std::size_t i = 0; i < n_obs && !reachable; ++i) reachable = obstacle_reachable(i, true);
+    if (reachable) {
+      for (std::size_t i = 0; i < n_obs && !reachable_true; ++i)
+        reachable_true = obstacle_reachable(i, false);
     }
     ev.reachable[k] = reachable ? 1 : 0;
-    if (reachable) continue;
+    ev.reachable_true[k] = reachable_true ? 1 : 0;
+    if (reachable && reachable_true) continue;
     bool inside = true;
     const Vec3 ah = row.a_operator;
     for (int i = 0; i < 3 && inside; ++i) {
@@ -159,7 +173,8 @@ CycleEvaluation evaluate_cycles(const flight::RunOutput& run) {
         }
       }
     }
-    ev.free[k] = inside ? 1 : 0;
+    ev.free[k] = inside && !reachable ? 1 : 0;
+    ev.free_true[k] = inside && !reachable_true ? 1 : 0;
   }
   return ev;
 }
@@ -174,21 +189,13 @@ io::Scenario replay_scenario(const GeneratedScenario& generated, assist::Method 
 }
 
 double obstacle_speed_ratio(const io::Scenario& s, const std::vector<io::ObstacleRow>& obstacle_log) {
-  // Rows come per cycle, one per moving obstacle, in the same order every cycle: difference each row with
-  // the previous row of the same obstacle.
-  std::vector<const io::ObstacleRow*> last(s.obstacles.size(), nullptr);
   double ratio = 0.0;
   for (const io::ObstacleRow& row : obstacle_log) {
-    if (row.obstacle < 0 || static_cast<std::size_t>(row.obstacle) >= last.size()) continue;
-    const io::ObstacleRow*& prev = last[static_cast<std::size_t>(row.obstacle)];
-    if (prev != nullptr && row.t > prev->t) {
-      const Vec3 v = (row.offset_W - prev->offset_W) / (row.t - prev->t);
-      for (int i = 0; i < 3; ++i) {
-        const double top = v(i) >= 0.0 ? s.assist.velocity.upper(i) : -s.assist.velocity.lower(i);
-        if (top > 0.0) ratio = std::max(ratio, std::abs(v(i)) / top);
-      }
+    for (int i = 0; i < 3; ++i) {
+      const double v = row.velocity_W(i);
+      const double top = v >= 0.0 ? s.assist.velocity.upper(i) : -s.assist.velocity.lower(i);
+      if (top > 0.0) ratio = std::max(ratio, std::abs(v) / top);
     }
-    prev = &row;
   }
   return ratio;
 }
@@ -238,11 +245,15 @@ RunRecord run_campaign_case(const GeneratedScenario& g, assist::Method method, c
       ++r.over_deadline;
       if (is_fallback(row.status)) ++r.over_deadline_fallback;
     }
+    const double c = (row.a_assisted - row.a_operator).norm();
+    if (ev.free_true[k] != 0 && ev.free[k] == 0) {
+      ++r.stated_only_cycles;
+      if (c > 1e-9) ++r.stated_only_intervening;
+    }
     if (ev.free[k] == 0) {
       all_free = false;
       continue;
     }
-    const double c = (row.a_assisted - row.a_operator).norm();
     ++r.free_cycles;
     if (c > 1e-9) ++r.free_intervening;
     ++r.free_status[static_cast<std::size_t>(row.status) % r.free_status.size()];
@@ -307,6 +318,8 @@ nlohmann::json record_to_json(const RunRecord& r) {
   j["free_sq_sum"] = r.free_sq_sum;
   j["free_max"] = r.free_max;
   j["free_intervening"] = r.free_intervening;
+  j["stated_only_cycles"] = r.stated_only_cycles;
+  j["stated_only_intervening"] = r.stated_only_intervening;
   j["free_status"] = r.free_status;
   j["all_free"] = r.all_free;
   j["deadline_us"] = r.deadline_us;
@@ -350,6 +363,8 @@ RunRecord record_from_json(const nlohmann::json& j) {
   r.free_sq_sum = get<double>(j, "free_sq_sum");
   r.free_max = get<double>(j, "free_max");
   r.free_intervening = get<int>(j, "free_intervening");
+  r.stated_only_cycles = get<int>(j, "stated_only_cycles");
+  r.stated_only_intervening = get<int>(j, "stated_only_intervening");
   {
     // records written before the statuses limited / monitoring / tightening_empty have 6 entries
     const auto list = get<std::vector<int>>(j, "free_status");

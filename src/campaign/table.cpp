@@ -62,6 +62,8 @@ CampaignGroup make_group(const std::string& method, const std::string& family,
     sq += r->free_sq_sum;
     g.free_max = std::max(g.free_max, r->free_max);
     g.free_intervening += r->free_intervening;
+    g.stated_only_cycles += r->stated_only_cycles;
+    g.stated_only_intervening += r->stated_only_intervening;
     for (std::size_t i = 0; i < g.free_status.size(); ++i) g.free_status[i] += r->free_status[i];
     if (r->all_free) {
       ++g.all_free_runs;
@@ -167,6 +169,8 @@ nlohmann::json table_to_json(const CampaignTable& t) {
                       {"free_intervention_rms", g.free_rms},
                       {"free_intervention_max", g.free_max},
                       {"free_intervening_cycles", g.free_intervening},
+                      {"stated_only_cycles", g.stated_only_cycles},
+                      {"stated_only_intervening_cycles", g.stated_only_intervening},
                       {"free_cycles_by_status",
                        [&] {
                          nlohmann::json by = nlohmann::json::object();
@@ -226,8 +230,8 @@ std::string table_markdown(const CampaignTable& t) {
             "[m/s²] | p99 / max "
             "cycle [µs] | "
             "over "
-            "deadline |\n"
-         << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+            "deadline | free only against the true motion: cycles (corrected) |\n"
+         << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     }
     md << "| " << g.family << " | " << g.runs
        << (g.errors ? " (" + std::to_string(g.errors) + " errors)" : "") << " | " << g.collisions << " | "
@@ -238,7 +242,8 @@ std::string table_markdown(const CampaignTable& t) {
                                                  static_cast<double>(g.free_cycles)
                                            : 0.0)
        << ") | " << fmt("%.2e", g.free_rms) << " | " << fmt("%.2e", g.free_max) << " | "
-       << fmt("%.0f", g.cycle_p99) << " / " << fmt("%.0f", g.cycle_max) << " | " << g.over_deadline << " |\n";
+       << fmt("%.0f", g.cycle_p99) << " / " << fmt("%.0f", g.cycle_max) << " | " << g.over_deadline << " | "
+       << g.stated_only_cycles << " (" << g.stated_only_intervening << ") |\n";
   }
   auto list = [&](const char* title, const std::vector<RunRecord>& rs) {
     md << "\n### " << title << ": " << rs.size() << "\n\n";

@@ -262,7 +262,8 @@ struct Flight::Impl {
         if (motions[i]) {
           seen[i].offset_W = motions[i]->translation_W();
           seen[i].velocity_W = motions[i]->velocity_W();
-          if (options.record_obstacle_log) obstacle_log.push_back({t, static_cast<int>(i), seen[i].offset_W});
+          if (options.record_obstacle_log)
+            obstacle_log.push_back({t, static_cast<int>(i), seen[i].offset_W, seen[i].velocity_W});
         }
       }
       const std::int64_t t0 = options.record_timing ? monotonic_ns() : 0;

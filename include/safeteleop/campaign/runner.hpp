@@ -6,7 +6,11 @@
 // T = N Ts, decided from the true logged state only: the vehicle's reachable positions over [0, T] lie
 // in the box p + [d-, d+] (per axis, initial velocity +- velocity noise, acceleration in the input box
 // widened by the disturbance bound, no velocity cap), widened by the position noise; a moving obstacle
-// is displaced by at most [min(0, v T), max(0, v T)] +- (a_bound T²/2 + its stated uncertainty). Not
+// is displaced by at most [min(0, v T), max(0, v T)] +- spread, v the velocity the assistant was told this
+// cycle and the spread that of the uncertainty stated to the assistant (per-axis extents of E(0, Q_state)
+// and (T²/2) E(0, Q_accel), at least the true bound a_bound T²/2). Cycles that are free only against the
+// true bound (the stated ellipsoid is larger than the simulated box of accelerations) are counted on their
+// own (RunRecord::stated_only_cycles, stated_only_intervening): the assistant acts on what it was told. Not
 // reachable = exact distance between that box (minus the obstacle displacement box) and the obstacle's
 // undesirable set U = {y : A y <= b + (R + d_s) |a|} (4.5) > 0.05 m. U is the set the assistant keeps
 // the vehicle out of (region::ObstacleField); it contains obstacle (+) ball(R + d_s) and exceeds it
@@ -40,6 +44,10 @@ namespace safeteleop::campaign {
 struct CycleEvaluation {
   std::vector<std::uint8_t> reachable;  ///< per log row: 1 = an obstacle may be reachable
   std::vector<std::uint8_t> free;       ///< per log row: 1 = free cycle
+  /// The same with moving obstacles judged by the true bound of their simulated motion instead of the
+  /// uncertainty stated to the assistant (a superset of `free`: stated sets contain the true motion).
+  std::vector<std::uint8_t> reachable_true;
+  std::vector<std::uint8_t> free_true;
 };
 [[nodiscard]] CycleEvaluation evaluate_cycles(const flight::RunOutput& run);
 
@@ -65,8 +73,8 @@ struct RunRecord {
   bool static_obstacles = true;
   bool disturbed = false;
   /// Moving obstacles: the largest speed any of them reached in the run, as a share of the speed the vehicle
-  /// can fly in that direction (max over axes of |v_i| / v_max,i, v from the logged offsets, v_max from the
-  /// velocity box on the side of the motion). 0 with static obstacles only.
+  /// can fly in that direction (max over cycles and axes of |v_i| / v_max,i, v the logged velocity of the
+  /// obstacle, v_max from the velocity box on the side of the motion). 0 with static obstacles only.
   double obstacle_speed_ratio = 0.0;
   int attempts = 1;
   std::string error;  ///< non-empty: the run threw (message)
@@ -83,6 +91,10 @@ struct RunRecord {
   double free_sq_sum = 0.0;  ///< Σ |a − a_h|² over free cycles [m²/s⁴]
   double free_max = 0.0;     ///< max |a − a_h| over free cycles [m/s²]
   int free_intervening = 0;  ///< free cycles with |a − a_h| > 1e-9 m/s²
+  /// Cycles free against the moving obstacles' true motion bounds but not against the uncertainty stated to
+  /// the assistant (CycleEvaluation::free_true and not free), and of those the ones with |a − a_h| > 1e-9.
+  int stated_only_cycles = 0;
+  int stated_only_intervening = 0;
   /// Free cycles by assist::Status (in assist::kAllStatuses order): why the assistant acted when nothing
   /// was reachable.
   std::array<int, assist::kAllStatuses.size()> free_status{};

@@ -40,6 +40,8 @@ struct CampaignGroup {
   double free_rms = 0.0;  ///< sqrt(Σ free_sq_sum / Σ free_cycles)
   double free_max = 0.0;
   std::int64_t free_intervening = 0;
+  std::int64_t stated_only_cycles = 0;       ///< RunRecord::stated_only_cycles summed
+  std::int64_t stated_only_intervening = 0;  ///< RunRecord::stated_only_intervening summed
   std::array<std::int64_t, assist::kAllStatuses.size()> free_status{};
   std::int64_t all_free_runs = 0;
   double all_free_rms = 0.0;  ///< intervention_rms over runs where every cycle was free (RMS of RMS)

@@ -56,6 +56,8 @@ struct ObstacleRow {
   double t = 0.0;
   int obstacle = 0;  ///< index into the scenario's obstacles
   Vec3 offset_W = Vec3::Zero();
+  Vec3 velocity_W =
+      Vec3::Zero();  ///< the velocity the assistant was told this cycle [m/s] (not in obstacles.csv)
 };
 
 struct CycleTimeStats {
