@@ -7,11 +7,13 @@
 //  scenario_parser(bytes): io::parse_scenario on arbitrary text either returns a Scenario or throws
 //    InvalidArgument (no other exception, no crash); an accepted scenario is written back by
 //    io::write_scenario into a file that parses again to the same text (write ∘ parse ∘ write = write).
-//  assistant_step(bytes): the bytes choose a method and configuration, obstacles (boxes, random point sets,
-//    degenerate sets, null shapes, duplicate ids, NaN / huge offsets, velocities and uncertainty shapes)
-//    and a sequence of states and commands (NaN, Inf, ±1e308, denormals, out-of-range); every
-//    Assistant::step must return a finite command inside the acceleration box (the contract of
-//    assist/assistant.hpp), whatever the status.
+//  assistant_step(bytes): the bytes choose a method (and a disturbance or none) among assistants built once
+//    per process (assistant_step_options), obstacles (boxes, random point sets, degenerate sets, null
+//    shapes, duplicate ids, NaN / huge offsets, velocities and uncertainty shapes; registered by
+//    prepare() or first met in a cycle; shown, hidden and moving from cycle to cycle) and a sequence of
+//    states and commands (NaN, Inf, ±1e308, denormals, out-of-range); every Assistant::step must return
+//    a finite command inside the acceleration box (the contract of assist/assistant.hpp), whatever the
+//    status.
 
 #include <cmath>
 #include <cstddef>
@@ -99,33 +101,49 @@ class Bytes {
   std::size_t pos_ = 0;
 };
 
-inline std::string assistant_step(const std::uint8_t* data, std::size_t size) {
-  if (size > 4096) return {};
-  Bytes in(data, size);
+/// The configuration of the assistant_step target: one per method and disturbance (W = 0 or a ball of
+/// 5 cm/s²), fixed so that each assistant is built once per process (the bytes only choose among them):
+/// 30 Hz, N = 12, small limits (the stopping condition of Options::validate holds with N − 1 = 11 steps),
+/// max_obstacles 8 and a registry of 8 slots (the input lists up to 9 obstacles: dropped ones, and the
+/// retirement of absent shapes, are exercised), no wall-clock deadline (deterministic).
+inline assist::Options assistant_step_options(assist::Method method, bool disturbed) {
   assist::Options o;
-  o.method = static_cast<assist::Method>(1 + in.byte() % 7);  // svm .. guarded (none is a pass-through)
-  static constexpr double kRates[] = {20.0, 30.0, 50.0};
-  o.rate = kRates[in.byte() % 3];
-  o.horizon = (3 + in.byte() % 18) / o.rate;  // N = 3 .. 20
-  const Vec3 a(0.5 + (in.byte() % 8) * 0.4, 0.3 + (in.byte() % 8) * 0.2, 0.5 + (in.byte() % 8) * 0.4);
-  o.acceleration = {-a, a};
-  const Vec3 v(0.3 + (in.byte() % 8) * 0.25, 0.2 + (in.byte() % 8) * 0.15, 0.3 + (in.byte() % 8) * 0.2);
-  o.velocity = {-v, v};
-  o.vehicle_radius = 0.1 + (in.byte() % 8) * 0.05;
-  o.safety_distance = (in.byte() % 4) * 0.05;
-  if (in.byte() % 2 == 1) {
-    const double s = 0.01 + (in.byte() % 8) * 0.02;
-    o.disturbance = geometry::Ellipsoid3(Vec3::Zero(), Mat3::Identity() * s * s);
-  }
-  o.max_obstacles = 1 + in.byte() % 8;
+  o.method = method;
+  o.rate = 30.0;
+  o.horizon = 12.0 / o.rate;
+  o.acceleration = {Vec3(-2.0, -1.0, -2.0), Vec3(2.0, 1.0, 2.0)};
+  o.velocity = {Vec3(-0.5, -0.3, -0.5), Vec3(0.5, 0.3, 0.5)};
+  o.vehicle_radius = 0.2;
+  o.safety_distance = 0.05;
+  if (disturbed) o.disturbance = geometry::Ellipsoid3(Vec3::Zero(), Mat3::Identity() * 0.05 * 0.05);
+  o.max_obstacles = 8;
+  o.max_registered_obstacles = 8;
   o.deadline_us = 1e9;  // deterministic: no wall-clock time limit
-  std::unique_ptr<assist::Assistant> assistant;
-  try {
-    assistant = std::make_unique<assist::Assistant>(o);
-  } catch (const InvalidArgument&) {
-    return {};
-  }
+  return o;
+}
 
+/// The header of an assistant_step input: the method and the disturbance switch. The bytes that chose the
+/// rate, horizon, limits, radii and max_obstacles when an assistant was built per input (before issue 19)
+/// are still read, so every input of the committed corpus decodes to the same obstacles and cycles.
+struct AssistantStepHeader {
+  assist::Method method = assist::Method::guarded;
+  bool disturbed = false;
+};
+inline AssistantStepHeader assistant_step_header(Bytes& in) {
+  AssistantStepHeader h;
+  h.method = static_cast<assist::Method>(1 + in.byte() % 7);  // svm .. guarded (none is a pass-through)
+  for (int i = 0; i < 10; ++i) (void)in.byte();  // rate, horizon, 3 + 3 limits, radius, safety distance
+  h.disturbed = in.byte() % 2 == 1;
+  if (h.disturbed) (void)in.byte();  // its size
+  (void)in.byte();                   // max_obstacles
+  return h;
+}
+
+/// The cycles of one input (after the header) against `assistant`; each result is appended to `results`
+/// when given. "" when every step returned a finite command inside the acceleration box.
+inline std::string assistant_step_cycles(assist::Assistant& assistant, Bytes& in,
+                                         std::vector<assist::Result>* results = nullptr) {
+  const assist::Options& o = assistant.options();
   // obstacles: boxes, point sets (possibly degenerate: rejected by the Polytope factory), null shapes
   std::vector<geometry::Polytope> shapes;
   shapes.reserve(16);
@@ -164,7 +182,7 @@ inline std::string assistant_step(const std::uint8_t* data, std::size_t size) {
     obstacles.push_back(ob);
   }
   try {
-    if (in.byte() % 2) assistant->prepare(obstacles);
+    if (in.byte() % 2) assistant.prepare(obstacles);
   } catch (const InvalidArgument&) {
     // rejected shapes at setup are allowed
   }
@@ -173,13 +191,16 @@ inline std::string assistant_step(const std::uint8_t* data, std::size_t size) {
   x.p_W = in.vec3(-3, 3);
   x.v_W = in.vec3(-2, 2);
   const int steps = 1 + in.byte() % 6;
+  const double Ts = 1.0 / o.rate;
   double t = 0.0;
   for (int k = 0; k < steps; ++k) {
     const Vec3 a_op = in.vec3(-4, 4);
+    // obstacles appear and vanish (a prefix of the list is shown), moving ones move
     std::size_t shown = obstacles.size();
     if (!obstacles.empty() && in.byte() % 4 == 0) shown = in.byte() % obstacles.size();
     const assist::Result r =
-        assistant->step(t, x, a_op, std::span<const assist::Obstacle>(obstacles.data(), shown));
+        assistant.step(t, x, a_op, std::span<const assist::Obstacle>(obstacles.data(), shown));
+    if (results != nullptr) results->push_back(r);
     if (!r.a_assisted.allFinite())
       return "step returned a non-finite command (status " + std::string(to_string(r.status)) + ")";
     for (int i = 0; i < 3; ++i) {
@@ -188,17 +209,50 @@ inline std::string assistant_step(const std::uint8_t* data, std::size_t size) {
         return "step returned a command outside the acceleration box (status " +
                std::string(to_string(r.status)) + ")";
     }
+    for (assist::Obstacle& ob : obstacles) {
+      const Vec3 next = ob.offset_W + Ts * ob.velocity_W;
+      if (next.allFinite()) ob.offset_W = next;
+    }
     // next state: follow the command, or jump (teleport / NaN) as the bytes say
     if (in.byte() % 3 == 0) {
       x.p_W = in.vec3(-3, 3);
       x.v_W = in.vec3(-2, 2);
     } else if (x.p_W.allFinite() && x.v_W.allFinite()) {
-      const double Ts = 1.0 / o.rate;
       x = State::from_stacked(DoubleIntegrator::step(x.stacked(), r.a_assisted, Ts));
     }
-    t += in.byte() % 8 == 0 ? in.number(-1, 1) : 1.0 / o.rate;
+    t += in.byte() % 8 == 0 ? in.number(-1, 1) : Ts;
   }
   return {};
+}
+
+/// The assistant of (method, disturbed), built on first use and kept for the process (one per method
+/// and disturbance): each input starts from Assistant::clear_obstacles() and reset(), which make it
+/// answer as a new one (tests/io/test_campaign_fuzz.cpp checks that against fresh assistants).
+inline assist::Assistant& assistant_step_pooled(const AssistantStepHeader& h) {
+  static std::unique_ptr<assist::Assistant> pool[assist::kAllMethods.size()][2];
+  std::unique_ptr<assist::Assistant>& a = pool[static_cast<std::size_t>(h.method)][h.disturbed ? 1 : 0];
+  if (!a) a = std::make_unique<assist::Assistant>(assistant_step_options(h.method, h.disturbed));
+  a->clear_obstacles();
+  a->reset();
+  return *a;
+}
+
+inline std::string assistant_step(const std::uint8_t* data, std::size_t size,
+                                  std::vector<assist::Result>* results = nullptr) {
+  if (size > 4096) return {};
+  Bytes in(data, size);
+  const AssistantStepHeader h = assistant_step_header(in);
+  return assistant_step_cycles(assistant_step_pooled(h), in, results);
+}
+
+/// The same input against an assistant built for it alone (the reference of the pooled one).
+inline std::string assistant_step_fresh(const std::uint8_t* data, std::size_t size,
+                                        std::vector<assist::Result>* results = nullptr) {
+  if (size > 4096) return {};
+  Bytes in(data, size);
+  const AssistantStepHeader h = assistant_step_header(in);
+  assist::Assistant assistant(assistant_step_options(h.method, h.disturbed));
+  return assistant_step_cycles(assistant, in, results);
 }
 
 }  // namespace safeteleop::fuzz

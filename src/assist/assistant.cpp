@@ -164,7 +164,8 @@ void Options::validate() const {
           max_vertices_per_obstacle);
   require(max_halfspaces_per_obstacle >= 1, "assist.max_halfspaces_per_obstacle", "must be >= 1",
           max_halfspaces_per_obstacle);
-  require(max_registered_obstacles >= 0, "assist.max_registered_obstacles", "must be >= 0",
+  require(max_registered_obstacles == 0 || max_registered_obstacles >= max_obstacles,
+          "assist.max_registered_obstacles", "must be 0 (= 2 * max_obstacles) or >= assist.max_obstacles",
           max_registered_obstacles);
   require_finite("assist.tube_gain", tube_gain);
   require(std::isfinite(comfort_margin) && comfort_margin >= 0.0 && comfort_margin <= 0.9,
@@ -399,11 +400,10 @@ struct Assistant::Impl {
     diag.rpi_center = tightening.position_center;
     diag.rpi_shape = tightening.position_shape;
     diag.rpi_valid = tightening.active;
-  }
-
-  /// Setup: rebuilds what the region stage derives from the field's content (allocating).
-  void rebuild_region() {
-    if (!obstacles.empty() && region_stage) region_stage->rebuild(obstacles.field());
+    // a registration's per-obstacle setup work in the region stage (BROD data of that one obstacle)
+    obstacles.set_added_hook([this](const region::ObstacleField& field, int i, bool in_cycle) {
+      if (region_stage) region_stage->added(field, i, in_cycle);
+    });
   }
 
   // ---------------------------------------------------------------- the cycle
@@ -430,7 +430,12 @@ struct Assistant::Impl {
 
     // 3. obstacles: registry lookup, current translations; the state the plan starts from
     const detail::ObstacleRegistry::SyncResult seen = obstacles.sync(list, r.notes);
-    if (seen.registered) rebuild_region();  // a first-seen shape: setup work (allocates), see prepare()
+    if (seen.failed) {  // a listed obstacle could not be modelled (kNoteObstacleInvalid): do not ignore it
+      r.status = Status::braking;
+      r.a_assisted = braking(state.v_W);
+      forget();
+      return finish(r, a_operator, t0);
+    }
     const Vec6 x_plan = plan_start(x, r.notes);
     reach.targets(x_plan, u_h);
     const std::int64_t t2 = monotonic_ns();
@@ -790,7 +795,7 @@ Result Assistant::step(double t, const State& state, const Vec3& a_operator,
   try {
     return impl_->cycle(state, a_operator, obstacles);
   } catch (...) {
-    // Only a registration (setup work for a new shape) can throw; answer safely.
+    // Nothing in the cycle throws (the registry catches its registrations); answer safely regardless.
     Result r;
     r.status = Status::braking;
     r.notes = kNoteObstacleInvalid;
@@ -801,15 +806,6 @@ Result Assistant::step(double t, const State& state, const Vec3& a_operator,
 }
 
 void Assistant::prepare(std::span<const Obstacle> obstacles) {
-  struct RebuildOnExit {  // keep the field-dependent parts consistent even if a shape is rejected
-    Impl* impl;
-    ~RebuildOnExit() {
-      try {
-        impl->rebuild_region();
-      } catch (...) {
-      }
-    }
-  } guard{impl_.get()};
   for (std::size_t i = 0; i < obstacles.size(); ++i) {
     const Obstacle& o = obstacles[i];
     require(detail::ObstacleRegistry::is_valid(o), "obstacles[" + std::to_string(i) + "]",
@@ -817,6 +813,11 @@ void Assistant::prepare(std::span<const Obstacle> obstacles) {
     require(impl_->obstacles.register_obstacle(o) >= 0, "obstacles[" + std::to_string(i) + "]",
             "registry full (assist.max_registered_obstacles)", o.id);
   }
+}
+
+void Assistant::clear_obstacles() noexcept {
+  impl_->obstacles.clear();
+  if (impl_->region_stage) impl_->region_stage->cleared();
 }
 
 const Diagnostics& Assistant::diagnostics() const noexcept { return impl_->diag; }

@@ -1,6 +1,6 @@
 #include "region_stage.hpp"
 
-#include <optional>
+#include <algorithm>
 
 #include "reach_stage.hpp"
 #include "safeteleop/region/reach_region.hpp"
@@ -13,7 +13,7 @@ namespace {
 class SvmRegionStage final : public RegionStage {
  public:
   explicit SvmRegionStage(bool box_filter) : box_filter_(box_filter) {}
-  void rebuild(const region::ObstacleField& /*field*/) override {}
+  void added(const region::ObstacleField& /*field*/, int /*i*/, bool /*in_cycle*/) override {}
   region::RegionInfo update(const region::ObstacleField& field, const RegionInput& in,
                             region::StepRegions& out) noexcept override {
     if (box_filter_) {
@@ -33,20 +33,19 @@ class BrodRegionStage final : public RegionStage {
  public:
   BrodRegionStage(const Options& options, int N, int capacity, const geometry::Ellipsoid3& velocity_set,
                   const geometry::Ellipsoid3& input_set)
-      : options_(options), N_(N), velocity_set_(velocity_set), input_set_(input_set), single_(capacity) {}
-  void rebuild(const region::ObstacleField& field) override {
-    brod_.reset();
-    reach::BrodOptions bo;
-    bo.reach.horizon = N_ * (1.0 / options_.rate);
-    bo.reach.steps = N_;
-    brod_.emplace(field, velocity_set_, input_set_, bo);
-    if (options_.brod_box_refinement) brod_->set_box_refinement(box_reach_limits(options_, N_));
+      : N_(N), single_(capacity), brod_(capacity, velocity_set, input_set, brod_options(options, N)) {
+    if (options.brod_box_refinement) brod_.set_box_refinement(box_reach_limits(options, N_));
   }
+  void added(const region::ObstacleField& field, int i, bool in_cycle) override {
+    brod_.set_obstacle(field, i, !in_cycle);  // a table is N x 1120 tight ellipsoids: setup only
+  }
+  void cleared() noexcept override { brod_.forget_tables(); }
   region::RegionInfo update(const region::ObstacleField& field, const RegionInput& in,
                             region::StepRegions& out) noexcept override {
-    if (!brod_) return region::svm_step_regions(field, in.x0.head<3>(), out);  // rebuild failed: conservative
-    brod_->sync(field);
-    const region::RegionInfo info = brod_->update(field, in.x0, single_);  // Ch. 4
+    if (static_cast<int>(brod_.selector().obstacle_count()) != field.size())  // an added() failed
+      return region::svm_step_regions(field, in.x0.head<3>(), out);          // conservative: every obstacle
+    brod_.sync(field);
+    const region::RegionInfo info = brod_.update(field, in.x0, single_);  // Ch. 4
     out.clear();
     for (int k = 1; k <= N_; ++k) {
       for (const auto& h : single_.rows()) out.step(k).push(h);
@@ -55,42 +54,41 @@ class BrodRegionStage final : public RegionStage {
   }
 
  private:
-  Options options_;
+  static reach::BrodOptions brod_options(const Options& options, int N) {
+    reach::BrodOptions bo;
+    bo.reach.horizon = N * (1.0 / options.rate);
+    bo.reach.steps = N;
+    return bo;
+  }
+
   int N_;
-  geometry::Ellipsoid3 velocity_set_, input_set_;
   region::HalfspaceSet single_;
-  std::optional<region::BrodSvmRegion> brod_;
+  region::BrodSvmRegion brod_;
 };
 
 /// reach: Algorithms 3-4 against the forward reach ellipsoids, one set per step; optionally the
 /// reachable-box filter and the kept plan.
 class ReachRegionStage final : public RegionStage {
  public:
-  ReachRegionStage(const region::ObstacleField& field, const mpc::Formulation& form, int N)
-      : form_(form), N_(N) {
-    region_.emplace(field, N);  // the field may still be empty; rebuilt when shapes are registered
-  }
-  void rebuild(const region::ObstacleField& field) override {
-    region_.reset();
-    region_.emplace(field, N_);
+  ReachRegionStage(const region::ObstacleField& field, const mpc::Formulation& form, int N, int vertex_capacity)
+      : form_(form), region_(field, N, {}, vertex_capacity) {}
+  void added(const region::ObstacleField& field, int /*i*/, bool /*in_cycle*/) override {
+    region_.reserve_vertices(field.max_vertices());  // no-op unless a shape exceeds Options' bound
   }
   region::RegionInfo update(const region::ObstacleField& field, const RegionInput& in,
                             region::StepRegions& out) noexcept override {
-    if (!region_)
-      return region::svm_step_regions(field, in.x0.head<3>(), out);  // rebuild failed: conservative
     if (form_.keep_plan_in_region) {
-      return region_->update(field, in.E, in.predicted, in.box_lower, in.box_upper, out, in.keep_p,
+      return region_.update(field, in.E, in.predicted, in.box_lower, in.box_upper, out, in.keep_p,
                              in.keep_margin);
     }
     return form_.reach_box_filter
-               ? region_->update(field, in.E, in.predicted, in.box_lower, in.box_upper, out)
-               : region_->update(field, in.E, in.predicted, out);  // Alg. 3-4
+               ? region_.update(field, in.E, in.predicted, in.box_lower, in.box_upper, out)
+               : region_.update(field, in.E, in.predicted, out);  // Alg. 3-4
   }
 
  private:
   mpc::Formulation form_;
-  int N_;
-  std::optional<region::ReachRegion> region_;
+  region::ReachRegion region_;
 };
 
 }  // namespace
@@ -105,7 +103,10 @@ std::unique_ptr<RegionStage> make_region_stage(const region::ObstacleField& fiel
     case mpc::RegionKind::brod:
       return std::make_unique<BrodRegionStage>(options, N, capacity, velocity_set, input_set);
     case mpc::RegionKind::reach:
-      return std::make_unique<ReachRegionStage>(field, form, N);
+      // V <= 2 F - 4 for a 3-polytope (Euler), F <= the shape's faces: no workspace growth for any shape
+      // within Options::max_halfspaces_per_obstacle
+      return std::make_unique<ReachRegionStage>(field, form, N,
+                                                std::max(2 * options.max_halfspaces_per_obstacle, 8));
     case mpc::RegionKind::none:
       break;
   }

@@ -6,9 +6,11 @@
 //   reach  region::ReachRegion                 Algorithms 3-4 (5.8)-(5.9), one set per step
 // with the reachable-box filter (no row where U misses or only touches the box of step k) and the kept
 // plan (reach with Formulation::keep_plan_in_region) when the formulation asks for them.
-// A stage whose field-dependent part could not be built (rebuild() failed) answers with the
-// conservative SVM region. update() is noexcept and allocation-free; rebuild() allocates (setup work,
-// after a new shape was registered). Internal to the assist module.
+// Obstacles are added one at a time: added(field, i) after obstacle i of the field was added or replaced
+// (a registration) does the stage's setup work for that obstacle alone (svm: none; reach: at most a larger
+// vertex workspace; brod: that obstacle's BROD data, reach::BrodSelector::set_obstacle, whose table is only
+// built at setup), never a rebuild
+// of the others. update() is noexcept and allocation-free. Internal to the assist module.
 
 #include <memory>
 #include <span>
@@ -34,15 +36,21 @@ struct RegionInput {
 class RegionStage {
  public:
   virtual ~RegionStage() = default;
-  /// Rebuilds what depends on the field's content (allocating; may throw). Precondition: field not empty.
-  virtual void rebuild(const region::ObstacleField& field) = 0;
+  /// Setup work for obstacle i of `field`, just added or replaced (may allocate and throw; on a throw the
+  /// stage is unchanged and obstacle i must not be used). `in_cycle`: called from Assistant::step (brod
+  /// then builds no BackwardReach table for a new shape: the obstacle is pending, i.e. dangerous unless
+  /// the exact box refinement clears it, until prepare() registers the shape), else from prepare().
+  virtual void added(const region::ObstacleField& field, int i, bool in_cycle) = 0;
+  /// The registry retired every obstacle (Assistant::clear_obstacles): forget what could make the stage
+  /// answer differently from a new one (brod: no table is shared any more). noexcept, no allocation.
+  virtual void cleared() noexcept {}
   /// Writes the region of every step k = 1..N into `out` (cleared first).
   virtual region::RegionInfo update(const region::ObstacleField& field, const RegionInput& in,
                                     region::StepRegions& out) noexcept = 0;
 };
 
-/// The stage of `form.region` (svm, brod or reach; nullptr for none) for the obstacles of `field` (may be
-/// empty: rebuild() after registering shapes). `capacity`: registry capacity;
+/// The stage of `form.region` (svm, brod or reach; nullptr for none) for the obstacles of `field` (empty:
+/// added() for each obstacle as it is registered). `capacity`: registry capacity;
 /// velocity_set / input_set: Löwner-John ellipsoids of the velocity and input boxes (4.18)-(4.21), for BROD.
 [[nodiscard]] std::unique_ptr<RegionStage> make_region_stage(const region::ObstacleField& field,
                                                              const mpc::Formulation& form,

@@ -57,7 +57,7 @@ void ObstacleField::refresh_sweep(Entry& e) noexcept {
   }
 }
 
-int ObstacleField::add_entry(Entry&& e) {
+void ObstacleField::finish_entry(Entry& e) {
   e.box_lo.resize(e.V_rel.size());
   e.box_hi.resize(e.V_rel.size());
   for (std::size_t s = 0; s < e.V_rel.size(); ++s) {
@@ -69,13 +69,20 @@ int ObstacleField::add_entry(Entry&& e) {
     max_rows_ = std::max(max_rows_, static_cast<int>(e.A[s].rows()));
     max_vertices_ = std::max(max_vertices_, static_cast<int>(e.V_rel[s].cols()));
   }
+}
+
+int ObstacleField::add_entry(Entry&& e) {
+  finish_entry(e);
   entries_.push_back(std::move(e));
   return size() - 1;
 }
 
-int ObstacleField::add_static(int id, const geometry::Polytope& shape_B) {
-  require(size() < options_.capacity, "capacity", "obstacle field is full", options_.capacity);
-  require(index_of(id) < 0, "id", "duplicate obstacle id", id);
+void ObstacleField::replace_entry(int i, Entry&& e) {
+  finish_entry(e);
+  entries_[static_cast<std::size_t>(i)] = std::move(e);  // computed in full first: strong guarantee
+}
+
+ObstacleField::Entry ObstacleField::static_entry(int id, const geometry::Polytope& shape_B) const {
   const geometry::Polytope U = sphere_inflated(shape_B, options_.inflation_radius());
   Entry e;
   e.id = id;
@@ -85,12 +92,11 @@ int ObstacleField::add_static(int id, const geometry::Polytope& shape_B) {
   e.V_rel.push_back(U.vertices());
   e.centers.push_back(Vec3::Zero());
   if (options_.lowner_john) e.lj_rel = lowner_john_of(U.vertices());
-  return add_entry(std::move(e));
+  return e;
 }
 
-int ObstacleField::add_moving(int id, const geometry::Polytope& shape_B, const MovingObstacleModel& model) {
-  require(size() < options_.capacity, "capacity", "obstacle field is full", options_.capacity);
-  require(index_of(id) < 0, "id", "duplicate obstacle id", id);
+ObstacleField::Entry ObstacleField::moving_entry(int id, const geometry::Polytope& shape_B,
+                                                 const MovingObstacleModel& model) const {
   model.validate();
   reach::ForwardReachOptions ro;
   ro.Ts = options_.Ts;
@@ -117,7 +123,29 @@ int ObstacleField::add_moving(int id, const geometry::Polytope& shape_B, const M
   }
   e.centers.assign(n_steps, Vec3::Zero());
   if (options_.lowner_john) e.lj_rel = lowner_john_of(e.V_rel[0]);
-  return add_entry(std::move(e));
+  return e;
+}
+
+int ObstacleField::add_static(int id, const geometry::Polytope& shape_B) {
+  require(size() < options_.capacity, "capacity", "obstacle field is full", options_.capacity);
+  require(index_of(id) < 0, "id", "duplicate obstacle id", id);
+  return add_entry(static_entry(id, shape_B));
+}
+
+int ObstacleField::add_moving(int id, const geometry::Polytope& shape_B, const MovingObstacleModel& model) {
+  require(size() < options_.capacity, "capacity", "obstacle field is full", options_.capacity);
+  require(index_of(id) < 0, "id", "duplicate obstacle id", id);
+  return add_entry(moving_entry(id, shape_B, model));
+}
+
+void ObstacleField::replace_static(int i, const geometry::Polytope& shape_B) {
+  require(i >= 0 && i < size(), "i", "obstacle index out of range", i);
+  replace_entry(i, static_entry(id(i), shape_B));
+}
+
+void ObstacleField::replace_moving(int i, const geometry::Polytope& shape_B, const MovingObstacleModel& model) {
+  require(i >= 0 && i < size(), "i", "obstacle index out of range", i);
+  replace_entry(i, moving_entry(id(i), shape_B, model));
 }
 
 bool ObstacleField::set_translation(int i, const Vec3& d_W) noexcept {

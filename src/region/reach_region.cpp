@@ -99,8 +99,9 @@ void ReachRegionOptions::validate() const {
   require(target_passes >= 1, "target_passes", "must be >= 1", target_passes);
 }
 
-ReachRegion::ReachRegion(const ObstacleField& field, int horizon, const ReachRegionOptions& options)
-    : options_(options), vertex_capacity_(field.max_vertices()) {
+ReachRegion::ReachRegion(const ObstacleField& field, int horizon, const ReachRegionOptions& options,
+                         int vertex_capacity)
+    : options_(options), vertex_capacity_(std::max(field.max_vertices(), vertex_capacity)) {
   options_.validate();
   require(horizon >= 1, "horizon", "must be >= 1", horizon);
   mapped_vertices_.setZero(3, std::max(vertex_capacity_, 1));
@@ -111,6 +112,12 @@ ReachRegion::ReachRegion(const ObstacleField& field, int horizon, const ReachReg
   candidates_.reserve(static_cast<std::size_t>(capacity));
   all_.resize(static_cast<std::size_t>(capacity));
   for (int i = 0; i < capacity; ++i) all_[static_cast<std::size_t>(i)] = i;
+}
+
+void ReachRegion::reserve_vertices(int vertices) {
+  if (vertices <= vertex_capacity_) return;
+  vertex_capacity_ = vertices;
+  mapped_vertices_.setZero(3, vertex_capacity_);
 }
 
 SeparationOutcome ReachRegion::separate(const ObstacleField& field, int i, int k, const Vec3& q_W,

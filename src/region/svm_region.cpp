@@ -44,6 +44,11 @@ std::vector<geometry::Ellipsoid3> field_ellipsoids(const ObstacleField& field) {
   return out;
 }
 
+std::size_t checked_capacity(int capacity) {
+  require(capacity >= 0, "capacity", "must be >= 0", capacity);
+  return static_cast<std::size_t>(capacity);
+}
+
 }  // namespace
 
 const char* to_string(RegionStatus status) noexcept {
@@ -197,8 +202,29 @@ BrodSvmRegion::BrodSvmRegion(const ObstacleField& field, const geometry::Ellipso
   for (int i = 0; i < field.size(); ++i) moving_[static_cast<std::size_t>(i)] = field.is_moving(i) ? 1 : 0;
 }
 
+BrodSvmRegion::BrodSvmRegion(int capacity, const geometry::Ellipsoid3& velocity_set,
+                             const geometry::Ellipsoid3& input_set, const reach::BrodOptions& options)
+    : selector_(velocity_set, input_set, options, checked_capacity(capacity)),
+      first_step_(checked_capacity(capacity), -1),
+      moving_(checked_capacity(capacity), 0) {}
+
+void BrodSvmRegion::set_obstacle(const ObstacleField& field, int i, bool build_table) {
+  require(field.options().lowner_john, "field",
+          "was built without Loewner-John ellipsoids (options.lowner_john)");
+  require(i >= 0 && i < field.size() && static_cast<std::size_t>(i) <= selector_.obstacle_count(), "i",
+          "must index an obstacle of the field, at most one past those known", i);
+  selector_.set_obstacle(static_cast<std::size_t>(i), field.lowner_john(i), build_table);
+  const auto s = static_cast<std::size_t>(i);
+  if (s >= first_step_.size()) {  // beyond the capacity given at construction (setup only)
+    first_step_.resize(s + 1, -1);
+    moving_.resize(s + 1, 0);
+  }
+  first_step_[s] = -1;
+  moving_[s] = field.is_moving(i) ? 1 : 0;
+}
+
 void BrodSvmRegion::sync(const ObstacleField& field) noexcept {
-  const int n = std::min(field.size(), static_cast<int>(first_step_.size()));
+  const int n = std::min(field.size(), static_cast<int>(selector_.obstacle_count()));
   for (int i = 0; i < n; ++i)
     (void)selector_.set_obstacle_center(static_cast<std::size_t>(i), field.lowner_john(i).center());
 }
@@ -265,7 +291,7 @@ bool undesirable_meets_box(const ObstacleField& field, int i, int k, const Vec3&
 RegionInfo BrodSvmRegion::update(const ObstacleField& field, const Vec6& x, HalfspaceSet& out) noexcept {
   RegionInfo info;
   out.clear();
-  if (field.size() != static_cast<int>(first_step_.size()) || !x.allFinite()) {
+  if (field.size() != static_cast<int>(selector_.obstacle_count()) || !x.allFinite()) {
     std::fill(first_step_.begin(), first_step_.end(), 0);  // conservative: everything dangerous
     info.status = RegionStatus::kInvalidInput;
     return info;

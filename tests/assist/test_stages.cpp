@@ -14,6 +14,7 @@
 #include "reach_stage.hpp"
 #include "region_stage.hpp"
 #include "safeteleop/assist/diagnostics.hpp"
+#include "safeteleop/geometry/inflation.hpp"
 #include "safeteleop/mpc/formulation.hpp"
 #include "safeteleop/region/svm_region.hpp"
 
@@ -94,12 +95,72 @@ TEST(ObstacleRegistry, ReportsInvalidDroppedAndMovingObstacles) {
   EXPECT_TRUE(seen.any_moving);
   EXPECT_EQ(registry.size(), 2u);
   EXPECT_TRUE(registry.moving(1));
-  std::vector<Obstacle> third{obstacle(a, 5)};
+  // a new shape while both slots hold shapes listed in this cycle: no slot, reported, nothing crashes
+  std::vector<Obstacle> third{obstacle(a, 1), moving[1], obstacle(a, 5)};
   notes = 0;
   seen = registry.sync(third, notes);
+  EXPECT_NE(notes & kNoteRegistryFull, 0u);
   EXPECT_NE(notes & kNoteObstaclesDropped, 0u);
-  EXPECT_EQ(registry.index_of_input(0), -1);
-  EXPECT_EQ(registry.register_obstacle(third[0]), -1);
+  EXPECT_EQ(registry.index_of_input(0), 0);
+  EXPECT_EQ(registry.index_of_input(1), 1);
+  EXPECT_EQ(registry.size(), 2u);
+  // setup never retires: with both slots taken prepare's registration has no slot
+  EXPECT_EQ(registry.register_obstacle(obstacle(a, 5)), -1);
+}
+
+TEST(ObstacleRegistry, RetiresTheLeastRecentlySeenAbsentShapeIntoItsSlot) {
+  // four slots, each cycle's list read in full: the fifth shape takes the slot of the shape seen least
+  // recently among the absent ones, computed for that shape alone (the others' data stay bit for bit)
+  std::vector<geometry::Polytope> shapes;
+  for (int i = 0; i < 6; ++i)
+    shapes.push_back(geometry::Polytope::box(Vec3(2.0 * i, 0, 0), Vec3(2.0 * i + 0.5 + 0.1 * i, 1, 1)));
+  ObstacleRegistry registry(field_options(10, 4), 4, 4);
+  std::uint32_t notes = 0;
+  std::vector<Obstacle> all{obstacle(shapes[0], 0), obstacle(shapes[1], 1), obstacle(shapes[2], 2),
+                            obstacle(shapes[3], 3)};
+  auto seen = registry.sync(all, notes);
+  EXPECT_EQ(seen.registered, 4);
+  EXPECT_EQ(seen.retired, 0);
+  std::vector<Obstacle> ab{all[0], all[3]};  // cycle 2: 1 and 2 absent
+  (void)registry.sync(ab, notes);
+  std::vector<Obstacle> b_only{all[1]};  // cycle 3: 1 seen again; last seen: 0 and 3 at 2, 1 at 3, 2 at 1
+  (void)registry.sync(b_only, notes);
+  const geometry::VertexMatrix V0 = registry.field().vertices_relative(0, 0);
+  const geometry::VertexMatrix V2 = registry.field().vertices_relative(2, 0);
+  std::vector<Obstacle> fifth{obstacle(shapes[4], 4, Vec3(0, 3, 0))};
+  notes = 0;
+  seen = registry.sync(fifth, notes);
+  EXPECT_EQ(seen.registered, 1);
+  EXPECT_EQ(seen.retired, 1);
+  EXPECT_NE(notes & kNoteRegistered, 0u);
+  EXPECT_EQ(registry.index_of_input(0), 2) << "shape 2 was seen least recently";
+  EXPECT_EQ(registry.size(), 4u);
+  EXPECT_EQ(registry.user_id(2), 4);
+  EXPECT_EQ(registry.shape(2), &shapes[4]);
+  // the slot holds exactly the undesirable set of the new shape (independent: geometry::inflate)
+  const geometry::Polytope U = geometry::inflate(shapes[4], 0.4);
+  EXPECT_EQ(registry.field().vertices_relative(2, 0), U.vertices());
+  EXPECT_EQ(registry.field().offsets_relative(2, 0), U.b());
+  EXPECT_EQ(registry.field().translation(2, 0), Vec3(0, 3, 0));
+  EXPECT_EQ(registry.field().vertices_relative(0, 0), V0) << "the others are untouched";
+  EXPECT_NE(registry.field().vertices_relative(2, 0), V2);
+  // the retired shape comes back: a new registration, into the oldest absent slot (0 and 3 tie: lowest)
+  std::vector<Obstacle> back{all[2]};
+  notes = 0;
+  seen = registry.sync(back, notes);
+  EXPECT_EQ(seen.registered, 1);
+  EXPECT_EQ(registry.index_of_input(0), 0);
+  EXPECT_EQ(registry.user_id(0), 2);
+  // clear(): every slot free, reused from the lowest index, nothing allocates
+  {
+    testing::AllocationScope scope;
+    registry.clear();
+    EXPECT_TRUE(registry.empty());
+    EXPECT_EQ(scope.allocations(), 0u);
+  }
+  EXPECT_EQ(registry.register_obstacle(obstacle(shapes[5], 5)), 0);
+  EXPECT_EQ(registry.register_obstacle(obstacle(shapes[0], 0)), 1);
+  EXPECT_EQ(registry.size(), 4u);
 }
 
 TEST(PlanMemory, ShiftsThePlanAndTheRegionByOneStep) {

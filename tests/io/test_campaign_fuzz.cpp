@@ -2,6 +2,7 @@
 // through the same property functions the libFuzzer targets check (fuzz/fuzz_targets.hpp), in the normal
 // (sanitizer) test build: a fixed crash stays fixed.
 #include <algorithm>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -58,6 +59,30 @@ TEST(CampaignFuzz, AssistantStepCorpusAndRegressions) {
     const auto b = bytes_of(f);
     EXPECT_EQ(assistant_step(b.data(), b.size()), "") << f;
   }
+}
+
+TEST(CampaignFuzz, AssistantStepPooledAssistantAnswersAsAFreshOne) {
+  // The fuzz target keeps one assistant per method (clear_obstacles() + reset() between inputs); every
+  // input, replayed in the corpus order after all the others, must give bit for bit the results of an
+  // assistant built for it alone, or a finding of the fuzzer would not reproduce.
+  const auto files = inputs("assistant_step");
+  int compared = 0;
+  for (const fs::path& f : files) {
+    const auto b = bytes_of(f);
+    std::vector<assist::Result> pooled, fresh;
+    EXPECT_EQ(assistant_step(b.data(), b.size(), &pooled), "") << f;
+    EXPECT_EQ(assistant_step_fresh(b.data(), b.size(), &fresh), "") << f;
+    ASSERT_EQ(pooled.size(), fresh.size()) << f;
+    for (std::size_t k = 0; k < pooled.size(); ++k) {
+      const bool same = std::memcmp(pooled[k].a_assisted.data(), fresh[k].a_assisted.data(), 3 * sizeof(double)) == 0;
+      EXPECT_TRUE(same) << f << " cycle " << k << ": " << pooled[k].a_assisted.transpose() << " vs "
+                        << fresh[k].a_assisted.transpose();
+      EXPECT_EQ(pooled[k].status, fresh[k].status) << f << " cycle " << k;
+      EXPECT_EQ(pooled[k].notes, fresh[k].notes) << f << " cycle " << k;
+      ++compared;
+    }
+  }
+  EXPECT_GE(compared, 50);
 }
 
 TEST(CampaignFuzz, PropertiesCatchViolations) {

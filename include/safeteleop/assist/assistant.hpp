@@ -29,10 +29,26 @@
 //              when an obstacle moves), then maximum braking inside the limits. Never NaN, never throws.
 //
 // Real-time contract: construction allocates and validates (throws InvalidArgument naming the
-// field); step() is noexcept, deterministic and bounded in time, and performs no heap allocation once
-// every obstacle shape it is given is registered. Register them with prepare() at setup: a shape first
-// met inside step() is registered there (setup work that allocates once, reported by kNoteRegistered;
-// if it fails the cycle brakes). tests/assist prove the allocation-free cycle with a counting allocator.
+// field); step() is noexcept, deterministic and bounded in time:
+//   - obstacles known to the registry (registered by prepare() or by an earlier step()): a lookup per
+//     listed obstacle (O(1) for a list in a stable order, at most O(C), C = registry capacity), their
+//     translations, then the stages, whose cost grows with the obstacles near the reach sets; no heap
+//     allocation (tests/assist, tests/campaign prove it with a counting allocator);
+//   - a shape met for the first time is registered in the cycle (kNoteRegistered) into a slot of the
+//     fixed-capacity registry (Options::max_registered_obstacles): a never-used slot, else the slot of
+//     the shape seen least recently among those not listed in this cycle (retired, its data overwritten).
+//     The work is that one shape's alone, never a rebuild of the others: its undesirable set (sphere
+//     inflation (4.5) and vertex enumeration of its F faces, O(F^4), F <= max_halfspaces_per_obstacle;
+//     moving: N + 1 of them (6.35)-(6.42) and the obstacle's reach shapes), for brod its Löwner-John
+//     ellipsoid (4.14)-(4.17). brod's BackwardReach table (N x 1120 tight ellipsoids, tens of ms) is
+//     NOT built in the cycle: unless a registered shape has exactly the same ellipsoid (then shared),
+//     the obstacle is pending — dangerous unless the exact box refinement clears it (its SVM plane
+//     (4.24) is kept), i.e. conservative — until prepare() is called with it. This registration
+//     allocates (the undesirable set's storage).
+// The registry never runs out in step(): capacity >= max_obstacles (validated) and only shapes absent
+// from the current list are retired. A shape that cannot be modelled (degenerate, indefinite
+// uncertainty) brakes the cycle with kNoteObstacleInvalid. Call prepare() at setup for the shapes you
+// know: their BROD tables are exact and their first cycle does no registration.
 // Units: SI; frame: world W, z up.
 
 #include <array>
@@ -122,8 +138,10 @@ struct Options {
   int max_obstacles = 64;
   int max_vertices_per_obstacle = 32;
   int max_halfspaces_per_obstacle = 32;
-  /// Distinct obstacle shapes the assistant can remember (registry; 0 = 2 · max_obstacles). A shape
-  /// is registered (setup work, allocating) the first time it is seen — call prepare() up front.
+  /// Registry slots: distinct obstacle shapes remembered at once (0 = 2 · max_obstacles; else >=
+  /// max_obstacles). A shape is registered the first time it is seen (prepare(), or in step(): see the
+  /// real-time contract above); when every slot is taken, a new shape in step() retires the shape seen
+  /// least recently among those not listed in that cycle.
   int max_registered_obstacles = 0;
   /// Tube / guarded: ancillary gain K of u = ū − K (x − x̄) (thesis Ch. 7.3: [2.02 I, 2.81 I]).
   Eigen::Matrix<double, 3, 6> tube_gain = (Eigen::Matrix<double, 3, 6>() << 2.02, 0, 0, 2.81, 0, 0, 0, 2.02,
@@ -224,13 +242,20 @@ class Assistant {
   /// One control cycle at time t [s]: `state` is the measured vehicle state, `a_operator` the
   /// operator's acceleration command [m/s²], `obstacles` those known now (at most
   /// Options::max_obstacles; extra ones are ignored and reported in the notes).
-  /// noexcept, never returns NaN; allocation-free for shapes registered by prepare() (see the header).
+  /// noexcept, never returns NaN; bounded as the real-time contract at the top of this header says.
   [[nodiscard]] Result step(double t, const State& state, const Vec3& a_operator,
                             std::span<const Obstacle> obstacles) noexcept;
 
   /// Setup (allocating, may throw InvalidArgument naming "obstacles[i]"): registers the shapes of
-  /// `obstacles` so that later step() calls with them perform no allocation.
+  /// `obstacles` (into never-used or cleared slots; "registry full" when there is none: prepare() retires
+  /// nothing) so that later step() calls with them register nothing; brod: builds the BackwardReach
+  /// table of each distinct shape, also for a shape a step() registered as pending.
   void prepare(std::span<const Obstacle> obstacles);
+
+  /// Retires every registered shape (their slots become free; nothing is freed, no table is lost).
+  /// With reset(), the assistant then answers every later step() exactly as a newly built one with the
+  /// same options and the same prepare() calls would. noexcept, allocation-free.
+  void clear_obstacles() noexcept;
 
   /// Diagnostics of the last step() (valid until the next call).
   [[nodiscard]] const Diagnostics& diagnostics() const noexcept;

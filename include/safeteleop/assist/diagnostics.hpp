@@ -35,11 +35,14 @@ enum Note : std::uint32_t {
   kNoteQpInfeasible = 1u << 6,      ///< the QP of this cycle was infeasible
   kNoteDeadline = 1u << 7,          ///< the QP hit its time limit (Options::deadline_us)
   kNoteQpFailed = 1u << 8,          ///< max_iterations / invalid_input / plan failed verification
-  kNoteRegistered = 1u << 9,        ///< a new obstacle shape was registered (this call allocated)
+  kNoteRegistered = 1u << 9,        ///< a new obstacle shape was registered in this cycle (assistant.hpp)
   kNoteOutsideTube = 1u << 10,      ///< tube: x − x̄ ∉ S, nominal reset to the measured state
   kNoteVelocityLimited = 1u << 11,  ///< no row: the command was cut so the next velocity stays in its box
   kNoteTighteningEmpty = 1u << 12,  ///< a tightened velocity/input box is empty at some step (6.44)
   kNoteComfortReleased = 1u << 13,  ///< safety filter: no backup inside the comfort box; full authority
+  /// a new shape found no registry slot (every slot held a shape listed this cycle): the obstacle was
+  /// ignored (with kNoteObstaclesDropped). Cannot happen in Assistant::step (capacity >= max_obstacles).
+  kNoteRegistryFull = 1u << 14,
 };
 
 struct DiagnosticCounters {

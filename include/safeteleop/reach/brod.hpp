@@ -54,8 +54,33 @@ class BrodSelector {
   BrodSelector(std::span<const geometry::Ellipsoid3> obstacles, const geometry::Ellipsoid3& velocity_set,
                const geometry::Ellipsoid3& input_set, const BrodOptions& options = {});
 
+  /// No obstacle yet, room for `capacity` (>= 0) of them without reallocating the per-obstacle arrays;
+  /// add them with set_obstacle(). Throws like the constructor above.
+  BrodSelector(const geometry::Ellipsoid3& velocity_set, const geometry::Ellipsoid3& input_set,
+               const BrodOptions& options, std::size_t capacity);
+
+  /// Setup for ONE obstacle (i < obstacle_count(): replaces obstacle i; i == obstacle_count(): appends):
+  /// its undesirable set (4.12)-(4.13) and the BackwardReach table of its shape, shared if another
+  /// obstacle has exactly this shape, else built (build_table) — the other obstacles are untouched. A
+  /// table no obstacle uses any more is overwritten by the next new shape (memory stays at the distinct
+  /// shapes in use). Work: one BackwardReach (N * direction_count tight ellipsoids, tens of ms) for a new
+  /// shape, O(shapes) otherwise. With build_table false a new shape gets no table: the obstacle is
+  /// *pending* and reported dangerous at step 0 by every query (conservative: BROD may only clear an
+  /// obstacle it has a table for); no allocation once capacity obstacles were reserved.
+  /// Throws InvalidArgument naming "obstacles[i]..." or "i" (beyond obstacle_count()); on a throw nothing
+  /// changed.
+  void set_obstacle(std::size_t i, const geometry::Ellipsoid3& obstacle, bool build_table = true);
+  /// Every obstacle becomes pending and no table is shared any more (their storage is reused by the next
+  /// new shapes): the selector then answers as one that never built a table. noexcept, no allocation.
+  void forget_tables() noexcept;
+  /// Obstacle i has a BackwardReach table (false: pending, see set_obstacle).
+  [[nodiscard]] bool has_table(std::size_t i) const noexcept {
+    return i < obstacle_shape_.size() && obstacle_shape_[i] != kNoTable;
+  }
+
   [[nodiscard]] std::size_t obstacle_count() const noexcept { return obstacle_shape_.size(); }
   [[nodiscard]] std::size_t shape_count() const noexcept { return reaches_.size(); }
+  /// Precondition: has_table(i).
   [[nodiscard]] const BackwardReach& reach_of(std::size_t i) const noexcept {
     return reaches_[obstacle_shape_[i]];
   }
@@ -76,9 +101,16 @@ class BrodSelector {
   BrodResult select(const Vec6& x, std::span<int> first_step) const noexcept;
 
  private:
+  static constexpr std::size_t kNoTable = static_cast<std::size_t>(-1);
+
+  BrodOptions options_;
+  geometry::Ellipsoid3 velocity_set_, input_set_;
   std::vector<BackwardReach> reaches_;       // one per distinct obstacle shape
+  std::vector<Mat3> table_shapes_;           // per table: the obstacle shape Q_pf it was built for
+  std::vector<int> table_refs_;              // per table: obstacles using it
   std::vector<std::size_t> obstacle_shape_;  // obstacle -> index into reaches_
   std::vector<Vec6> target_centers_;
+  std::vector<Mat3> obstacle_shapes_;  // per obstacle: Q_pf (pending obstacles have no table to ask)
   std::vector<Vec6> tube_lo_;  // per obstacle: bounding box of its whole reach tube (prefilter)
   std::vector<Vec6> tube_hi_;
 };

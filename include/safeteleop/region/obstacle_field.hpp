@@ -66,6 +66,13 @@ class ObstacleField {
   int add_static(int id, const geometry::Polytope& shape_B);
   /// Adds a moving obstacle; its state starts at x_c0 = 0 (call set_state). Returns its index.
   int add_moving(int id, const geometry::Polytope& shape_B, const MovingObstacleModel& model = {});
+  /// Replaces obstacle i (same index and id, translation 0 until set) by a static / moving obstacle of
+  /// shape `shape_B`: the work of add_static / add_moving for this one shape, the other obstacles are
+  /// untouched. The new entry is computed in full before it replaces the old one (if it throws, i is
+  /// unchanged). Throws naming "i" (out of range) and what add_* throws. max_rows() / max_vertices() only
+  /// grow.
+  void replace_static(int i, const geometry::Polytope& shape_B);
+  void replace_moving(int i, const geometry::Polytope& shape_B, const MovingObstacleModel& model = {});
 
   // ---- online (noexcept, allocation-free) ----
   /// Static obstacle i: translation d_W [m]. Moving obstacle: set_state([d; 0], 0). False (nothing
@@ -138,7 +145,12 @@ class ObstacleField {
   [[nodiscard]] static std::size_t step_index(const Entry& e, int k) noexcept {
     return e.moving ? static_cast<std::size_t>(k) : 0u;
   }
+  [[nodiscard]] Entry static_entry(int id, const geometry::Polytope& shape_B) const;
+  [[nodiscard]] Entry moving_entry(int id, const geometry::Polytope& shape_B,
+                                   const MovingObstacleModel& model) const;
+  void finish_entry(Entry& e);
   int add_entry(Entry&& e);
+  void replace_entry(int i, Entry&& e);
   static void refresh_sweep(Entry& e) noexcept;
 
   ObstacleFieldOptions options_;

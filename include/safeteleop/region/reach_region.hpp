@@ -84,8 +84,15 @@ struct ReachStepInfo {
 
 class ReachRegion {
  public:
-  /// Workspace for the field's largest undesirable set and `horizon` steps (>= 1, naming "horizon").
-  ReachRegion(const ObstacleField& field, int horizon, const ReachRegionOptions& options = {});
+  /// Workspace for the field's largest undesirable set (at least `vertex_capacity` vertices) and
+  /// `horizon` steps (>= 1, naming "horizon").
+  ReachRegion(const ObstacleField& field, int horizon, const ReachRegionOptions& options = {},
+              int vertex_capacity = 0);
+
+  /// Setup (allocating only when it grows): room for undesirable sets of `vertices` vertices, so that
+  /// obstacles added to the field later need no new ReachRegion.
+  void reserve_vertices(int vertices);
+  [[nodiscard]] int vertex_capacity() const noexcept { return vertex_capacity_; }
 
   [[nodiscard]] int horizon() const noexcept { return static_cast<int>(steps_.size()) - 1; }
   [[nodiscard]] const ReachRegionOptions& options() const noexcept { return options_; }

@@ -118,6 +118,19 @@ class BrodSvmRegion {
   /// without Loewner-John ellipsoids).
   BrodSvmRegion(const ObstacleField& field, const geometry::Ellipsoid3& velocity_set,
                 const geometry::Ellipsoid3& input_set, const reach::BrodOptions& options = {});
+  /// No obstacle yet (room for `capacity`); each obstacle of the field is added by set_obstacle() when it
+  /// is added to or replaced in the field. Throws like the constructor above (not for the empty field).
+  BrodSvmRegion(int capacity, const geometry::Ellipsoid3& velocity_set, const geometry::Ellipsoid3& input_set,
+                const reach::BrodOptions& options = {});
+  /// Setup for obstacle i of `field` only (i <= the obstacles known so far; appends or replaces): its
+  /// BROD data (reach::BrodSelector::set_obstacle: one BackwardReach if its shape is new and
+  /// build_table; else pending, i.e. dangerous unless the box refinement clears it). Throws
+  /// InvalidArgument naming "field" (no Loewner-John ellipsoids), "i" or the selector's field; on a
+  /// throw nothing changed.
+  void set_obstacle(const ObstacleField& field, int i, bool build_table = true);
+
+  /// reach::BrodSelector::forget_tables (every obstacle pending until set_obstacle again).
+  void forget_tables() noexcept { selector_.forget_tables(); }
 
   /// Turns on the exact refinement: an obstacle BROD flags but box_reachable() proves unreachable
   /// within the horizon is not dangerous. BROD's ellipsoids (Loewner-John of the inflated obstacle and
@@ -136,7 +149,9 @@ class BrodSvmRegion {
   RegionInfo update(const ObstacleField& field, const Vec6& x, HalfspaceSet& out) noexcept;
 
   /// First reaching step of each obstacle from the last update (-1: not dangerous).
-  [[nodiscard]] std::span<const int> first_steps() const noexcept { return first_step_; }
+  [[nodiscard]] std::span<const int> first_steps() const noexcept {
+    return {first_step_.data(), selector_.obstacle_count()};
+  }
   [[nodiscard]] const reach::BrodSelector& selector() const noexcept { return selector_; }
 
  private:
