@@ -105,16 +105,19 @@ void BM_AssistNewShapes(benchmark::State& bs) {
   std::mt19937_64 rng(1234);
   std::uniform_real_distribution<double> near_y(0.9, 2.0);
   Vec3 centre[kCount];
-  for (int i = 0; i < kCount; ++i) centre[i] = Vec3(1.5 + 1.0 * i, ((i % 2 == 0) ? 1.0 : -1.0) * near_y(rng), 0.0);
+  for (int i = 0; i < kCount; ++i)
+    centre[i] = Vec3(1.5 + 1.0 * i, ((i % 2 == 0) ? 1.0 : -1.0) * near_y(rng), 0.0);
   auto box = [&](int i, double half) {
-    return safeteleop::geometry::Polytope::box(centre[i] - Vec3::Constant(half), centre[i] + Vec3::Constant(half));
+    return safeteleop::geometry::Polytope::box(centre[i] - Vec3::Constant(half),
+                                               centre[i] + Vec3::Constant(half));
   };
   std::vector<safeteleop::geometry::Polytope> originals;
   for (int i = 0; i < kCount; ++i) originals.push_back(box(i, 0.25));
   std::vector<safeteleop::geometry::Polytope> ring;  // built before the loop: the sensor's work, not step()'s
   ring.reserve(kRing * kCount);
   for (int c = 0; c < kRing; ++c) {
-    for (int i = 0; i < kCount; ++i) ring.push_back(box(i, mode == 2 ? 0.2 + 0.002 * ((c * 7 + i) % 50) : 0.25));
+    for (int i = 0; i < kCount; ++i)
+      ring.push_back(box(i, mode == 2 ? 0.2 + 0.002 * ((c * 7 + i) % 50) : 0.25));
   }
   std::vector<Obstacle> prepared(kCount), listed(kCount);
   for (int i = 0; i < kCount; ++i) {
@@ -153,7 +156,9 @@ void BM_AssistNewShapes(benchmark::State& bs) {
   const double n = static_cast<double>(bs.iterations());
   bs.counters["registering_frac"] = registered / n;
   bs.counters["active_frac"] = active / n;
-  bs.SetLabel(std::string(to_string(method)) + (mode == 0 ? " prepared" : mode == 1 ? " new objects" : " new sizes"));
+  bs.SetLabel(std::string(to_string(method)) + (mode == 0   ? " prepared"
+                                                : mode == 1 ? " new objects"
+                                                            : " new sizes"));
 }
 
 constexpr long kReach = static_cast<long>(Method::reach);

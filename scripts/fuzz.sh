@@ -31,7 +31,9 @@ fuzz_one() {
   local target=$1 work="$build/corpus-work/$1" artifacts="$build/artifacts/$1/" extra=()
   mkdir -p "$work" "$artifacts"
   [[ -f "$root/fuzz/$target.dict" ]] && extra+=(-dict="$root/fuzz/$target.dict")
-  "$build/fuzz/fuzz_$target" -max_total_time="$seconds" -max_len=4096 -timeout=10 -rss_limit_mb=2048 \
+  # -timeout: an input takes about a millisecond (assistant_step: assistants built once per process), so
+  # 120 s per input only catches a real hang, never a slow or loaded machine
+  "$build/fuzz/fuzz_$target" -max_total_time="$seconds" -max_len=4096 -timeout=120 -rss_limit_mb=2048 \
     -print_final_stats=1 -artifact_prefix="$artifacts" "${extra[@]}" "$work" "$root/fuzz/corpus/$target" \
     2>"$build/fuzz-$target.log"
 }

@@ -260,6 +260,8 @@ double margin_bound(const mpc::Tightening& t, int k) {
   return m;
 }
 
+constexpr int kSlotRows = 32;  // faces of the largest static shape registered in the cycle without allocating
+
 region::ObstacleFieldOptions field_options(const Options& o, const mpc::Formulation& f, int N, int capacity) {
   region::ObstacleFieldOptions fo;
   fo.vehicle_radius = o.vehicle_radius;
@@ -268,6 +270,9 @@ region::ObstacleFieldOptions field_options(const Options& o, const mpc::Formulat
   fo.horizon = N;
   fo.capacity = capacity;
   fo.lowner_john = f.region == mpc::RegionKind::brod;
+  // every slot preallocated for a static shape of up to 32 faces: registering one in the cycle does not
+  // allocate (obstacle_registry.hpp); the workspace grows as C(F, 3)
+  fo.slot_rows = std::min(o.max_halfspaces_per_obstacle, kSlotRows);
   return fo;
 }
 

@@ -52,15 +52,17 @@ void ObstacleRegistry::fill(int index, const Obstacle& o, bool moving, bool in_c
     model.Q_c0 = o.Q_state + 1e-12 * Mat6::Identity();
     model.Q_uc = o.Q_accel + 1e-12 * Mat3::Identity();
   }
+  // a static shape in the cycle goes into the slot's preallocated storage (no allocation) when it fits
+  // (ObstacleFieldOptions::slot_rows); anything else takes the allocating setup path
   if (fresh) {
     if (moving)
       field_.add_moving(index, *o.shape, model);
-    else
+    else if (!(in_cycle && field_.try_add_static(index, *o.shape)))
       field_.add_static(index, *o.shape);
     entries_.push_back(Entry{});  // reserved: no reallocation; free until the hook succeeded
   } else if (moving) {
     field_.replace_moving(index, *o.shape, model);
-  } else {
+  } else if (!(in_cycle && field_.try_replace_static(index, *o.shape))) {
     field_.replace_static(index, *o.shape);
   }
   field_.set_translation(index, Vec3::Constant(kParkDistance));
@@ -186,7 +188,8 @@ ObstacleRegistry::SyncResult ObstacleRegistry::sync(std::span<const Obstacle> ob
 
 void ObstacleRegistry::clear() noexcept {
   for (std::size_t idx = 0; idx < entries_.size(); ++idx) {
-    if (present_[idx] || was_present_[idx]) field_.set_translation(static_cast<int>(idx), Vec3::Constant(kParkDistance));
+    if (present_[idx] || was_present_[idx])
+      field_.set_translation(static_cast<int>(idx), Vec3::Constant(kParkDistance));
     entries_[idx] = Entry{};
   }
   std::fill(present_.begin(), present_.end(), 0);

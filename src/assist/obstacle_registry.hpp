@@ -13,10 +13,12 @@
 // validates it), so a slot is always found for every obstacle of the list; kNoteRegistryFull is the
 // documented answer if one still is not (e.g. a registry built by hand with a smaller capacity).
 //
-// Allocation: a registration computes the undesirable sets of one shape (allocating); lookups, the
-// translations and parking do not. Registration never throws out of sync(): a shape whose data cannot be
-// computed (degenerate, indefinite uncertainty, out of memory) is reported in SyncResult::failed.
-// Internal to the assist module (tests/assist use it directly).
+// Allocation: lookups, the translations and parking do not allocate; neither does the registration of a
+// static shape in sync() that fits the slot's preallocated storage (region::ObstacleField::try_*_static:
+// ObstacleFieldOptions::slot_rows faces); a moving or a larger shape, and register_obstacle(), allocate.
+// Registration never throws out of sync(): a shape whose data cannot be computed (degenerate, indefinite
+// uncertainty, out of memory) is reported in SyncResult::failed. Internal to the assist module (tests/assist
+// use it directly).
 
 #include <cstdint>
 #include <functional>

@@ -43,7 +43,7 @@ class BrodRegionStage final : public RegionStage {
   region::RegionInfo update(const region::ObstacleField& field, const RegionInput& in,
                             region::StepRegions& out) noexcept override {
     if (static_cast<int>(brod_.selector().obstacle_count()) != field.size())  // an added() failed
-      return region::svm_step_regions(field, in.x0.head<3>(), out);          // conservative: every obstacle
+      return region::svm_step_regions(field, in.x0.head<3>(), out);           // conservative: every obstacle
     brod_.sync(field);
     const region::RegionInfo info = brod_.update(field, in.x0, single_);  // Ch. 4
     out.clear();
@@ -70,7 +70,8 @@ class BrodRegionStage final : public RegionStage {
 /// reachable-box filter and the kept plan.
 class ReachRegionStage final : public RegionStage {
  public:
-  ReachRegionStage(const region::ObstacleField& field, const mpc::Formulation& form, int N, int vertex_capacity)
+  ReachRegionStage(const region::ObstacleField& field, const mpc::Formulation& form, int N,
+                   int vertex_capacity)
       : form_(form), region_(field, N, {}, vertex_capacity) {}
   void added(const region::ObstacleField& field, int /*i*/, bool /*in_cycle*/) override {
     region_.reserve_vertices(field.max_vertices());  // no-op unless a shape exceeds Options' bound
@@ -79,11 +80,10 @@ class ReachRegionStage final : public RegionStage {
                             region::StepRegions& out) noexcept override {
     if (form_.keep_plan_in_region) {
       return region_.update(field, in.E, in.predicted, in.box_lower, in.box_upper, out, in.keep_p,
-                             in.keep_margin);
+                            in.keep_margin);
     }
-    return form_.reach_box_filter
-               ? region_.update(field, in.E, in.predicted, in.box_lower, in.box_upper, out)
-               : region_.update(field, in.E, in.predicted, out);  // Alg. 3-4
+    return form_.reach_box_filter ? region_.update(field, in.E, in.predicted, in.box_lower, in.box_upper, out)
+                                  : region_.update(field, in.E, in.predicted, out);  // Alg. 3-4
   }
 
  private:

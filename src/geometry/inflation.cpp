@@ -1,5 +1,6 @@
 #include "safeteleop/geometry/inflation.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace safeteleop::geometry {
@@ -11,7 +12,153 @@ double row_norm(const Eigen::Ref<const HalfspaceMatrix>& A, Eigen::Index i, cons
   return r.norm();
 }
 
+// Rank of the n columns of the 3 x n matrix D (col-major in d, overwritten) with the threshold
+// Polytope::from_halfspaces's affine_dimension gives ColPivHouseholderQR: |R_ii| > t |R_00|,
+// t = max(tol / max|D|, 1e-12). Column pivoting by the largest remaining norm (what the QR pivots on).
+int rank_3xn(double* d, Eigen::Index n, double tol) noexcept {
+  if (n <= 0) return 0;
+  double scale = 0.0;
+  for (Eigen::Index j = 0; j < 3 * n; ++j) scale = std::max(scale, std::abs(d[j]));
+  scale = std::max(scale, 1e-300);
+  const double t = std::max(tol / scale, 1e-12);
+  double r00 = 0.0;
+  int rank = 0;
+  for (Eigen::Index i = 0; i < 3 && i < n; ++i) {
+    Eigen::Index best = -1;
+    double best_norm = 0.0;
+    for (Eigen::Index j = i; j < n; ++j) {
+      const double nj = Eigen::Map<const Vec3>(d + 3 * j).norm();
+      if (nj > best_norm) {
+        best_norm = nj;
+        best = j;
+      }
+    }
+    if (best < 0) break;  // the rest is exactly zero
+    if (best != i) {
+      for (int r = 0; r < 3; ++r) std::swap(d[3 * i + r], d[3 * best + r]);
+    }
+    if (i == 0) r00 = best_norm;
+    if (best_norm > t * r00) ++rank;
+    const Vec3 q = Eigen::Map<const Vec3>(d + 3 * i) / best_norm;
+    for (Eigen::Index j = i + 1; j < n; ++j) {
+      Eigen::Map<Vec3> c(d + 3 * j);
+      c -= q.dot(c) * q;
+    }
+  }
+  return rank;
+}
+
+// affine_dimension of Polytope::from_halfspaces on the n columns of V (3 x n, col-major), using `work`.
+int affine_dimension_into(const double* V, Eigen::Index n, double tol, double* work) noexcept {
+  if (n <= 1) return 0;
+  for (Eigen::Index j = 1; j < n; ++j) {
+    for (int r = 0; r < 3; ++r) work[3 * (j - 1) + r] = V[3 * j + r] - V[r];
+  }
+  return rank_3xn(work, n - 1, tol);
+}
+
 }  // namespace
+
+InflationWorkspace::InflationWorkspace(int max_rows) : max_rows_(max_rows) {
+  require(max_rows >= 4 && max_rows <= 512, "max_rows", "must be in [4, 512]", max_rows);
+  const auto m = static_cast<std::size_t>(max_rows);
+  const std::size_t triples = m * (m - 1) * (m - 2) / 6;
+  A_.assign(3 * m, 0.0);
+  b_.assign(m, 0.0);
+  A_out_.assign(3 * m, 0.0);
+  b_out_.assign(m, 0.0);
+  V_.assign(3 * triples, 0.0);
+  on_.assign(3 * triples, 0.0);
+  diff_.assign(3 * triples, 0.0);
+}
+
+InflationStatus inflate_into(const Polytope& P, double radius, InflationWorkspace& ws) noexcept {
+  ws.rows_ = 0;
+  ws.vertices_ = 0;
+  const Eigen::Index m_in = P.A().rows();
+  if (m_in > ws.max_rows_ || P.num_vertices() > static_cast<int>(ws.V_.size() / 3))
+    return InflationStatus::kSizeMismatch;
+  if (!std::isfinite(radius) || radius < 0.0) return InflationStatus::kInvalidInput;
+  if (!(radius > 0.0)) {  // inflate() is not called for radius 0: the polytope itself
+    Eigen::Map<HalfspaceMatrix>(ws.A_out_.data(), m_in, 3) = P.A();
+    Eigen::Map<VecX>(ws.b_out_.data(), m_in) = P.b();
+    Eigen::Map<VertexMatrix>(ws.V_.data(), 3, P.num_vertices()) = P.vertices();
+    ws.rows_ = m_in;
+    ws.vertices_ = P.num_vertices();
+    return InflationStatus::kOk;
+  }
+  // inflate(P, radius): b_i + R |a_i| (4.5)
+  Eigen::Map<VecX> b_in(ws.b_out_.data(), m_in);  // scratch until the facet rows are written
+  if (inflate_offsets(P.A(), P.b(), radius, b_in) != InflationStatus::kOk)
+    return InflationStatus::kInvalidInput;
+  // Polytope::from_halfspaces(P.A(), b_in): normalise rows, drop zero rows that are trivially satisfied
+  const HalfspaceMatrix& A_in = P.A();
+  if (!A_in.allFinite() || !b_in.allFinite()) return InflationStatus::kInvalidInput;
+  const double a_scale = A_in.cwiseAbs().maxCoeff();
+  Eigen::Index m = 0;
+  for (Eigen::Index i = 0; i < m_in; ++i) {
+    const double nrm = A_in.row(i).norm();
+    if (nrm <= 1e-12 * a_scale || nrm == 0.0) {
+      if (b_in(i) < 0.0) return InflationStatus::kInvalidInput;
+      continue;
+    }
+    ++m;
+  }
+  if (m < 1) return InflationStatus::kInvalidInput;
+  Eigen::Map<HalfspaceMatrix> A(ws.A_.data(), m, 3);
+  Eigen::Map<VecX> b(ws.b_.data(), m);
+  Eigen::Index row = 0;
+  for (Eigen::Index i = 0; i < m_in; ++i) {
+    const double nrm = A_in.row(i).norm();
+    if (nrm <= 1e-12 * a_scale || nrm == 0.0) continue;
+    A.row(row) = A_in.row(i) / nrm;
+    b(row) = b_in(i) / nrm;
+    ++row;
+  }
+  // vertex enumeration (the boundedness check is not repeated: the recession cone of P is {0})
+  const double tol = 1e-9 * (1.0 + b.cwiseAbs().maxCoeff());
+  const Eigen::Index triples = std::max<Eigen::Index>(m * (m - 1) * (m - 2) / 6, 1);
+  if (3 * static_cast<std::size_t>(triples) > ws.V_.size()) return InflationStatus::kSizeMismatch;
+  Eigen::Map<VertexMatrix> candidates(ws.V_.data(), 3, triples);
+  const VertexEnumerationResult r = enumerate_vertices(A, b, tol, candidates);
+  if (r.status != VertexEnumerationStatus::kOk || r.count <= 0) return InflationStatus::kInvalidInput;
+  const Eigen::Index n = r.count;
+  if (affine_dimension_into(ws.V_.data(), n, tol, ws.diff_.data()) < 3)
+    return InflationStatus::kInvalidInput;  // a segment or a point; flat: inflate() builds a hull
+                                            // (allocating)
+  // the facet rows: active at >= 3 affinely independent vertices; no duplicates
+  const Eigen::Map<const VertexMatrix> V(ws.V_.data(), 3, n);
+  Eigen::Map<HalfspaceMatrix> A_out(ws.A_out_.data(), m, 3);  // rows written in order: A_out(k) = A(i)
+  Eigen::Index k = 0;
+  for (Eigen::Index i = 0; i < m; ++i) {
+    Eigen::Index cnt = 0;
+    for (Eigen::Index j = 0; j < n; ++j) {
+      if (std::abs(A.row(i).dot(V.col(j)) - b(i)) <= 10.0 * tol) {
+        for (int c = 0; c < 3; ++c) ws.on_[static_cast<std::size_t>(3 * cnt + c)] = V(c, j);
+        ++cnt;
+      }
+    }
+    if (cnt < 3) continue;
+    if (affine_dimension_into(ws.on_.data(), cnt, tol, ws.diff_.data()) < 2) continue;
+    bool duplicate = false;
+    for (Eigen::Index r2 = 0; r2 < k; ++r2) {
+      if ((A_out.row(r2) - A.row(i)).norm() <= 1e-9) duplicate = true;
+    }
+    if (duplicate) continue;
+    A_out.row(k) = A.row(i);
+    ws.b_out_[static_cast<std::size_t>(k)] = b(i);
+    ++k;
+  }
+  // A_out holds k rows in an m-row column-major layout: compact it to k x 3
+  if (k < m) {
+    for (int c = 1; c < 3; ++c)
+      for (Eigen::Index i = 0; i < k; ++i)
+        ws.A_out_[static_cast<std::size_t>(c * k + i)] = ws.A_out_[static_cast<std::size_t>(c * m + i)];
+  }
+  ws.rows_ = k;
+  ws.vertices_ = n;
+  return InflationStatus::kOk;
+}
 
 Polytope inflate(const Polytope& P, double radius) {
   require(std::isfinite(radius) && radius >= 0.0, "radius", "must be finite and >= 0", radius);

@@ -24,6 +24,29 @@ void validate_ellipsoid3(const std::string& field, const geometry::Ellipsoid3& e
           eig.eigenvalues().transpose());
 }
 
+// What validate_ellipsoid3 checks, without building its messages (the cycle's registrations).
+bool ellipsoid3_ok(const geometry::Ellipsoid3& e) noexcept {
+  if (!e.center().allFinite() || !e.shape().allFinite()) return false;
+  const Mat3& Q = e.shape();
+  const double scale = std::max(1.0, Q.cwiseAbs().maxCoeff());
+  if (!((Q - Q.transpose()).cwiseAbs().maxCoeff() <= 1e-9 * scale)) return false;
+  const Eigen::SelfAdjointEigenSolver<Mat3> eig(Q, Eigen::EigenvaluesOnly);
+  return eig.eigenvalues().minCoeff() >= -1e-12 * scale;
+}
+
+// (4.12)-(4.13) for validated inputs.
+geometry::Ellipsoid6 undesirable_unchecked(const geometry::Ellipsoid3& obstacle,
+                                           const geometry::Ellipsoid3& velocity, double epsilon) noexcept {
+  Vec6 q;  // (4.12)
+  q << obstacle.center(), velocity.center();
+  Mat6 Q = Mat6::Zero();  // (4.13)
+  Q.topLeftCorner<3, 3>() = 0.5 * (obstacle.shape() + obstacle.shape().transpose()) / (1.0 - epsilon);
+  Q.bottomRightCorner<3, 3>() = 0.5 * (velocity.shape() + velocity.shape().transpose()) / epsilon;
+  geometry::Ellipsoid6 out;
+  out.set_unchecked(q, Q);
+  return out;
+}
+
 void validate_epsilon(double epsilon) {
   require(std::isfinite(epsilon) && epsilon > 0.0 && epsilon < 1.0, "epsilon", "must be in (0, 1)", epsilon);
 }
@@ -35,14 +58,7 @@ geometry::Ellipsoid6 undesirable_set(const geometry::Ellipsoid3& obstacle,
   validate_epsilon(epsilon);
   validate_ellipsoid3("obstacle", obstacle);
   validate_ellipsoid3("velocity", velocity);
-  Vec6 q;  // (4.12)
-  q << obstacle.center(), velocity.center();
-  Mat6 Q = Mat6::Zero();  // (4.13)
-  Q.topLeftCorner<3, 3>() = 0.5 * (obstacle.shape() + obstacle.shape().transpose()) / (1.0 - epsilon);
-  Q.bottomRightCorner<3, 3>() = 0.5 * (velocity.shape() + velocity.shape().transpose()) / epsilon;
-  geometry::Ellipsoid6 out;
-  out.set_unchecked(q, Q);
-  return out;
+  return undesirable_unchecked(obstacle, velocity, epsilon);
 }
 
 void BrodOptions::validate() const {
@@ -104,8 +120,10 @@ BrodSelector::BrodSelector(const geometry::Ellipsoid3& velocity_set, const geome
 
 void BrodSelector::set_obstacle(std::size_t i, const geometry::Ellipsoid3& obstacle, bool build_table) {
   require(i <= obstacle_shape_.size(), "i", "must be <= obstacle_count()", i);
-  validate_ellipsoid3("obstacles[" + std::to_string(i) + "]", obstacle);
-  const geometry::Ellipsoid6 target = undesirable_set(obstacle, velocity_set_, options_.epsilon);
+  if (!ellipsoid3_ok(obstacle))
+    validate_ellipsoid3("obstacles[" + std::to_string(i) + "]", obstacle);  // throws
+  // velocity_set_ and epsilon were validated by the constructor: no message is built (no allocation)
+  const geometry::Ellipsoid6 target = undesirable_unchecked(obstacle, velocity_set_, options_.epsilon);
   const bool replacing = i < obstacle_shape_.size();
   const std::size_t old_table = replacing ? obstacle_shape_[i] : kNoTable;
   std::size_t idx = kNoTable;
@@ -165,7 +183,8 @@ geometry::Ellipsoid6 BrodSelector::undesirable(std::size_t i) const noexcept {
     return out;
   }
   Mat6 Q = Mat6::Zero();  // (4.13), as undesirable_set() writes it
-  Q.topLeftCorner<3, 3>() = 0.5 * (obstacle_shapes_[i] + obstacle_shapes_[i].transpose()) / (1.0 - options_.epsilon);
+  Q.topLeftCorner<3, 3>() =
+      0.5 * (obstacle_shapes_[i] + obstacle_shapes_[i].transpose()) / (1.0 - options_.epsilon);
   Q.bottomRightCorner<3, 3>() =
       0.5 * (velocity_set_.shape() + velocity_set_.shape().transpose()) / options_.epsilon;
   out.set_unchecked(target_centers_[i], Q);

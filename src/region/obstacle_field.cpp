@@ -19,7 +19,7 @@ geometry::Polytope sphere_inflated(const geometry::Polytope& P, double r) {
   return r > 0.0 ? geometry::inflate(P, r) : P;
 }
 
-geometry::Ellipsoid3 lowner_john_of(const geometry::VertexMatrix& V) {
+geometry::Ellipsoid3 lowner_john_of(const Eigen::Ref<const geometry::VertexMatrix>& V) {
   std::vector<Vec3> pts(static_cast<std::size_t>(V.cols()));
   for (Eigen::Index j = 0; j < V.cols(); ++j) pts[static_cast<std::size_t>(j)] = V.col(j);
   return geometry::lowner_john_ellipsoid<3>(pts).ellipsoid;
@@ -35,6 +35,7 @@ void ObstacleFieldOptions::validate() const {
   require(std::isfinite(Ts) && Ts > 0.0, "Ts", "must be finite and > 0", Ts);
   require(horizon >= 1, "horizon", "must be >= 1", horizon);
   require(capacity >= 1, "capacity", "must be >= 1", capacity);
+  require(slot_rows >= 0 && slot_rows <= 512, "slot_rows", "must be in [0, 512]", slot_rows);
 }
 
 void MovingObstacleModel::validate() const {
@@ -45,107 +46,206 @@ void MovingObstacleModel::validate() const {
 ObstacleField::ObstacleField(const ObstacleFieldOptions& options)
     : options_(options), A_d_(DoubleIntegrator::A_d(options.Ts)), B_d_(DoubleIntegrator::B_d(options.Ts)) {
   options_.validate();
-  entries_.reserve(static_cast<std::size_t>(options_.capacity));
+  entries_.resize(static_cast<std::size_t>(options_.capacity));
+  if (options_.slot_rows > 0) {
+    const int rows = options_.slot_rows, vertices = 2 * options_.slot_rows;
+    for (Entry& e : entries_) reserve_entry(e, 1, rows, vertices);
+    inflation_ = std::make_unique<geometry::InflationWorkspace>(std::max(rows, 4));
+    if (options_.lowner_john) {
+      lj_solver_ = std::make_unique<geometry::LownerJohnSolver<3>>(vertices);
+      lj_points_.reserve(static_cast<std::size_t>(vertices));
+    }
+  }
 }
 
 void ObstacleField::refresh_sweep(Entry& e) noexcept {
   e.sweep_lo = Vec3::Constant(std::numeric_limits<double>::infinity());
   e.sweep_hi = -e.sweep_lo;
-  for (std::size_t s = 0; s < e.box_lo.size(); ++s) {
+  for (std::size_t s = 0; s < static_cast<std::size_t>(e.steps); ++s) {
     e.sweep_lo = e.sweep_lo.cwiseMin(e.box_lo[s] + e.centers[s]);
     e.sweep_hi = e.sweep_hi.cwiseMax(e.box_hi[s] + e.centers[s]);
   }
 }
 
-void ObstacleField::finish_entry(Entry& e) {
-  e.box_lo.resize(e.V_rel.size());
-  e.box_hi.resize(e.V_rel.size());
-  for (std::size_t s = 0; s < e.V_rel.size(); ++s) {
-    e.box_lo[s] = e.V_rel[s].rowwise().minCoeff();
-    e.box_hi[s] = e.V_rel[s].rowwise().maxCoeff();
+void ObstacleField::reserve_entry(Entry& e, int steps, int rows, int vertices) const {
+  const int row_cap = std::max({rows, options_.slot_rows, e.row_cap});
+  const int vertex_cap = std::max({vertices, 2 * options_.slot_rows, e.vertex_cap});
+  if (row_cap != e.row_cap || vertex_cap != e.vertex_cap) e.data.clear();  // a new layout
+  e.row_cap = row_cap;
+  e.vertex_cap = vertex_cap;
+  const auto n = static_cast<std::size_t>(steps);
+  if (e.data.size() < n * e.stride()) e.data.resize(n * e.stride(), 0.0);
+  if (e.rows.size() < n) {
+    e.rows.resize(n, 0);
+    e.vertices.resize(n, 0);
+    e.centers.resize(n, Vec3::Zero());
+    e.box_lo.resize(n, Vec3::Zero());
+    e.box_hi.resize(n, Vec3::Zero());
   }
+}
+
+void ObstacleField::store_step(Entry& e, std::size_t s, const Eigen::Ref<const geometry::HalfspaceMatrix>& A,
+                               const Eigen::Ref<const VecX>& b,
+                               const Eigen::Ref<const geometry::VertexMatrix>& V) noexcept {
+  double* base = e.data.data() + s * e.stride();
+  Eigen::Map<geometry::HalfspaceMatrix>(base, A.rows(), 3) = A;
+  Eigen::Map<VecX>(base + 3 * e.row_cap, b.size()) = b;
+  Eigen::Map<geometry::VertexMatrix>(base + 4 * e.row_cap, 3, V.cols()) = V;
+  e.rows[s] = static_cast<int>(A.rows());
+  e.vertices[s] = static_cast<int>(V.cols());
+  e.box_lo[s] = V.rowwise().minCoeff();
+  e.box_hi[s] = V.rowwise().maxCoeff();
+}
+
+void ObstacleField::finish_entry(Entry& e) noexcept {
   refresh_sweep(e);
-  for (std::size_t s = 0; s < e.A.size(); ++s) {
-    max_rows_ = std::max(max_rows_, static_cast<int>(e.A[s].rows()));
-    max_vertices_ = std::max(max_vertices_, static_cast<int>(e.V_rel[s].cols()));
+  for (std::size_t s = 0; s < static_cast<std::size_t>(e.steps); ++s) {
+    max_rows_ = std::max(max_rows_, e.rows[s]);
+    max_vertices_ = std::max(max_vertices_, e.vertices[s]);
   }
 }
 
-int ObstacleField::add_entry(Entry&& e) {
-  finish_entry(e);
-  entries_.push_back(std::move(e));
-  return size() - 1;
-}
-
-void ObstacleField::replace_entry(int i, Entry&& e) {
-  finish_entry(e);
-  entries_[static_cast<std::size_t>(i)] = std::move(e);  // computed in full first: strong guarantee
-}
-
-ObstacleField::Entry ObstacleField::static_entry(int id, const geometry::Polytope& shape_B) const {
+void ObstacleField::fill_static(Entry& e, int id, const geometry::Polytope& shape_B) const {
   const geometry::Polytope U = sphere_inflated(shape_B, options_.inflation_radius());
-  Entry e;
+  reserve_entry(e, 1, U.num_halfspaces(), U.num_vertices());
   e.id = id;
   e.moving = false;
-  e.A.push_back(U.A());
-  e.b_rel.push_back(U.b());
-  e.V_rel.push_back(U.vertices());
-  e.centers.push_back(Vec3::Zero());
-  if (options_.lowner_john) e.lj_rel = lowner_john_of(U.vertices());
-  return e;
+  e.steps = 1;
+  store_step(e, 0, U.A(), U.b(), U.vertices());
+  e.centers[0] = Vec3::Zero();
+  e.Q_pp.clear();
+  e.lj_rel = options_.lowner_john ? lowner_john_of(U.vertices()) : geometry::Ellipsoid3{};
 }
 
-ObstacleField::Entry ObstacleField::moving_entry(int id, const geometry::Polytope& shape_B,
-                                                 const MovingObstacleModel& model) const {
+void ObstacleField::fill_moving(Entry& e, int id, const geometry::Polytope& shape_B,
+                                const MovingObstacleModel& model) const {
   model.validate();
   reach::ForwardReachOptions ro;
   ro.Ts = options_.Ts;
   ro.N = options_.horizon;
   ro.form = reach::ForwardForm::kDiscrete;  // obstacle inputs are sampled like ours (6.30)-(6.31)
   const std::vector<Mat6> shapes = reach::forward_reach_shapes(ro, model.Q_uc, model.Q_c0);
-  Entry e;
-  e.id = id;
-  e.moving = true;
   const auto n_steps = static_cast<std::size_t>(options_.horizon) + 1;
-  e.A.reserve(n_steps);
-  e.b_rel.reserve(n_steps);
-  e.V_rel.reserve(n_steps);
+  std::vector<StepSet> sets;
+  sets.reserve(n_steps);
+  std::vector<Mat3> Q_pps;
+  Q_pps.reserve(n_steps);
+  int rows = 0, vertices = 0;
   for (std::size_t k = 0; k < n_steps; ++k) {
     Mat3 Q_pp = shapes[k].topLeftCorner<3, 3>();  // shadow onto position (6.32)-(6.34), App. C.3
     Q_pp = 0.5 * (Q_pp + Q_pp.transpose());
     const geometry::Ellipsoid3 E(Vec3::Zero(), Q_pp, "Q_pp[" + std::to_string(k) + "]");
     // Proposition 1 (6.35)-(6.42): b + |A L|_row about the centre, then + R_u + d_s (4.5).
     const geometry::Polytope U = sphere_inflated(geometry::inflate(shape_B, E), options_.inflation_radius());
-    e.A.push_back(U.A());
-    e.b_rel.push_back(U.b());
-    e.V_rel.push_back(U.vertices());
-    e.Q_pp.push_back(Q_pp);
+    sets.push_back({U.A(), U.b(), U.vertices()});
+    Q_pps.push_back(Q_pp);
+    rows = std::max(rows, U.num_halfspaces());
+    vertices = std::max(vertices, U.num_vertices());
   }
-  e.centers.assign(n_steps, Vec3::Zero());
-  if (options_.lowner_john) e.lj_rel = lowner_john_of(e.V_rel[0]);
-  return e;
+  reserve_entry(e, static_cast<int>(n_steps), rows, vertices);
+  e.id = id;
+  e.moving = true;
+  e.steps = static_cast<int>(n_steps);
+  for (std::size_t k = 0; k < n_steps; ++k) {
+    store_step(e, k, sets[k].A, sets[k].b, sets[k].V);
+    e.centers[k] = Vec3::Zero();
+  }
+  e.Q_pp = std::move(Q_pps);
+  e.lj_rel = options_.lowner_john ? lowner_john_of(sets[0].V) : geometry::Ellipsoid3{};
+}
+
+bool ObstacleField::try_fill_static(Entry& e, int id, const geometry::Polytope& shape_B) noexcept {
+  if (!inflation_ || shape_B.num_halfspaces() > inflation_->max_rows()) return false;
+  if (geometry::inflate_into(shape_B, options_.inflation_radius(), *inflation_) !=
+      geometry::InflationStatus::kOk)
+    return false;
+  const auto A = inflation_->A();
+  const auto b = inflation_->b();
+  const auto V = inflation_->V();
+  if (A.rows() > e.row_cap || V.cols() > e.vertex_cap || e.rows.empty() || e.data.size() < e.stride())
+    return false;
+  geometry::Ellipsoid3 lj;
+  if (options_.lowner_john) {  // lowner_john_of(V) without allocating: the same solver, a reused one
+    if (!lj_solver_ || V.cols() > static_cast<Eigen::Index>(lj_points_.capacity()) || !V.allFinite())
+      return false;
+    lj_points_.clear();
+    for (Eigen::Index j = 0; j < V.cols(); ++j) lj_points_.push_back(V.col(j));
+    geometry::LownerJohnResult<3> result;
+    (void)lj_solver_->solve(std::span<const Vec3>(lj_points_.data(), lj_points_.size()), result);
+    lj = result.ellipsoid;
+  }
+  e.id = id;
+  e.moving = false;
+  e.steps = 1;
+  store_step(e, 0, A, b, V);
+  e.centers[0] = Vec3::Zero();
+  e.Q_pp.clear();  // no deallocation: keeps its capacity
+  e.lj_rel = lj;
+  return true;
 }
 
 int ObstacleField::add_static(int id, const geometry::Polytope& shape_B) {
   require(size() < options_.capacity, "capacity", "obstacle field is full", options_.capacity);
   require(index_of(id) < 0, "id", "duplicate obstacle id", id);
-  return add_entry(static_entry(id, shape_B));
+  Entry e = std::move(entries_[static_cast<std::size_t>(size_)]);  // its preallocated storage
+  try {
+    fill_static(e, id, shape_B);
+  } catch (...) {
+    entries_[static_cast<std::size_t>(size_)] = std::move(e);
+    throw;
+  }
+  finish_entry(e);
+  entries_[static_cast<std::size_t>(size_)] = std::move(e);
+  return size_++;
 }
 
 int ObstacleField::add_moving(int id, const geometry::Polytope& shape_B, const MovingObstacleModel& model) {
   require(size() < options_.capacity, "capacity", "obstacle field is full", options_.capacity);
   require(index_of(id) < 0, "id", "duplicate obstacle id", id);
-  return add_entry(moving_entry(id, shape_B, model));
+  Entry e = std::move(entries_[static_cast<std::size_t>(size_)]);
+  try {
+    fill_moving(e, id, shape_B, model);
+  } catch (...) {
+    entries_[static_cast<std::size_t>(size_)] = std::move(e);
+    throw;
+  }
+  finish_entry(e);
+  entries_[static_cast<std::size_t>(size_)] = std::move(e);
+  return size_++;
 }
 
 void ObstacleField::replace_static(int i, const geometry::Polytope& shape_B) {
   require(i >= 0 && i < size(), "i", "obstacle index out of range", i);
-  replace_entry(i, static_entry(id(i), shape_B));
+  Entry e;  // computed in full first: on a throw obstacle i is unchanged
+  fill_static(e, id(i), shape_B);
+  finish_entry(e);
+  entries_[static_cast<std::size_t>(i)] = std::move(e);
 }
 
-void ObstacleField::replace_moving(int i, const geometry::Polytope& shape_B, const MovingObstacleModel& model) {
+void ObstacleField::replace_moving(int i, const geometry::Polytope& shape_B,
+                                   const MovingObstacleModel& model) {
   require(i >= 0 && i < size(), "i", "obstacle index out of range", i);
-  replace_entry(i, moving_entry(id(i), shape_B, model));
+  Entry e;
+  fill_moving(e, id(i), shape_B, model);
+  finish_entry(e);
+  entries_[static_cast<std::size_t>(i)] = std::move(e);
+}
+
+bool ObstacleField::try_add_static(int id, const geometry::Polytope& shape_B) noexcept {
+  if (size_ >= options_.capacity || index_of(id) >= 0) return false;
+  Entry& e = entries_[static_cast<std::size_t>(size_)];
+  if (!try_fill_static(e, id, shape_B)) return false;
+  finish_entry(e);
+  ++size_;
+  return true;
+}
+
+bool ObstacleField::try_replace_static(int i, const geometry::Polytope& shape_B) noexcept {
+  if (i < 0 || i >= size_) return false;
+  Entry& e = entries_[static_cast<std::size_t>(i)];
+  if (!try_fill_static(e, e.id, shape_B)) return false;
+  finish_entry(e);
+  return true;
 }
 
 bool ObstacleField::set_translation(int i, const Vec3& d_W) noexcept {
@@ -171,7 +271,7 @@ bool ObstacleField::set_state(int i, const Vec6& x_c0, const Vec3& q_uc) noexcep
   }
   Vec6 q = x_c0;
   e.centers[0] = q.head<3>();
-  for (std::size_t k = 1; k < e.centers.size(); ++k) {
+  for (std::size_t k = 1; k < static_cast<std::size_t>(e.steps); ++k) {
     q = A_d_ * q + B_d_ * q_uc;  // centre recursion (6.12) of the obstacle's reach set
     e.centers[k] = q.head<3>();
   }
@@ -180,25 +280,28 @@ bool ObstacleField::set_state(int i, const Vec6& x_c0, const Vec3& q_uc) noexcep
 }
 
 int ObstacleField::index_of(int id) const noexcept {
-  for (int i = 0; i < size(); ++i) {
+  for (int i = 0; i < size_; ++i) {
     if (entries_[static_cast<std::size_t>(i)].id == id) return i;
   }
   return -1;
 }
 
-const geometry::HalfspaceMatrix& ObstacleField::normals(int i, int k) const noexcept {
+Eigen::Map<const geometry::HalfspaceMatrix> ObstacleField::normals(int i, int k) const noexcept {
   const Entry& e = entry(i);
-  return e.A[step_index(e, k)];
+  const std::size_t s = step_index(e, k);
+  return {e.A(s), e.rows[s], 3};
 }
 
-const VecX& ObstacleField::offsets_relative(int i, int k) const noexcept {
+Eigen::Map<const VecX> ObstacleField::offsets_relative(int i, int k) const noexcept {
   const Entry& e = entry(i);
-  return e.b_rel[step_index(e, k)];
+  const std::size_t s = step_index(e, k);
+  return {e.b(s), e.rows[s]};
 }
 
-const geometry::VertexMatrix& ObstacleField::vertices_relative(int i, int k) const noexcept {
+Eigen::Map<const geometry::VertexMatrix> ObstacleField::vertices_relative(int i, int k) const noexcept {
   const Entry& e = entry(i);
-  return e.V_rel[step_index(e, k)];
+  const std::size_t s = step_index(e, k);
+  return {e.V(s), 3, e.vertices[s]};
 }
 
 const Vec3& ObstacleField::translation(int i, int k) const noexcept {
@@ -228,8 +331,8 @@ double ObstacleField::max_violation(int i, int k, const Vec3& p_W) const noexcep
   const Entry& e = entry(i);
   const std::size_t s = step_index(e, k);
   const Vec3 y = p_W - e.centers[s];
-  const geometry::HalfspaceMatrix& A = e.A[s];
-  const VecX& b = e.b_rel[s];
+  const Eigen::Map<const geometry::HalfspaceMatrix> A(e.A(s), e.rows[s], 3);
+  const Eigen::Map<const VecX> b(e.b(s), e.rows[s]);
   double worst = -std::numeric_limits<double>::infinity();
   for (Eigen::Index j = 0; j < A.rows(); ++j) worst = std::max(worst, A.row(j).dot(y) - b(j));
   return worst;
@@ -256,15 +359,17 @@ geometry::Polytope ObstacleField::undesirable_polytope(int i, int k) const {
   const Entry& e = entry(i);
   const std::size_t s = step_index(e, k);
   const Vec3& d = e.centers[s];
+  const geometry::HalfspaceMatrix A = normals(i, k);
+  const VecX b_rel = offsets_relative(i, k);
+  const geometry::VertexMatrix V_rel = vertices_relative(i, k);
   // Rows stay unit norm and the vertex set is the same set translated: consistent by construction.
-  VecX b = e.b_rel[s] + e.A[s] * d;
-  geometry::VertexMatrix V = e.V_rel[s].colwise() + d;
+  VecX b = b_rel + A * d;
+  geometry::VertexMatrix V = V_rel.colwise() + d;
   // A flat undesirable set only occurs for r = 0 and a flat shape: its first two rows are n and -n.
-  const bool flat = e.V_rel[s].cols() >= 3 && e.A[s].rows() >= 2 &&
-                    (e.A[s].row(0) + e.A[s].row(1)).norm() < 1e-12 &&
-                    std::abs(e.b_rel[s](0) + e.b_rel[s](1)) < 1e-12;
-  return geometry::Polytope::from_consistent(e.A[s], std::move(b), std::move(V), flat,
-                                             flat ? Vec3(e.A[s].row(0).transpose()) : Vec3::Zero());
+  const bool flat = V_rel.cols() >= 3 && A.rows() >= 2 && (A.row(0) + A.row(1)).norm() < 1e-12 &&
+                    std::abs(b_rel(0) + b_rel(1)) < 1e-12;
+  return geometry::Polytope::from_consistent(A, std::move(b), std::move(V), flat,
+                                             flat ? Vec3(A.row(0).transpose()) : Vec3::Zero());
 }
 
 }  // namespace safeteleop::region

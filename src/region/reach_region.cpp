@@ -26,8 +26,8 @@ Mat3 lower_inverse(const Mat3& L) noexcept {
 // (unit ball after y = Linv (x - q)). Returns t unchanged if t is outside U by at least 0.
 Vec3 push_out(const ObstacleField& field, int i, int k, const Vec3& t, const Vec3& q, const Mat3& Linv,
               const Vec3* box_lo, const Vec3* box_hi, double margin, bool& moved) noexcept {
-  const geometry::HalfspaceMatrix& A = field.normals(i, k);
-  const VecX& b = field.offsets_relative(i, k);
+  const auto A = field.normals(i, k);
+  const auto b = field.offsets_relative(i, k);
   const Vec3 y = t - field.translation(i, k);
   double best_in = std::numeric_limits<double>::infinity();
   double best_any = std::numeric_limits<double>::infinity();
@@ -130,9 +130,9 @@ SeparationOutcome ReachRegion::separate(const ObstacleField& field, int i, int k
   }
   const Mat3 Linv = lower_inverse(L);
   if (!Linv.allFinite()) return SeparationOutcome::kInvalidInput;
-  const geometry::HalfspaceMatrix& A = field.normals(i, k);
-  const VecX& b = field.offsets_relative(i, k);
-  const geometry::VertexMatrix& V = field.vertices_relative(i, k);
+  const auto A = field.normals(i, k);
+  const auto b = field.offsets_relative(i, k);
+  const auto V = field.vertices_relative(i, k);
   const Vec3& d = field.translation(i, k);
   const auto n = V.cols();
   if (n > vertex_capacity_ || n == 0) return SeparationOutcome::kInvalidInput;

@@ -12,8 +12,8 @@ namespace safeteleop::region {
 namespace {
 
 // Nearest facet j = argmax (a_j^T y - b_j) of the relative set; returns the violation.
-double nearest_facet(const geometry::HalfspaceMatrix& A, const VecX& b, const Vec3& y,
-                     Eigen::Index& j_best) noexcept {
+double nearest_facet(const Eigen::Ref<const geometry::HalfspaceMatrix>& A, const Eigen::Ref<const VecX>& b,
+                     const Vec3& y, Eigen::Index& j_best) noexcept {
   double worst = -std::numeric_limits<double>::infinity();
   j_best = 0;
   for (Eigen::Index j = 0; j < A.rows(); ++j) {
@@ -71,9 +71,9 @@ PlaneStatus svm_halfspace(const ObstacleField& field, int i, int k, const Vec3& 
   if (i < 0 || i >= field.size() || k < 0 || k > field.horizon() || !p_W.allFinite()) {
     return PlaneStatus::kInvalidInput;
   }
-  const geometry::HalfspaceMatrix& A = field.normals(i, k);
-  const VecX& b = field.offsets_relative(i, k);
-  const geometry::VertexMatrix& V = field.vertices_relative(i, k);
+  const auto A = field.normals(i, k);
+  const auto b = field.offsets_relative(i, k);
+  const auto V = field.vertices_relative(i, k);
   const Vec3& d = field.translation(i, k);
   const Vec3 y = p_W - d;  // obstacle frame
   out.obstacle_id = field.id(i);
@@ -97,7 +97,7 @@ PlaneStatus svm_halfspace(const ObstacleField& field, int i, int k, const Vec3& 
       // successive steps agree on the side to leave by (the nearest facet of U[k] flips to the back face
       // once the obstacle's centre has passed p, which no plan could satisfy together with the front).
       Eigen::Index j = j_near;
-      const geometry::HalfspaceMatrix& A0 = field.normals(i, 0);
+      const auto A0 = field.normals(i, 0);
       if (A0.rows() == A.rows())
         (void)nearest_facet(A0, field.offsets_relative(i, 0), p_W - field.translation(i, 0), j);
       out.a = -A.row(j).transpose();
@@ -274,8 +274,8 @@ bool box_reachable(const ObstacleField& field, int i, const Vec6& x, const BoxRe
 bool undesirable_meets_box(const ObstacleField& field, int i, int k, const Vec3& lo_W,
                            const Vec3& hi_W) noexcept {
   if (!field.box_overlaps(i, k, lo_W, hi_W)) return false;
-  const geometry::HalfspaceMatrix& A = field.normals(i, k);
-  const VecX& b = field.offsets_relative(i, k);
+  const auto A = field.normals(i, k);
+  const auto b = field.offsets_relative(i, k);
   const Vec3 c = 0.5 * (lo_W + hi_W) - field.translation(i, k);  // box centre in the obstacle frame
   const Vec3 h = 0.5 * (hi_W - lo_W);
   for (Eigen::Index j = 0; j < A.rows(); ++j) {

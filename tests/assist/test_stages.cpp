@@ -95,17 +95,21 @@ TEST(ObstacleRegistry, ReportsInvalidDroppedAndMovingObstacles) {
   EXPECT_TRUE(seen.any_moving);
   EXPECT_EQ(registry.size(), 2u);
   EXPECT_TRUE(registry.moving(1));
-  // a new shape while both slots hold shapes listed in this cycle: no slot, reported, nothing crashes
-  std::vector<Obstacle> third{obstacle(a, 1), moving[1], obstacle(a, 5)};
-  notes = 0;
-  seen = registry.sync(third, notes);
-  EXPECT_NE(notes & kNoteRegistryFull, 0u);
-  EXPECT_NE(notes & kNoteObstaclesDropped, 0u);
-  EXPECT_EQ(registry.index_of_input(0), 0);
-  EXPECT_EQ(registry.index_of_input(1), 1);
-  EXPECT_EQ(registry.size(), 2u);
   // setup never retires: with both slots taken prepare's registration has no slot
   EXPECT_EQ(registry.register_obstacle(obstacle(a, 5)), -1);
+  // a registry built with fewer slots than obstacles per cycle (the Assistant forbids it): a new shape while
+  // every slot holds a shape listed in this cycle finds no slot, is reported and ignored, nothing crashes
+  ObstacleRegistry small(field_options(10, 2), 2, 3);
+  std::vector<Obstacle> three{obstacle(a, 1), obstacle(a, 2), obstacle(a, 3)};
+  notes = 0;
+  seen = small.sync(three, notes);
+  EXPECT_NE(notes & kNoteRegistryFull, 0u);
+  EXPECT_NE(notes & kNoteObstaclesDropped, 0u);
+  EXPECT_EQ(seen.registered, 2);
+  EXPECT_EQ(small.index_of_input(0), 0);
+  EXPECT_EQ(small.index_of_input(1), 1);
+  EXPECT_EQ(small.index_of_input(2), -1);
+  EXPECT_EQ(small.size(), 2u);
 }
 
 TEST(ObstacleRegistry, RetiresTheLeastRecentlySeenAbsentShapeIntoItsSlot) {

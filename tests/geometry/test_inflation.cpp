@@ -231,6 +231,45 @@ TEST(Inflation, RealTimeVariantsAllocateNothingAndMatchSetup) {
   EXPECT_TRUE((b4.array() == 7.0).all());
 }
 
+TEST(Inflation, InflateIntoGivesTheNumbersOfInflateWithoutAllocating) {
+  // The cycle's registration (issue 19) relies on it: the same H-form rows, offsets and vertices (in the
+  // same order, bit for bit) as the allocating inflate(), for boxes, flat-free random hulls and radii.
+  std::mt19937_64 rng(1919);
+  std::uniform_real_distribution<double> radius(0.0, 0.6);
+  InflationWorkspace ws(32);
+  int compared = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const Polytope P = trial % 4 == 0
+                           ? Polytope::box(test::uniform_in_box(rng, 3.0),
+                                           test::uniform_in_box(rng, 3.0).cwiseAbs() + Vec3::Constant(5.0))
+                           : Polytope::from_vertices(test::random_cloud(rng, 4 + trial % 13, trial % 3));
+    if (P.is_flat() || P.num_halfspaces() > 32) continue;
+    const double r = trial % 10 == 0 ? 0.0 : radius(rng);
+    const Polytope U = r > 0.0 ? inflate(P, r) : P;
+    InflationStatus st;
+    {
+      safeteleop::testing::AllocationScope scope;
+      st = inflate_into(P, r, ws);
+      EXPECT_EQ(scope.allocations(), 0u);
+    }
+    ASSERT_EQ(st, InflationStatus::kOk) << trial;
+    ASSERT_EQ(ws.A().rows(), U.A().rows()) << trial;
+    ASSERT_EQ(ws.V().cols(), U.vertices().cols()) << trial;
+    EXPECT_TRUE(ws.A() == U.A()) << trial;
+    EXPECT_TRUE(ws.b() == U.b()) << trial;
+    EXPECT_TRUE(ws.V() == U.vertices()) << trial;
+    ++compared;
+  }
+  EXPECT_GE(compared, 150);
+  // too many faces for the workspace, a bad radius: a status, nothing written
+  EXPECT_EQ(inflate_into(Polytope::box(Vec3::Zero(), Vec3::Ones()), -1.0, ws),
+            InflationStatus::kInvalidInput);
+  InflationWorkspace small(4);
+  EXPECT_EQ(inflate_into(Polytope::box(Vec3::Zero(), Vec3::Ones()), 0.1, small),
+            InflationStatus::kSizeMismatch);
+  EXPECT_THROW(InflationWorkspace(3), InvalidArgument);
+}
+
 TEST(Inflation, SetupErrorsNameTheField) {
   const Polytope P = Polytope::box(Vec3(0, 0, 0), Vec3(1, 1, 1));
   try {

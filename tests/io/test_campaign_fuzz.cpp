@@ -74,7 +74,8 @@ TEST(CampaignFuzz, AssistantStepPooledAssistantAnswersAsAFreshOne) {
     EXPECT_EQ(assistant_step_fresh(b.data(), b.size(), &fresh), "") << f;
     ASSERT_EQ(pooled.size(), fresh.size()) << f;
     for (std::size_t k = 0; k < pooled.size(); ++k) {
-      const bool same = std::memcmp(pooled[k].a_assisted.data(), fresh[k].a_assisted.data(), 3 * sizeof(double)) == 0;
+      const bool same =
+          std::memcmp(pooled[k].a_assisted.data(), fresh[k].a_assisted.data(), 3 * sizeof(double)) == 0;
       EXPECT_TRUE(same) << f << " cycle " << k << ": " << pooled[k].a_assisted.transpose() << " vs "
                         << fresh[k].a_assisted.transpose();
       EXPECT_EQ(pooled[k].status, fresh[k].status) << f << " cycle " << k;

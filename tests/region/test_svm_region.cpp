@@ -448,3 +448,64 @@ TEST(SvmRegion, PerCycleCallsAllocateNothing) {
 
 }  // namespace
 }  // namespace safeteleop::region
+
+namespace safeteleop::region {
+namespace {
+
+TEST(ObstacleFieldSlots, TryAddAndReplaceStaticGiveTheSetupNumbersWithoutAllocating) {
+  // issue 19: a static obstacle registered in the cycle goes into preallocated slot storage; its
+  // undesirable set and Loewner-John ellipsoid must be bit for bit those add_static computes
+  ObstacleFieldOptions o;
+  o.capacity = 40;
+  o.slot_rows = 32;
+  o.lowner_john = true;
+  ObstacleField setup(o), cycle(o);
+  std::mt19937_64 rng(77);
+  std::vector<geometry::Polytope> shapes;
+  for (int i = 0; i < 40; ++i) shapes.push_back(i % 2 == 0 ? random_box(rng) : random_hull(rng));
+  for (int i = 0; i < 20; ++i) {
+    ASSERT_EQ(setup.add_static(i, shapes[static_cast<std::size_t>(i)]), i);
+    bool ok = false;
+    {
+      testing::AllocationScope scope;
+      ok = cycle.try_add_static(i, shapes[static_cast<std::size_t>(i)]);
+      EXPECT_EQ(scope.allocations(), 0u) << i;
+    }
+    ASSERT_TRUE(ok) << i;
+  }
+  // replace every slot by another shape: try_replace_static in one field, replace_static in the other
+  for (int i = 0; i < 20; ++i) {
+    setup.replace_static(i, shapes[static_cast<std::size_t>(20 + i)]);
+    bool ok = false;
+    {
+      testing::AllocationScope scope;
+      ok = cycle.try_replace_static(i, shapes[static_cast<std::size_t>(20 + i)]);
+      EXPECT_EQ(scope.allocations(), 0u) << i;
+    }
+    ASSERT_TRUE(ok) << i;
+  }
+  ASSERT_EQ(setup.size(), cycle.size());
+  for (int i = 0; i < setup.size(); ++i) {
+    EXPECT_TRUE(setup.normals(i, 0) == cycle.normals(i, 0)) << i;
+    EXPECT_TRUE(setup.offsets_relative(i, 0) == cycle.offsets_relative(i, 0)) << i;
+    EXPECT_TRUE(setup.vertices_relative(i, 0) == cycle.vertices_relative(i, 0)) << i;
+    EXPECT_TRUE(setup.lowner_john(i).shape() == cycle.lowner_john(i).shape()) << i;
+    EXPECT_TRUE(setup.lowner_john(i).center() == cycle.lowner_john(i).center()) << i;
+    EXPECT_EQ(setup.box_lower_relative(i, 0), cycle.box_lower_relative(i, 0)) << i;
+    // and they are the inflated shape (independent: geometry::inflate)
+    const geometry::Polytope U =
+        geometry::inflate(shapes[static_cast<std::size_t>(20 + i)], o.inflation_radius());
+    EXPECT_TRUE(cycle.vertices_relative(i, 0) == U.vertices()) << i;
+  }
+  // beyond the slot: false, nothing changed
+  ObstacleFieldOptions tiny = o;
+  tiny.slot_rows = 4;
+  ObstacleField small(tiny);
+  EXPECT_FALSE(small.try_add_static(0, shapes[0])) << "a box has 6 faces";
+  EXPECT_EQ(small.size(), 0);
+  EXPECT_FALSE(cycle.try_add_static(0, shapes[0])) << "duplicate id";
+  EXPECT_FALSE(cycle.try_replace_static(99, shapes[0]));
+}
+
+}  // namespace
+}  // namespace safeteleop::region

@@ -37,14 +37,16 @@
 //   - a shape met for the first time is registered in the cycle (kNoteRegistered) into a slot of the
 //     fixed-capacity registry (Options::max_registered_obstacles): a never-used slot, else the slot of
 //     the shape seen least recently among those not listed in this cycle (retired, its data overwritten).
-//     The work is that one shape's alone, never a rebuild of the others: its undesirable set (sphere
-//     inflation (4.5) and vertex enumeration of its F faces, O(F^4), F <= max_halfspaces_per_obstacle;
-//     moving: N + 1 of them (6.35)-(6.42) and the obstacle's reach shapes), for brod its Löwner-John
-//     ellipsoid (4.14)-(4.17). brod's BackwardReach table (N x 1120 tight ellipsoids, tens of ms) is
-//     NOT built in the cycle: unless a registered shape has exactly the same ellipsoid (then shared),
-//     the obstacle is pending — dangerous unless the exact box refinement clears it (its SVM plane
-//     (4.24) is kept), i.e. conservative — until prepare() is called with it. This registration
-//     allocates (the undesirable set's storage).
+//     The work is that one shape's alone, never a rebuild of the others: static, its undesirable set
+//     (sphere inflation (4.5), vertex enumeration of its F faces: O(F^4)) and for brod its Löwner-John
+//     ellipsoid (4.14)-(4.17), written into the slot's preallocated storage — no heap allocation for
+//     F <= min(max_halfspaces_per_obstacle, 32) (tests/campaign/test_alloc_probe.cpp: 10 new shapes
+//     every cycle, every method); moving, N + 1 undesirable sets (6.35)-(6.42) and the obstacle's reach
+//     shapes, which allocate, as does a static shape beyond 32 faces.
+//     brod's BackwardReach table (N x 1120 tight ellipsoids, tens of ms) is never built in the cycle:
+//     unless a registered shape has exactly the same ellipsoid (then its table is shared), the obstacle
+//     is pending — dangerous unless the exact box refinement clears it (its SVM plane (4.24) is kept),
+//     i.e. conservative — until prepare() is called with it.
 // The registry never runs out in step(): capacity >= max_obstacles (validated) and only shapes absent
 // from the current list are retired. A shape that cannot be modelled (degenerate, indefinite
 // uncertainty) brakes the cycle with kNoteObstacleInvalid. Call prepare() at setup for the shapes you

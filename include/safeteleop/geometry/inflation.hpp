@@ -22,6 +22,7 @@
 // (polytope.hpp) into a preallocated buffer if the vertices are needed online.
 
 #include <optional>
+#include <vector>
 
 #include "safeteleop/geometry/ellipsoid.hpp"
 #include "safeteleop/geometry/polytope.hpp"
@@ -73,6 +74,34 @@ InflationStatus tighten_offsets(const Eigen::Ref<const MatX>& A, const Eigen::Re
 InflationStatus tighten_offsets(const Eigen::Ref<const MatX>& A, const Eigen::Ref<const VecX>& b,
                                 const Eigen::Ref<const VecX>& q, const Eigen::Ref<const MatX>& L,
                                 Eigen::Ref<VecX> b_out) noexcept;
+
+/// Workspace of inflate_into (setup: allocates for polytopes of up to `max_rows` rows; the vertex
+/// enumeration needs C(max_rows, 3) candidate columns). The result of the last inflate_into() is read
+/// through A(), b(), V().
+class InflationWorkspace {
+ public:
+  /// Throws InvalidArgument naming "max_rows" (must be in [4, 512]).
+  explicit InflationWorkspace(int max_rows);
+  [[nodiscard]] int max_rows() const noexcept { return max_rows_; }
+  [[nodiscard]] Eigen::Map<const HalfspaceMatrix> A() const noexcept { return {A_out_.data(), rows_, 3}; }
+  [[nodiscard]] Eigen::Map<const VecX> b() const noexcept { return {b_out_.data(), rows_}; }
+  [[nodiscard]] Eigen::Map<const VertexMatrix> V() const noexcept { return {V_.data(), 3, vertices_}; }
+
+ private:
+  friend InflationStatus inflate_into(const Polytope& P, double radius, InflationWorkspace& ws) noexcept;
+  int max_rows_ = 0;
+  Eigen::Index rows_ = 0, vertices_ = 0;
+  std::vector<double> A_, b_, A_out_, b_out_;  // m x 3 col-major (normalised H-form), its facet rows
+  std::vector<double> V_, on_, diff_;          // 3 x C(m, 3) candidates; vertices on a facet; rank work
+};
+
+/// (4.5) the polytope inflate(P, radius) returns (radius > 0; P itself for radius 0), computed into `ws`
+/// without allocating: the same arithmetic (row normalisation, enumerate_vertices of the inflated H-form
+/// with the same tolerance, the same facet filter), so the same numbers; the boundedness check of
+/// Polytope::from_halfspaces is not repeated (the inflated H-form of a polytope has its recession cone,
+/// {0}). kSizeMismatch: more rows than ws.max_rows(); kInvalidInput: a bad radius, an empty or
+/// lower-dimensional result, or a flat one (the hull inflate() would call allocates). noexcept.
+InflationStatus inflate_into(const Polytope& P, double radius, InflationWorkspace& ws) noexcept;
 
 /// Convenience for fixed-size ellipsoids (L = E.cholesky_factor()); noexcept, allocation-free.
 template <int N>

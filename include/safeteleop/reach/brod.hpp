@@ -111,7 +111,7 @@ class BrodSelector {
   std::vector<std::size_t> obstacle_shape_;  // obstacle -> index into reaches_
   std::vector<Vec6> target_centers_;
   std::vector<Mat3> obstacle_shapes_;  // per obstacle: Q_pf (pending obstacles have no table to ask)
-  std::vector<Vec6> tube_lo_;  // per obstacle: bounding box of its whole reach tube (prefilter)
+  std::vector<Vec6> tube_lo_;          // per obstacle: bounding box of its whole reach tube (prefilter)
   std::vector<Vec6> tube_hi_;
 };
 

@@ -22,14 +22,19 @@
 // propagates the centres q_c[k+1] = A_d q_c[k] + B_d q_uc.
 //
 // Indexing: obstacle index i = 0..size()-1 (order of add_*), with a user id; step k = 0..N (static
-// obstacles ignore k). Setup (add_*) allocates and throws InvalidArgument naming the field; the
-// accessors and online setters are noexcept and allocation-free.
+// obstacles ignore k). Setup (add_*, replace_*) allocates and throws InvalidArgument naming the field;
+// the accessors and online setters are noexcept and allocation-free, and so are try_add_static /
+// try_replace_static (a static obstacle into preallocated slot storage, ObstacleFieldOptions::slot_rows:
+// the same numbers as add_static / replace_static, see geometry::inflate_into).
 
+#include <memory>
 #include <span>
 #include <vector>
 
 #include "safeteleop/core/types.hpp"
 #include "safeteleop/geometry/ellipsoid.hpp"
+#include "safeteleop/geometry/inflation.hpp"
+#include "safeteleop/geometry/lowner_john.hpp"
 #include "safeteleop/geometry/polytope.hpp"
 
 namespace safeteleop::region {
@@ -41,6 +46,10 @@ struct ObstacleFieldOptions {
   int horizon = 45;              ///< N (moving obstacles get sets for k = 0..N), >= 1
   int capacity = 1024;           ///< maximum number of obstacles, >= 1
   bool lowner_john = true;       ///< compute the Loewner-John ellipsoids (needed for BROD only)
+  /// Faces of the largest shape try_add_static / try_replace_static take without allocating (0 = those
+  /// are unavailable). Every slot is preallocated for an undesirable set of slot_rows rows and
+  /// 2 * slot_rows vertices (V <= 2 F - 4 for a 3-polytope), plus one workspace; in [0, 512].
+  int slot_rows = 0;
 
   /// Throws InvalidArgument naming the bad field and value.
   void validate() const;
@@ -74,6 +83,15 @@ class ObstacleField {
   void replace_static(int i, const geometry::Polytope& shape_B);
   void replace_moving(int i, const geometry::Polytope& shape_B, const MovingObstacleModel& model = {});
 
+  // ---- registration without allocation (noexcept; options().slot_rows > 0) ----
+  /// add_static / replace_static into the preallocated storage of the slot: false (nothing changed) if
+  /// the field is full, i is out of range, slot_rows is 0, the shape has more faces than slot_rows or its
+  /// undesirable set more vertices than the slot holds, or it is flat with r = 0 (call add_static then).
+  /// For a duplicate id try_add_static returns false too. Work: O(F^4) for F faces, plus the
+  /// Loewner-John ellipsoid if options().lowner_john.
+  [[nodiscard]] bool try_add_static(int id, const geometry::Polytope& shape_B) noexcept;
+  [[nodiscard]] bool try_replace_static(int i, const geometry::Polytope& shape_B) noexcept;
+
   // ---- online (noexcept, allocation-free) ----
   /// Static obstacle i: translation d_W [m]. Moving obstacle: set_state([d; 0], 0). False (nothing
   /// changed) if i is out of range or d is not finite.
@@ -85,7 +103,7 @@ class ObstacleField {
 
   // ---- queries (noexcept, allocation-free; preconditions 0 <= i < size(), 0 <= k <= horizon()) ----
   [[nodiscard]] const ObstacleFieldOptions& options() const noexcept { return options_; }
-  [[nodiscard]] int size() const noexcept { return static_cast<int>(entries_.size()); }
+  [[nodiscard]] int size() const noexcept { return size_; }
   [[nodiscard]] int horizon() const noexcept { return options_.horizon; }
   [[nodiscard]] int id(int i) const noexcept { return entry(i).id; }
   /// Index of the obstacle with this id, or -1.
@@ -97,9 +115,10 @@ class ObstacleField {
 
   /// Undesirable set of obstacle i at step k in its own frame: U_rel = {y : A y <= b_rel}, vertices
   /// V_rel; the world set is U = U_rel + translation(i, k).
-  [[nodiscard]] const geometry::HalfspaceMatrix& normals(int i, int k) const noexcept;
-  [[nodiscard]] const VecX& offsets_relative(int i, int k) const noexcept;
-  [[nodiscard]] const geometry::VertexMatrix& vertices_relative(int i, int k) const noexcept;
+  /// Views into the field's storage (valid until obstacle i is replaced).
+  [[nodiscard]] Eigen::Map<const geometry::HalfspaceMatrix> normals(int i, int k) const noexcept;
+  [[nodiscard]] Eigen::Map<const VecX> offsets_relative(int i, int k) const noexcept;
+  [[nodiscard]] Eigen::Map<const geometry::VertexMatrix> vertices_relative(int i, int k) const noexcept;
   /// Static: d_W; moving: the position centre q_p[k] of the obstacle's reach set [m].
   [[nodiscard]] const Vec3& translation(int i, int k) const noexcept;
 
@@ -129,36 +148,60 @@ class ObstacleField {
   [[nodiscard]] geometry::Polytope undesirable_polytope(int i, int k = 0) const;
 
  private:
+  // Storage of one obstacle: per step s < steps, rows(s) x 3 normals (column-major), rows(s) offsets and
+  // 3 x vertices(s) vertices, at a stride of 4 row_cap + 3 vertex_cap doubles in `data`.
   struct Entry {
     int id = -1;
     bool moving = false;
-    std::vector<geometry::HalfspaceMatrix> A;  // per step (1 for static)
-    std::vector<VecX> b_rel;
-    std::vector<geometry::VertexMatrix> V_rel;
+    int steps = 0;  // 1 static, horizon + 1 moving
+    int row_cap = 0, vertex_cap = 0;
+    std::vector<double> data;
+    std::vector<int> rows, vertices;                        // per step
     std::vector<Mat3> Q_pp;                                 // moving: position shadow shapes per step
-    std::vector<Vec3> centers;                              // translation per step (1 for static)
+    std::vector<Vec3> centers;                              // translation per step
     std::vector<Vec3> box_lo, box_hi;                       // per step: bounding box of V_rel
     Vec3 sweep_lo = Vec3::Zero(), sweep_hi = Vec3::Zero();  // world box over all steps
     geometry::Ellipsoid3 lj_rel;                            // Loewner-John ellipsoid of U_rel (step 0)
+    [[nodiscard]] std::size_t stride() const noexcept {
+      return 4 * static_cast<std::size_t>(row_cap) + 3 * static_cast<std::size_t>(vertex_cap);
+    }
+    [[nodiscard]] const double* A(std::size_t s) const noexcept { return data.data() + s * stride(); }
+    [[nodiscard]] const double* b(std::size_t s) const noexcept { return A(s) + 3 * row_cap; }
+    [[nodiscard]] const double* V(std::size_t s) const noexcept { return b(s) + row_cap; }
+  };
+  /// One undesirable set as computed at setup (allocating).
+  struct StepSet {
+    geometry::HalfspaceMatrix A;
+    VecX b;
+    geometry::VertexMatrix V;
   };
   [[nodiscard]] const Entry& entry(int i) const noexcept { return entries_[static_cast<std::size_t>(i)]; }
   [[nodiscard]] static std::size_t step_index(const Entry& e, int k) noexcept {
     return e.moving ? static_cast<std::size_t>(k) : 0u;
   }
-  [[nodiscard]] Entry static_entry(int id, const geometry::Polytope& shape_B) const;
-  [[nodiscard]] Entry moving_entry(int id, const geometry::Polytope& shape_B,
-                                   const MovingObstacleModel& model) const;
-  void finish_entry(Entry& e);
-  int add_entry(Entry&& e);
-  void replace_entry(int i, Entry&& e);
+  /// Sizes e for `steps` steps of at least rows x vertices (allocating only to grow).
+  void reserve_entry(Entry& e, int steps, int rows, int vertices) const;
+  static void store_step(Entry& e, std::size_t s, const Eigen::Ref<const geometry::HalfspaceMatrix>& A,
+                         const Eigen::Ref<const VecX>& b,
+                         const Eigen::Ref<const geometry::VertexMatrix>& V) noexcept;
+  void fill_static(Entry& e, int id, const geometry::Polytope& shape_B) const;
+  void fill_moving(Entry& e, int id, const geometry::Polytope& shape_B,
+                   const MovingObstacleModel& model) const;
+  [[nodiscard]] bool try_fill_static(Entry& e, int id, const geometry::Polytope& shape_B) noexcept;
+  void finish_entry(Entry& e) noexcept;
   static void refresh_sweep(Entry& e) noexcept;
 
   ObstacleFieldOptions options_;
   Mat6 A_d_;
   Mat63 B_d_;
-  std::vector<Entry> entries_;
+  std::vector<Entry> entries_;  // options_.capacity entries, the first size_ in use
+  int size_ = 0;
   int max_rows_ = 0;
   int max_vertices_ = 0;
+  // try_*_static workspace (options_.slot_rows > 0)
+  std::unique_ptr<geometry::InflationWorkspace> inflation_;
+  std::unique_ptr<geometry::LownerJohnSolver<3>> lj_solver_;
+  std::vector<Vec3> lj_points_;
 };
 
 }  // namespace safeteleop::region
