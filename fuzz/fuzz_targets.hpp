@@ -182,7 +182,10 @@ inline std::string assistant_step_cycles(assist::Assistant& assistant, Bytes& in
     obstacles.push_back(ob);
   }
   try {
-    if (in.byte() % 2) assistant.prepare(obstacles);
+    // brod: prepare() builds a BackwardReach table per new shape (N x 1120 tight ellipsoids, about 0.1 s
+    // under the sanitizers) — setup work, tested in tests/reach and tests/region; the fuzzer keeps to the
+    // cycle, where brod's new shapes are pending (the byte is read all the same)
+    if (in.byte() % 2 && o.method != assist::Method::brod) assistant.prepare(obstacles);
   } catch (const InvalidArgument&) {
     // rejected shapes at setup are allowed
   }
