@@ -87,12 +87,21 @@ InflationStatus inflate_into(const Polytope& P, double radius, InflationWorkspac
     ws.vertices_ = P.num_vertices();
     return InflationStatus::kOk;
   }
-  // inflate(P, radius): b_i + R |a_i| (4.5)
-  Eigen::Map<VecX> b_in(ws.b_out_.data(), m_in);  // scratch until the facet rows are written
+  // inflate(P, radius): b_i + R |a_i| (4.5), then Polytope::from_halfspaces(P.A(), b)
+  Eigen::Map<VecX> b_in(ws.b_out_.data(), m_in);  // scratch: halfspaces_into reads it before writing b_out_
   if (inflate_offsets(P.A(), P.b(), radius, b_in) != InflationStatus::kOk)
     return InflationStatus::kInvalidInput;
-  // Polytope::from_halfspaces(P.A(), b_in): normalise rows, drop zero rows that are trivially satisfied
-  const HalfspaceMatrix& A_in = P.A();
+  return halfspaces_into(P.A(), b_in, ws);
+}
+
+InflationStatus halfspaces_into(const Eigen::Ref<const HalfspaceMatrix>& A_in,
+                                const Eigen::Ref<const VecX>& b_in, InflationWorkspace& ws) noexcept {
+  ws.rows_ = 0;
+  ws.vertices_ = 0;
+  const Eigen::Index m_in = A_in.rows();
+  if (m_in > ws.max_rows_) return InflationStatus::kSizeMismatch;
+  if (b_in.size() != m_in || m_in < 1) return InflationStatus::kInvalidInput;
+  // Polytope::from_halfspaces(A_in, b_in): normalise rows, drop zero rows that are trivially satisfied
   if (!A_in.allFinite() || !b_in.allFinite()) return InflationStatus::kInvalidInput;
   const double a_scale = A_in.cwiseAbs().maxCoeff();
   Eigen::Index m = 0;

@@ -131,16 +131,35 @@ void ObstacleField::fill_moving(Entry& e, int id, const geometry::Polytope& shap
   std::vector<Mat3> Q_pps;
   Q_pps.reserve(n_steps);
   int rows = 0, vertices = 0;
+  // the numbers of inflate() / from_halfspaces() without their boundedness checks (the rows are those of a
+  // bounded polytope: O(F^4) instead of O((F + 6)^4) per step); the Polytope path where they decline
+  const int m = std::max(shape_B.num_halfspaces(), 4);
+  geometry::InflationWorkspace ws_E(m), ws_U(m);
+  const double r = options_.inflation_radius();
+  VecX b_E(shape_B.num_halfspaces());
   for (std::size_t k = 0; k < n_steps; ++k) {
     Mat3 Q_pp = shapes[k].topLeftCorner<3, 3>();  // shadow onto position (6.32)-(6.34), App. C.3
     Q_pp = 0.5 * (Q_pp + Q_pp.transpose());
     const geometry::Ellipsoid3 E(Vec3::Zero(), Q_pp, "Q_pp[" + std::to_string(k) + "]");
     // Proposition 1 (6.35)-(6.42): b + |A L|_row about the centre, then + R_u + d_s (4.5).
-    const geometry::Polytope U = sphere_inflated(geometry::inflate(shape_B, E), options_.inflation_radius());
-    sets.push_back({U.A(), U.b(), U.vertices()});
+    bool fast =
+        geometry::inflate_offsets(shape_B.A(), shape_B.b(), E, b_E) == geometry::InflationStatus::kOk &&
+        geometry::halfspaces_into(shape_B.A(), b_E, ws_E) == geometry::InflationStatus::kOk;
+    if (fast && r > 0.0) {
+      VecX b_U(ws_E.A().rows());
+      fast = geometry::inflate_offsets(ws_E.A(), ws_E.b(), r, b_U) == geometry::InflationStatus::kOk &&
+             geometry::halfspaces_into(ws_E.A(), b_U, ws_U) == geometry::InflationStatus::kOk;
+    }
+    if (fast) {
+      const geometry::InflationWorkspace& ws = r > 0.0 ? ws_U : ws_E;
+      sets.push_back({ws.A(), ws.b(), ws.V()});
+    } else {
+      const geometry::Polytope U = sphere_inflated(geometry::inflate(shape_B, E), r);
+      sets.push_back({U.A(), U.b(), U.vertices()});
+    }
     Q_pps.push_back(Q_pp);
-    rows = std::max(rows, U.num_halfspaces());
-    vertices = std::max(vertices, U.num_vertices());
+    rows = std::max(rows, static_cast<int>(sets.back().A.rows()));
+    vertices = std::max(vertices, static_cast<int>(sets.back().V.cols()));
   }
   reserve_entry(e, static_cast<int>(n_steps), rows, vertices);
   e.id = id;

@@ -497,6 +497,21 @@ TEST(ObstacleFieldSlots, TryAddAndReplaceStaticGiveTheSetupNumbersWithoutAllocat
         geometry::inflate(shapes[static_cast<std::size_t>(20 + i)], o.inflation_radius());
     EXPECT_TRUE(cycle.vertices_relative(i, 0) == U.vertices()) << i;
   }
+  // moving obstacles: every step's set is exactly inflate(inflate(shape, E(0, Q_pp[k])), r) (the field skips
+  // from_halfspaces's boundedness checks; independent: the Polytope path)
+  for (int i = 0; i < 6; ++i) {
+    const geometry::Polytope& P = shapes[static_cast<std::size_t>(i)];
+    ObstacleField moving(o);
+    MovingObstacleModel model;
+    ASSERT_EQ(moving.add_moving(0, P, model), 0);
+    for (int k = 0; k <= moving.horizon(); k += 11) {
+      const geometry::Ellipsoid3 E(Vec3::Zero(), moving.position_reach(0, k).shape());
+      const geometry::Polytope U = geometry::inflate(geometry::inflate(P, E), o.inflation_radius());
+      EXPECT_TRUE(moving.normals(0, k) == U.A()) << i << " k " << k;
+      EXPECT_TRUE(moving.offsets_relative(0, k) == U.b()) << i << " k " << k;
+      EXPECT_TRUE(moving.vertices_relative(0, k) == U.vertices()) << i << " k " << k;
+    }
+  }
   // beyond the slot: false, nothing changed
   ObstacleFieldOptions tiny = o;
   tiny.slot_rows = 4;

@@ -42,7 +42,7 @@
 //     ellipsoid (4.14)-(4.17), written into the slot's preallocated storage — no heap allocation for
 //     F <= min(max_halfspaces_per_obstacle, 32) (tests/campaign/test_alloc_probe.cpp: 10 new shapes
 //     every cycle, every method); moving, N + 1 undesirable sets (6.35)-(6.42) and the obstacle's reach
-//     shapes, which allocate (about 2.5 ms for a box at N = 45, Release), as does a static shape beyond
+//     shapes, which allocate (about 0.3 ms for a box at N = 45, Release), as does a static shape beyond
 //     32 faces.
 //     brod's BackwardReach table (N x 1120 tight ellipsoids, tens of ms) is never built in the cycle:
 //     unless a registered shape has exactly the same ellipsoid (then its table is shared), the obstacle

@@ -89,6 +89,13 @@ class InflationWorkspace {
 
  private:
   friend InflationStatus inflate_into(const Polytope& P, double radius, InflationWorkspace& ws) noexcept;
+  friend InflationStatus halfspaces_into(const Eigen::Ref<const HalfspaceMatrix>& A,
+                                         const Eigen::Ref<const VecX>& b, InflationWorkspace& ws) noexcept;
+  /// Polytope::from_halfspaces(A, b) computed into `ws` the same way (no boundedness check: for rows of a
+  /// bounded polytope with any offsets that leave it non-empty the recession cone is {0}); the statuses
+  /// of inflate_into. Used for the inflations (6.38) then (4.5) of a moving obstacle's step sets.
+  InflationStatus halfspaces_into(const Eigen::Ref<const HalfspaceMatrix>& A, const Eigen::Ref<const VecX>& b,
+                                  InflationWorkspace& ws) noexcept;
   int max_rows_ = 0;
   Eigen::Index rows_ = 0, vertices_ = 0;
   std::vector<double> A_, b_, A_out_, b_out_;  // m x 3 col-major (normalised H-form), its facet rows
@@ -102,6 +109,11 @@ class InflationWorkspace {
 /// {0}). kSizeMismatch: more rows than ws.max_rows(); kInvalidInput: a bad radius, an empty or
 /// lower-dimensional result, or a flat one (the hull inflate() would call allocates). noexcept.
 InflationStatus inflate_into(const Polytope& P, double radius, InflationWorkspace& ws) noexcept;
+/// Polytope::from_halfspaces(A, b) computed into `ws` the same way (no boundedness check: for rows of a
+/// bounded polytope with any offsets that leave it non-empty the recession cone is {0}); the statuses
+/// of inflate_into. Used for the inflations (6.38) then (4.5) of a moving obstacle's step sets.
+InflationStatus halfspaces_into(const Eigen::Ref<const HalfspaceMatrix>& A, const Eigen::Ref<const VecX>& b,
+                                InflationWorkspace& ws) noexcept;
 
 /// Convenience for fixed-size ellipsoids (L = E.cholesky_factor()); noexcept, allocation-free.
 template <int N>
