@@ -12,8 +12,8 @@ namespace safeteleop::region {
 namespace {
 
 // Nearest facet j = argmax (a_j^T y - b_j) of the relative set; returns the violation.
-double nearest_facet(const geometry::HalfspaceMatrix& A, const VecX& b, const Vec3& y,
-                     Eigen::Index& j_best) noexcept {
+double nearest_facet(const Eigen::Ref<const geometry::HalfspaceMatrix>& A, const Eigen::Ref<const VecX>& b,
+                     const Vec3& y, Eigen::Index& j_best) noexcept {
   double worst = -std::numeric_limits<double>::infinity();
   j_best = 0;
   for (Eigen::Index j = 0; j < A.rows(); ++j) {
@@ -44,6 +44,11 @@ std::vector<geometry::Ellipsoid3> field_ellipsoids(const ObstacleField& field) {
   return out;
 }
 
+std::size_t checked_capacity(int capacity) {
+  require(capacity >= 0, "capacity", "must be >= 0", capacity);
+  return static_cast<std::size_t>(capacity);
+}
+
 }  // namespace
 
 const char* to_string(RegionStatus status) noexcept {
@@ -66,9 +71,9 @@ PlaneStatus svm_halfspace(const ObstacleField& field, int i, int k, const Vec3& 
   if (i < 0 || i >= field.size() || k < 0 || k > field.horizon() || !p_W.allFinite()) {
     return PlaneStatus::kInvalidInput;
   }
-  const geometry::HalfspaceMatrix& A = field.normals(i, k);
-  const VecX& b = field.offsets_relative(i, k);
-  const geometry::VertexMatrix& V = field.vertices_relative(i, k);
+  const auto A = field.normals(i, k);
+  const auto b = field.offsets_relative(i, k);
+  const auto V = field.vertices_relative(i, k);
   const Vec3& d = field.translation(i, k);
   const Vec3 y = p_W - d;  // obstacle frame
   out.obstacle_id = field.id(i);
@@ -92,7 +97,7 @@ PlaneStatus svm_halfspace(const ObstacleField& field, int i, int k, const Vec3& 
       // successive steps agree on the side to leave by (the nearest facet of U[k] flips to the back face
       // once the obstacle's centre has passed p, which no plan could satisfy together with the front).
       Eigen::Index j = j_near;
-      const geometry::HalfspaceMatrix& A0 = field.normals(i, 0);
+      const auto A0 = field.normals(i, 0);
       if (A0.rows() == A.rows())
         (void)nearest_facet(A0, field.offsets_relative(i, 0), p_W - field.translation(i, 0), j);
       out.a = -A.row(j).transpose();
@@ -197,8 +202,29 @@ BrodSvmRegion::BrodSvmRegion(const ObstacleField& field, const geometry::Ellipso
   for (int i = 0; i < field.size(); ++i) moving_[static_cast<std::size_t>(i)] = field.is_moving(i) ? 1 : 0;
 }
 
+BrodSvmRegion::BrodSvmRegion(int capacity, const geometry::Ellipsoid3& velocity_set,
+                             const geometry::Ellipsoid3& input_set, const reach::BrodOptions& options)
+    : selector_(velocity_set, input_set, options, checked_capacity(capacity)),
+      first_step_(checked_capacity(capacity), -1),
+      moving_(checked_capacity(capacity), 0) {}
+
+void BrodSvmRegion::set_obstacle(const ObstacleField& field, int i, bool build_table) {
+  require(field.options().lowner_john, "field",
+          "was built without Loewner-John ellipsoids (options.lowner_john)");
+  require(i >= 0 && i < field.size() && static_cast<std::size_t>(i) <= selector_.obstacle_count(), "i",
+          "must index an obstacle of the field, at most one past those known", i);
+  selector_.set_obstacle(static_cast<std::size_t>(i), field.lowner_john(i), build_table);
+  const auto s = static_cast<std::size_t>(i);
+  if (s >= first_step_.size()) {  // beyond the capacity given at construction (setup only)
+    first_step_.resize(s + 1, -1);
+    moving_.resize(s + 1, 0);
+  }
+  first_step_[s] = -1;
+  moving_[s] = field.is_moving(i) ? 1 : 0;
+}
+
 void BrodSvmRegion::sync(const ObstacleField& field) noexcept {
-  const int n = std::min(field.size(), static_cast<int>(first_step_.size()));
+  const int n = std::min(field.size(), static_cast<int>(selector_.obstacle_count()));
   for (int i = 0; i < n; ++i)
     (void)selector_.set_obstacle_center(static_cast<std::size_t>(i), field.lowner_john(i).center());
 }
@@ -248,8 +274,8 @@ bool box_reachable(const ObstacleField& field, int i, const Vec6& x, const BoxRe
 bool undesirable_meets_box(const ObstacleField& field, int i, int k, const Vec3& lo_W,
                            const Vec3& hi_W) noexcept {
   if (!field.box_overlaps(i, k, lo_W, hi_W)) return false;
-  const geometry::HalfspaceMatrix& A = field.normals(i, k);
-  const VecX& b = field.offsets_relative(i, k);
+  const auto A = field.normals(i, k);
+  const auto b = field.offsets_relative(i, k);
   const Vec3 c = 0.5 * (lo_W + hi_W) - field.translation(i, k);  // box centre in the obstacle frame
   const Vec3 h = 0.5 * (hi_W - lo_W);
   for (Eigen::Index j = 0; j < A.rows(); ++j) {
@@ -265,7 +291,7 @@ bool undesirable_meets_box(const ObstacleField& field, int i, int k, const Vec3&
 RegionInfo BrodSvmRegion::update(const ObstacleField& field, const Vec6& x, HalfspaceSet& out) noexcept {
   RegionInfo info;
   out.clear();
-  if (field.size() != static_cast<int>(first_step_.size()) || !x.allFinite()) {
+  if (field.size() != static_cast<int>(selector_.obstacle_count()) || !x.allFinite()) {
     std::fill(first_step_.begin(), first_step_.end(), 0);  // conservative: everything dangerous
     info.status = RegionStatus::kInvalidInput;
     return info;
