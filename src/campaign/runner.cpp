@@ -122,8 +122,8 @@ CycleEvaluation evaluate_cycles(const flight::RunOutput& run) {
     // Moving obstacle i over [0, T] from its logged offset and the velocity the assistant was told:
     // displaced by [min(0, v T), max(0, v T)] +- spread. `stated`: the spread of what the assistant was
     // told, the per-axis extents of the state uncertainty E(0, Q_state) and of (T²/2) E(0, Q_accel) (the
-    // exact set of the stated acceleration model, projected); otherwise the true bound of the simulated
-    // motion, (T²/2) acceleration_bound (its state is exact). Both are also bounded below by the other.
+    // exact set of the stated acceleration model, projected), at least the true bound; otherwise the true
+    // bound of the simulated motion, (T²/2) acceleration_bound (its state is exact).
     auto obstacle_reachable = [&](std::size_t i, bool stated) {
       Vec3 offset = Vec3::Zero(), dlo = Vec3::Zero(), dhi = Vec3::Zero();
       if (moving_slot[i] >= 0) {
