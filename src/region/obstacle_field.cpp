@@ -234,12 +234,13 @@ bool ObstacleField::try_fill_static(Entry& e, int id, const geometry::Polytope& 
   return true;
 }
 
-int ObstacleField::add_static(int id, const geometry::Polytope& shape_B) {
+template <typename Fill>
+int ObstacleField::append_entry(int id, Fill&& fill) {
   require(size() < options_.capacity, "capacity", "obstacle field is full", options_.capacity);
   require(index_of(id) < 0, "id", "duplicate obstacle id", id);
   Entry e = std::move(entries_[static_cast<std::size_t>(size_)]);  // its preallocated storage
   try {
-    fill_static(e, id, shape_B);
+    fill(e);
   } catch (...) {
     entries_[static_cast<std::size_t>(size_)] = std::move(e);
     throw;
@@ -249,19 +250,12 @@ int ObstacleField::add_static(int id, const geometry::Polytope& shape_B) {
   return size_++;
 }
 
+int ObstacleField::add_static(int id, const geometry::Polytope& shape_B) {
+  return append_entry(id, [&](Entry& e) { fill_static(e, id, shape_B); });
+}
+
 int ObstacleField::add_moving(int id, const geometry::Polytope& shape_B, const MovingObstacleModel& model) {
-  require(size() < options_.capacity, "capacity", "obstacle field is full", options_.capacity);
-  require(index_of(id) < 0, "id", "duplicate obstacle id", id);
-  Entry e = std::move(entries_[static_cast<std::size_t>(size_)]);
-  try {
-    fill_moving(e, id, shape_B, model);
-  } catch (...) {
-    entries_[static_cast<std::size_t>(size_)] = std::move(e);
-    throw;
-  }
-  finish_entry(e);
-  entries_[static_cast<std::size_t>(size_)] = std::move(e);
-  return size_++;
+  return append_entry(id, [&](Entry& e) { fill_moving(e, id, shape_B, model); });
 }
 
 void ObstacleField::replace_static(int i, const geometry::Polytope& shape_B) {

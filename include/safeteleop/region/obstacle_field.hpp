@@ -196,6 +196,10 @@ class ObstacleField {
                    const MovingObstacleModel& model) const;
   [[nodiscard]] bool try_fill_static(Entry& e, int id, const geometry::Polytope& shape_B) noexcept;
   void finish_entry(Entry& e) noexcept;
+  /// add_static / add_moving: checks capacity and id, fills the next preallocated slot with fill(entry) and
+  /// appends it; on a throw the slot keeps its storage and the field is unchanged.
+  template <typename Fill>
+  int append_entry(int id, Fill&& fill);
   static void refresh_sweep(Entry& e) noexcept;
 
   ObstacleFieldOptions options_;
