@@ -54,7 +54,7 @@ endif()
 # Real time:   core <- geometry <- reach <- region;  qp <- region;  {geometry, reach, qp} <- mpc;
 #              {mpc, region} <- assist.   Simulation: core <- operator;  geometry <- sim.
 # Above them:  {assist, sim} <- io (formats) <- flight (+ operator; the closed loop) <- {report, campaign}
-#              <- apps. No module includes one to its right (checked by grep of the #include lines).
+#              <- bridge (links to real pilots and vehicles) <- apps. No module includes one to its right (checked by grep of the #include lines).
 safeteleop_add_module(core DEPS Eigen3::Eigen)
 safeteleop_add_module(geometry DEPS safeteleop::core)
 safeteleop_add_module(reach DEPS safeteleop::geometry)
@@ -68,6 +68,8 @@ safeteleop_add_module(io DEPS safeteleop::assist safeteleop::sim nlohmann_json::
 safeteleop_add_module(flight DEPS safeteleop::io safeteleop::assist safeteleop::sim safeteleop::operator)
 safeteleop_add_module(report DEPS safeteleop::flight)
 safeteleop_add_module(campaign DEPS safeteleop::flight Threads::Threads)
+# The links to real pilots and vehicles (MAVLink over UDP; docs/bridges.md): at the level of report and campaign.
+safeteleop_add_module(bridge DEPS safeteleop::flight safeteleop::operator)
 if(SAFETELEOP_FUZZ)
   # Coverage instrumentation for libFuzzer, on the module libraries only (what the fuzz targets explore); the
   # tests and tools of the same build link these objects too (the sanitizer runtime provides the hooks).
