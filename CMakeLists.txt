@@ -39,6 +39,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(yaml-cpp 0.7 REQUIRED)
 find_package(Threads REQUIRED)  # campaign: the worker pool
+find_package(SDL2 2.24 REQUIRED CONFIG)  # bridge: game controllers (virtual ones for the tests need >= 2.24)
 
 # Warnings and sanitizers apply to everything built here (not exported to consumers).
 add_library(safeteleop_build_flags INTERFACE)
@@ -69,7 +70,7 @@ safeteleop_add_module(flight DEPS safeteleop::io safeteleop::assist safeteleop::
 safeteleop_add_module(report DEPS safeteleop::flight)
 safeteleop_add_module(campaign DEPS safeteleop::flight Threads::Threads)
 # The links to real pilots and vehicles (MAVLink over UDP; docs/bridges.md): at the level of report and campaign.
-safeteleop_add_module(bridge DEPS safeteleop::flight safeteleop::operator)
+safeteleop_add_module(bridge DEPS safeteleop::flight safeteleop::operator SDL2::SDL2)
 if(SAFETELEOP_FUZZ)
   # Coverage instrumentation for libFuzzer, on the module libraries only (what the fuzz targets explore); the
   # tests and tools of the same build link these objects too (the sanitizer runtime provides the hooks).

@@ -36,6 +36,21 @@ if(SAFETELEOP_BUILD_TESTS)
 endif()
 
 if(SAFETELEOP_BUILD_TESTS)
+  # `safeteleop bridge` + `safeteleop sim-vehicle` + a node-mavlink ground station over loopback UDP
+  # (tests/bridge/closed_loop.mjs): the chain stops before the wall as `run` does, every datagram decodes in
+  # node-mavlink, a killed vehicle is detected within 3 cycles and the bridge resumes with a new one. Real time:
+  # serial, so that the machine's load does not stretch its cycles.
+  find_program(SAFETELEOP_NODE node)
+  if(SAFETELEOP_NODE)
+    add_test(NAME bridge.closed_loop
+             COMMAND ${SAFETELEOP_NODE} ${PROJECT_SOURCE_DIR}/tests/bridge/closed_loop.mjs --deps ${SAFETELEOP_WEB_DEPS}
+                     --cli $<TARGET_FILE:safeteleop_cli> --scenario ${PROJECT_SOURCE_DIR}/scenarios/bridge/wall.yaml
+                     --out ${CMAKE_CURRENT_BINARY_DIR}/bridge_closed_loop)
+    set_tests_properties(bridge.closed_loop PROPERTIES LABELS "cli;bridge" TIMEOUT 180 RUN_SERIAL TRUE COST 300)
+  endif()
+endif()
+
+if(SAFETELEOP_BUILD_TESTS)
   # `safeteleop campaign` (docs/safety.md): the CI-sized campaign (label campaign; fails on a collision of a
   # guaranteed method), exact replay of collision files, shard merge, soundness sampling. (The zero-allocation
   # check of the assistant over campaign scenes is a unit test: tests/campaign/test_alloc_probe.cpp.)

@@ -1,6 +1,8 @@
 #include "safeteleop/operator/hmi.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <string>
 
 #include "safeteleop/core/error.hpp"
 
@@ -12,6 +14,20 @@ void HmiOptions::validate() const {
           sample_time);
   require(std::isfinite(filter_time_constant) && filter_time_constant >= 0.0, "hmi.filter_time_constant",
           "must be finite and >= 0", filter_time_constant);
+}
+
+void StickShaping::validate(std::string_view prefix) const {
+  const std::string p(prefix);
+  require(std::isfinite(dead_zone) && dead_zone >= 0.0 && dead_zone <= 0.5, p + ".dead_zone", "must be in [0, 0.5]",
+          dead_zone);
+  require(std::isfinite(expo) && expo >= 0.0 && expo <= 1.0, p + ".expo", "must be in [0, 1]", expo);
+}
+
+double StickShaping::apply(double h) const noexcept {
+  if (!std::isfinite(h)) return 0.0;
+  const double magnitude = std::min(std::abs(h), 1.0);
+  const double s = std::max(magnitude - dead_zone, 0.0) / (1.0 - dead_zone);
+  return std::copysign((1.0 - expo) * s + expo * s * s * s, h);
 }
 
 HmiMapping::HmiMapping(const HmiOptions& options) : options_(options) {

@@ -33,6 +33,19 @@ struct HmiOptions {
   void validate() const;
 };
 
+/// Shaping of a stick's normalised deflection h in [-1, 1] per axis before the mapping (game controllers,
+/// RC sticks, MANUAL_CONTROL): a dead zone around the centre, then RC-style expo
+///   d = dead_zone, s = sign(h) max(|h| − d, 0) / (1 − d),  h' = (1 − expo) s + expo s³,
+/// continuous, odd, monotone, |h'| <= 1 (inputs beyond ±1 are clipped). noexcept; NaN gives 0.
+struct StickShaping {
+  double dead_zone = 0.05;  ///< in [0, 0.5]
+  double expo = 0.0;        ///< in [0, 1]: 0 = linear, 1 = cubic
+  /// Throws InvalidArgument naming "<prefix>.dead_zone" / "<prefix>.expo".
+  void validate(std::string_view prefix = "stick") const;
+  [[nodiscard]] double apply(double h) const noexcept;
+  [[nodiscard]] Vec3 apply(const Vec3& h) const noexcept { return {apply(h.x()), apply(h.y()), apply(h.z())}; }
+};
+
 class HmiMapping {
  public:
   explicit HmiMapping(const HmiOptions& options = {});

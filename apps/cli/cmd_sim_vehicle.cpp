@@ -1,0 +1,123 @@
+// `safeteleop sim-vehicle SCENARIO --mavlink LISTEN [--remote ADDR] [--rate HZ] [--odometry] [--duration T]
+// [--seed S] [--out DIR]`: our simulator behind MAVLink, as an autopilot in SITL (bridge::SimVehicle;
+// docs/bridges.md). It runs in real time until the scenario's duration (or --duration) or SIGINT / SIGTERM, then
+// writes the same report as `safeteleop run` (log.csv, summary.json, figures) for the time flown.
+
+#include <atomic>
+#include <csignal>
+#include <iostream>
+#include <memory>
+#include <string>
+
+#include "cli_method.hpp"
+#include "commands.hpp"
+#include "safeteleop/bridge/loop.hpp"
+#include "safeteleop/bridge/sim_vehicle.hpp"
+#include "safeteleop/io/scenario.hpp"
+#include "safeteleop/report/report.hpp"
+
+namespace safeteleop::cli {
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+void on_signal(int /*signal*/) { g_stop.store(true); }
+
+struct SimArgs {
+  std::string scenario;
+  std::string listen = "127.0.0.1:14580";
+  std::string remote = "127.0.0.1:14540";
+  double rate = 50.0;
+  bool odometry = false;
+  double duration = 0.0;
+  std::uint64_t seed = 0;
+  bool seed_set = false;
+  std::string out;
+};
+
+int run_sim(const SimArgs& args) {
+  const io::Scenario scenario = io::load_scenario(args.scenario);
+  print_warnings(scenario, args.scenario);
+  bridge::SimVehicleOptions options;
+  options.listen = bridge::Endpoint::parse(args.listen, "--mavlink");
+  options.remote = bridge::Endpoint::parse(args.remote, "--remote");
+  options.rate = args.rate;
+  options.odometry = args.odometry;
+  flight::FlightOptions flight_options;
+  if (args.duration != 0.0) {
+    require(args.duration > 0.0, "--duration", "must be > 0", args.duration);
+    flight_options.duration = args.duration;
+  }
+  if (args.seed_set) flight_options.seed = args.seed;
+  flight_options.record_timing = false;
+  bridge::SimVehicle sim(scenario, options, flight_options);
+  std::cout << "sim-vehicle: " << scenario.name << " (" << io::vehicle_model_name(scenario.vehicle.model)
+            << "), MAVLink system " << int(options.system_id) << " on " << sim.local().to_string()
+            << ", state (LOCAL_POSITION_NED" << (options.odometry ? " + ODOMETRY" : "") << ") at " << options.rate
+            << " Hz to " << options.remote.to_string() << ", " << sim.flight().scenario().duration << " s" << std::endl;
+
+  g_stop.store(false);
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  double next_status = 1.0;
+  const bridge::LoopStats loop = bridge::run_at_rate(options.rate, g_stop, [&](double now) {
+    sim.cycle(now);
+    if (now >= next_status) {
+      next_status += 1.0;
+      const State x = sim.flight().true_state();
+      std::cout << "t " << sim.flight().t() << " s  p [" << x.p_W.transpose() << "]  v [" << x.v_W.transpose()
+                << "]  clearance " << sim.flight().clearance() << " m  setpoints "
+                << sim.counters().acceleration_setpoints << (sim.counters().failsafe_cycles > 0 ? "  failsafe cycles " : "")
+                << (sim.counters().failsafe_cycles > 0 ? std::to_string(sim.counters().failsafe_cycles) : "")
+                << std::endl;
+    }
+    return !sim.finished();
+  });
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+
+  const flight::Flight& f = sim.flight();
+  flight::RunOutput run;
+  run.scenario = f.scenario();
+  run.seed = f.seed();
+  run.obstacles = f.obstacles();
+  run.obstacle_names = f.obstacle_names();
+  run.obstacles_move = f.obstacles_move();
+  run.log = f.log();
+  run.obstacle_log = f.obstacle_log();
+  run.physics_positions_W = f.physics_positions();
+  run.physics_positions_W.push_back(f.true_state().p_W);
+  run.vehicle_failures = f.vehicle_failures();
+  run.summary = f.summary();
+  const bridge::SimVehicleCounters& c = sim.counters();
+  std::cout << "sim-vehicle: " << c.cycles << " cycles (" << loop.overruns << " overruns), setpoints: acceleration "
+            << c.acceleration_setpoints << ", velocity " << c.velocity_setpoints << ", position " << c.position_setpoints
+            << "; failsafe cycles " << c.failsafe_cycles << ", commands " << c.commands << ", malformed frames "
+            << c.malformed << "\n";
+  std::cout << report::summary_table(run.summary, run.scenario.goal.has_value());
+  if (!args.out.empty()) {
+    (void)report::write_run(run, args.out);
+    std::cout << "report: " << args.out << "/ (log.csv, summary.json, figures)\n";
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+void add_sim_vehicle_command(CLI::App& app, int& exit_code) {
+  auto args = std::make_shared<SimArgs>();
+  CLI::App* cmd = app.add_subcommand("sim-vehicle", "our simulator behind MAVLink, like an autopilot in SITL");
+  cmd->add_option("scenario", args->scenario, "scenario file (world, vehicle model, limits)")->required();
+  cmd->add_option("--mavlink", args->listen, "address to listen on for setpoints (HOST:PORT)");
+  cmd->add_option("--remote", args->remote, "address the state is sent to (the bridge's vehicle.listen)");
+  cmd->add_option("--rate", args->rate, "autopilot loop and state rate [Hz]");
+  cmd->add_flag("--odometry", args->odometry, "send ODOMETRY as well as LOCAL_POSITION_NED");
+  cmd->add_option("--duration", args->duration, "seconds to fly (default: the scenario's duration)");
+  cmd->add_option("--seed", args->seed, "run seed (default: the scenario's)")->each([args](const std::string&) {
+    args->seed_set = true;
+  });
+  cmd->add_option("--out", args->out, "folder for the report (log.csv, summary.json, figures)");
+  cmd->callback([args, &exit_code] { exit_code = run_sim(*args); });
+}
+
+}  // namespace safeteleop::cli

@@ -1,0 +1,209 @@
+#include "safeteleop/bridge/config.hpp"
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "safeteleop/io/detail/yaml_field.hpp"
+
+namespace safeteleop::bridge {
+
+namespace {
+
+using io::yaml::Context;
+using io::yaml::Field;
+using io::yaml::MapField;
+using io::yaml::NameEntry;
+
+constexpr std::array<NameEntry<PilotKind>, 2> kPilotKinds{{{"mavlink", PilotKind::mavlink},
+                                                           {"joystick", PilotKind::joystick}}};
+constexpr std::array<NameEntry<StaleAction>, 2> kStaleActions{{{"brake", StaleAction::brake},
+                                                               {"hold", StaleAction::hold}}};
+constexpr std::array<NameEntry<StateMessage>, 2> kStateMessages{
+    {{"local_position_ned", StateMessage::local_position_ned}, {"odometry", StateMessage::odometry}}};
+constexpr std::array<NameEntry<ModeRequest>, 3> kModeRequests{{{"none", ModeRequest::none},
+                                                               {"px4_offboard", ModeRequest::px4_offboard},
+                                                               {"ardupilot_guided", ModeRequest::ardupilot_guided}}};
+constexpr std::array<NameEntry<operators::HmiMappingType>, 2> kHmiTypes{
+    {{"position", operators::HmiMappingType::kPosition}, {"velocity", operators::HmiMappingType::kVelocity}}};
+
+/// Runs `check` (a validate() of a lower module, which names the field) and re-throws with the file position.
+template <typename F>
+void checked(const Field& field, F&& check) {
+  try {
+    check();
+  } catch (const InvalidArgument& e) {
+    io::yaml::fail_text(*field.ctx, field.node.Mark(), e.what());
+  }
+}
+
+Endpoint endpoint(const Field& f) {
+  const std::string text = f.as_string();
+  Endpoint e;
+  checked(f, [&] { e = Endpoint::parse(text, f.path); });
+  return e;
+}
+
+std::uint8_t id8(const Field& f, int min_value) { return static_cast<std::uint8_t>(f.as_int(min_value, 255)); }
+
+ManualAxis manual_axis(const Field& f) {
+  const std::string text = f.as_string();
+  ManualAxis a;
+  std::string_view name = text;
+  if (!name.empty() && name.front() == '-') {
+    a.negate = true;
+    name.remove_prefix(1);
+  }
+  if (name.size() != 1 || (name[0] != 'x' && name[0] != 'y' && name[0] != 'z' && name[0] != 'r'))
+    f.fail("must be one of x, y, z, r (MANUAL_CONTROL axes), optionally negated: -y");
+  a.axis = name[0];
+  return a;
+}
+
+JoystickAxis joystick_axis(const Field& f) {
+  const std::string text = f.as_string();
+  JoystickAxis a;
+  a.negate = !text.empty() && text.front() == '-';
+  a.axis = a.negate ? text.substr(1) : text;
+  return a;
+}
+
+void parse_bridge(const Field& field, BridgeOptions& b) {
+  const MapField m(field, {"state_timeout", "pilot_timeout", "on_stale_state", "brake_time_constant"});
+  if (auto f = m.optional("state_timeout")) b.state_timeout = f->as_positive();
+  if (auto f = m.optional("pilot_timeout")) b.pilot_timeout = f->as_positive();
+  if (auto f = m.optional("on_stale_state")) b.on_stale_state = f->as_enum(kStaleActions);
+  if (auto f = m.optional("brake_time_constant")) b.brake_time_constant = f->as_positive();
+}
+
+void parse_pilot(const Field& field, BridgeConfig& c) {
+  const MapField m(field, {"link", "stick", "hmi", "listen", "remote", "system_id", "component_id", "axes",
+                           "throttle_centre", "hold_button", "rumble", "rumble_threshold"});
+  c.pilot = m.required("link").as_enum(kPilotKinds);
+  if (auto f = m.optional("stick")) {
+    const MapField s(*f, {"dead_zone", "expo"});
+    if (auto g = s.optional("dead_zone")) c.bridge.stick.dead_zone = g->as_double();
+    if (auto g = s.optional("expo")) c.bridge.stick.expo = g->as_double();
+    checked(*f, [&] { c.bridge.stick.validate(f->path); });
+  }
+  if (auto f = m.optional("hmi")) {
+    const MapField h(*f, {"type", "gain", "filter_time_constant"});
+    if (auto g = h.optional("type")) c.bridge.hmi.type = g->as_enum(kHmiTypes);
+    if (auto g = h.optional("gain")) c.bridge.hmi.gain = g->as_positive();
+    if (auto g = h.optional("filter_time_constant")) c.bridge.hmi.filter_time_constant = g->as_nonnegative();
+  }
+  const bool mavlink = c.pilot == PilotKind::mavlink;
+  const auto only = [&](std::string_view key, bool allowed) {
+    if (!allowed && m.has(key)) {
+      const Field f = *m.optional(key);
+      f.fail(std::string("is a key of pilot.link ") + (mavlink ? "joystick" : "mavlink") + ", not of " +
+             (mavlink ? "mavlink" : "joystick"));
+    }
+  };
+  for (const std::string_view key : {"listen", "remote", "system_id", "component_id", "throttle_centre"})
+    only(key, mavlink);
+  for (const std::string_view key : {"rumble", "rumble_threshold"}) only(key, !mavlink);
+  if (mavlink) {
+    MavlinkPilotOptions& p = c.mavlink_pilot;
+    if (auto f = m.optional("listen")) p.listen = endpoint(*f);
+    if (auto f = m.optional("remote")) p.remote = endpoint(*f);
+    if (auto f = m.optional("system_id")) p.system_id = id8(*f, 1);
+    if (auto f = m.optional("component_id")) p.component_id = id8(*f, 0);
+    if (auto f = m.optional("throttle_centre")) p.throttle_centre = f->as_double();
+    if (auto f = m.optional("hold_button")) p.hold_button = f->as_int(-1, 15);
+    if (auto f = m.optional("axes")) {
+      const MapField a(*f, {"forward", "left", "up"});
+      if (auto g = a.optional("forward")) p.forward = manual_axis(*g);
+      if (auto g = a.optional("left")) p.left = manual_axis(*g);
+      if (auto g = a.optional("up")) p.up = manual_axis(*g);
+    }
+    checked(field, [&] { p.validate(); });
+  } else {
+    JoystickOptions& j = c.joystick;
+    if (auto f = m.optional("hold_button")) j.hold_button = f->as_string();
+    if (auto f = m.optional("rumble")) j.rumble = f->as_bool();
+    if (auto f = m.optional("rumble_threshold")) j.rumble_threshold = f->as_double();
+    if (auto f = m.optional("axes")) {
+      const MapField a(*f, {"forward", "left", "up"});
+      if (auto g = a.optional("forward")) j.forward = joystick_axis(*g);
+      if (auto g = a.optional("left")) j.left = joystick_axis(*g);
+      if (auto g = a.optional("up")) j.up = joystick_axis(*g);
+    }
+    checked(field, [&] { j.validate(); });
+  }
+}
+
+void parse_vehicle(const Field& field, MavlinkVehicleOptions& v) {
+  const MapField m(field, {"link", "listen", "remote", "system_id", "component_id", "target_system",
+                           "target_component", "state", "mode", "arm", "heartbeat_period", "command_delay"});
+  const std::string link = m.required("link").as_string();
+  if (link != "mavlink") m.required("link").fail("must be mavlink (DDS links: docs/bridges.md)");
+  if (auto f = m.optional("listen")) v.listen = endpoint(*f);
+  if (auto f = m.optional("remote")) v.remote = endpoint(*f);
+  if (auto f = m.optional("system_id")) v.system_id = id8(*f, 1);
+  if (auto f = m.optional("component_id")) v.component_id = id8(*f, 0);
+  if (auto f = m.optional("target_system")) v.target_system = id8(*f, 1);
+  if (auto f = m.optional("target_component")) v.target_component = id8(*f, 0);
+  if (auto f = m.optional("state")) v.state = f->as_enum(kStateMessages);
+  if (auto f = m.optional("mode")) v.mode = f->as_enum(kModeRequests);
+  if (auto f = m.optional("arm")) v.arm = f->as_bool();
+  if (auto f = m.optional("heartbeat_period")) v.heartbeat_period = f->as_positive();
+  if (auto f = m.optional("command_delay")) v.command_delay = f->as_nonnegative();
+  checked(field, [&] { v.validate(); });
+}
+
+BridgeConfig parse_root(const Context& ctx, const YAML::Node& root, const std::string& base_dir) {
+  const Field top{&ctx, root, ""};
+  const MapField m(top, {"scenario", "method", "bridge", "pilot", "vehicle"});
+  BridgeConfig c;
+  const Field scenario = m.required("scenario");
+  c.scenario_path = scenario.as_string();
+  std::filesystem::path path(c.scenario_path);
+  if (path.is_relative()) path = std::filesystem::path(base_dir) / path;
+  checked(scenario, [&] { c.scenario = io::load_scenario(path.string()); });
+  if (auto f = m.optional("method")) {
+    const std::string name = f->as_string();
+    checked(*f, [&] { c.scenario.assist.method = assist::parse_method(name, "method"); });
+  }
+  for (std::size_t i = 0; i < c.scenario.obstacles.size(); ++i) {
+    if (c.scenario.obstacles[i].motion) {
+      scenario.fail_no_value("obstacle '" + c.scenario.obstacles[i].name +
+                             "' moves: the bridge's map is static (only the scenario's static obstacles are used)");
+    }
+  }
+  parse_bridge(m.optional("bridge").value_or(Field{&ctx, YAML::Node(YAML::NodeType::Map), "bridge"}), c.bridge);
+  parse_pilot(m.required("pilot"), c);
+  parse_vehicle(m.required("vehicle"), c.vehicle);
+  checked(top, [&] { c.bridge.validate(); });
+  return c;
+}
+
+}  // namespace
+
+BridgeConfig parse_bridge_config(std::string_view yaml_text, std::string_view source_name, const std::string& base_dir) {
+  const Context ctx{std::string(source_name)};
+  if (yaml_text.size() > io::kMaxFileBytes)
+    io::yaml::fail_text(ctx, YAML::Mark::null_mark(), "the file is larger than a configuration may be");
+  YAML::Node root;
+  try {
+    root = YAML::Load(std::string(yaml_text));
+  } catch (const YAML::Exception& e) {
+    io::yaml::fail_text(ctx, e.mark, "malformed YAML: " + e.msg);
+  }
+  try {
+    return parse_root(ctx, root, base_dir);
+  } catch (const YAML::Exception& e) {
+    io::yaml::fail_text(ctx, e.mark, "invalid configuration: " + e.msg);
+  }
+}
+
+BridgeConfig load_bridge_config(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InvalidArgument(path + ": cannot open the bridge configuration");
+  std::ostringstream text;
+  text << in.rdbuf();
+  const std::filesystem::path p(path);
+  return parse_bridge_config(text.str(), path, p.has_parent_path() ? p.parent_path().string() : ".");
+}
+
+}  // namespace safeteleop::bridge
