@@ -78,7 +78,7 @@ void parse_bridge(const Field& field, BridgeOptions& b) {
 
 void parse_pilot(const Field& field, BridgeConfig& c) {
   const MapField m(field, {"link", "stick", "hmi", "listen", "remote", "system_id", "component_id", "axes",
-                           "throttle_centre", "hold_button", "rumble", "rumble_threshold"});
+                           "throttle_centre", "throttle_min", "hold_button", "rumble", "rumble_threshold"});
   c.pilot = m.required("link").as_enum(kPilotKinds);
   if (auto f = m.optional("stick")) {
     const MapField s(*f, {"dead_zone", "expo"});
@@ -100,7 +100,7 @@ void parse_pilot(const Field& field, BridgeConfig& c) {
              (mavlink ? "mavlink" : "joystick"));
     }
   };
-  for (const std::string_view key : {"listen", "remote", "system_id", "component_id", "throttle_centre"})
+  for (const std::string_view key : {"listen", "remote", "system_id", "component_id", "throttle_centre", "throttle_min"})
     only(key, mavlink);
   for (const std::string_view key : {"rumble", "rumble_threshold"}) only(key, !mavlink);
   if (mavlink) {
@@ -110,6 +110,7 @@ void parse_pilot(const Field& field, BridgeConfig& c) {
     if (auto f = m.optional("system_id")) p.system_id = id8(*f, 1);
     if (auto f = m.optional("component_id")) p.component_id = id8(*f, 0);
     if (auto f = m.optional("throttle_centre")) p.throttle_centre = f->as_double();
+    if (auto f = m.optional("throttle_min")) p.throttle_min = f->as_double();
     if (auto f = m.optional("hold_button")) p.hold_button = f->as_int(-1, 15);
     if (auto f = m.optional("axes")) {
       const MapField a(*f, {"forward", "left", "up"});

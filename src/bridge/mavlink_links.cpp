@@ -254,8 +254,10 @@ void MavlinkPilotOptions::validate() const {
     require(a.axis == 'x' || a.axis == 'y' || a.axis == 'z' || a.axis == 'r', field, "must be one of x, y, z, r",
             std::string(1, a.axis));
   }
-  require(std::isfinite(throttle_centre) && throttle_centre >= -999.0 && throttle_centre <= 999.0,
-          "pilot.throttle_centre", "must be in [-999, 999]", throttle_centre);
+  require(std::isfinite(throttle_min) && throttle_min >= -1000.0 && throttle_min < 1000.0, "pilot.throttle_min",
+          "must be in [-1000, 1000)", throttle_min);
+  require(std::isfinite(throttle_centre) && throttle_centre > throttle_min && throttle_centre < 1000.0,
+          "pilot.throttle_centre", "must be in (throttle_min, 1000)", throttle_centre);
   require(hold_button >= -1 && hold_button <= 15, "pilot.hold_button", "must be in [-1, 15] (-1 = none)",
           hold_button);
   require(std::isfinite(heartbeat_period) && heartbeat_period > 0.0, "pilot.heartbeat_period", "must be > 0",
@@ -272,6 +274,7 @@ Vec3 MavlinkPilotLink::stick_of(const mavlink::ManualControl& m, const MavlinkPi
   const auto axis = [&](const ManualAxis& a) {
     double raw = 0.0;
     double centre = 0.0;
+    double low = -1000.0;
     switch (a.axis) {
       case 'x':
         raw = m.x;
@@ -282,13 +285,14 @@ Vec3 MavlinkPilotLink::stick_of(const mavlink::ManualControl& m, const MavlinkPi
       case 'z':
         raw = m.z;
         centre = o.throttle_centre;
+        low = o.throttle_min;
         break;
       default:
         raw = m.r;
         break;
     }
     if (raw == mavlink::kManualAxisInvalid) return 0.0;  // INT16_MAX: axis not sent
-    const double half = raw >= centre ? 1000.0 - centre : 1000.0 + centre;
+    const double half = raw >= centre ? 1000.0 - centre : centre - low;
     const double h = std::clamp((raw - centre) / half, -1.0, 1.0);
     return a.negate ? -h : h;
   };

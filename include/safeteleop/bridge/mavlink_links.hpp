@@ -112,6 +112,7 @@ struct MavlinkPilotOptions {
   ManualAxis left{'y', true};         ///< +y_W: roll stick left (MANUAL_CONTROL y is right-positive)
   ManualAxis up{'z', false};          ///< +z_W: throttle up
   double throttle_centre = 500.0;     ///< z at which vertical is zero (QGroundControl sends z in 0..1000)
+  double throttle_min = 0.0;          ///< z of full down (QGroundControl 0; a sender of -1000..1000: -1000)
   int hold_button = -1;               ///< bit of buttons that holds (brake to hover); -1 = none
   double heartbeat_period = 1.0;      ///< [s]
   void validate() const;              ///< throws InvalidArgument naming "pilot.<field>"

@@ -1,0 +1,81 @@
+// bridge.yaml: the shipped configurations load; every bad value is an error naming the file position and the key.
+#include "safeteleop/bridge/config.hpp"
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+namespace safeteleop::bridge {
+namespace {
+
+const std::string kDir = std::string(SAFETELEOP_SOURCE_DIR) + "/scenarios/bridge";
+
+TEST(BridgeConfig, TheShippedConfigurationsLoad) {
+  const BridgeConfig loopback = load_bridge_config(kDir + "/loopback.yaml");
+  EXPECT_EQ(loopback.pilot, PilotKind::mavlink);
+  EXPECT_EQ(loopback.scenario.assist.method, assist::Method::guarded);
+  EXPECT_EQ(loopback.scenario.obstacles.size(), 1U);
+  EXPECT_EQ(loopback.vehicle.listen, (Endpoint{kLoopback, 14540}));
+  EXPECT_EQ(loopback.vehicle.remote, (Endpoint{kLoopback, 14580}));
+  EXPECT_EQ(loopback.mavlink_pilot.hold_button, 0);
+  EXPECT_FALSE(loopback.vehicle.arm);
+  EXPECT_EQ(loopback.vehicle.mode, ModeRequest::none);
+  const BridgeConfig joystick = load_bridge_config(kDir + "/joystick.yaml");
+  EXPECT_EQ(joystick.pilot, PilotKind::joystick);
+  EXPECT_EQ(joystick.joystick.forward.axis, "righty");
+  EXPECT_TRUE(joystick.joystick.forward.negate);
+  EXPECT_EQ(joystick.bridge.stick.expo, 0.3);
+}
+
+std::string error_of(const std::string& yaml) {
+  try {
+    (void)parse_bridge_config(yaml, "b.yaml", kDir);
+  } catch (const InvalidArgument& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+TEST(BridgeConfig, BadValuesNameTheKey) {
+  const std::string head = "scenario: wall.yaml\npilot: { link: mavlink }\n";
+  const std::string vehicle = "vehicle: { link: mavlink }\n";
+  struct Case {
+    std::string yaml;
+    std::string expected;
+  };
+  const Case cases[] = {
+      {head + "vehicle: { link: mavlink, listen: '127.0.0.1:99999' }\n", "b.yaml:3:"},
+      {head + "vehicle: { link: mavlink, listen: '127.0.0.1:99999' }\n", "vehicle.listen: port must be"},
+      {head + "vehicle: { link: mavlink, listen: 'nohost.invalid:1' }\n", "does not resolve"},
+      {head + "vehicle: { link: dds }\n", "vehicle.link: must be mavlink"},
+      {head + "vehicle: { link: mavlink, state: attitude }\n", "vehicle.state: must be one of"},
+      {head + "vehicle: { link: mavlink, target_system: 0 }\n", "vehicle.target_system: must be in [1, 255]"},
+      {head + "vehicle: { link: mavlink, arm: yes }\n", "vehicle.arm: must be true or false"},
+      {head + vehicle + "bridge: { state_timeout: -1 }\n", "bridge.state_timeout: must be > 0"},
+      {head + vehicle + "bridge: { on_stale_state: land }\n", "bridge.on_stale_state: must be one of brake | hold"},
+      {head + vehicle + "bridge: { state_timout: 1 }\n", "did you mean 'state_timeout'"},
+      {"scenario: wall.yaml\npilot: { link: mavlink, axes: { forward: w } }\n" + vehicle, "pilot.axes.forward"},
+      {"scenario: wall.yaml\npilot: { link: mavlink, rumble: true }\n" + vehicle,
+       "pilot.rumble: is a key of pilot.link joystick"},
+      {"scenario: wall.yaml\npilot: { link: joystick, axes: { up: wheel } }\n" + vehicle, "pilot.axes.up"},
+      {"scenario: wall.yaml\npilot: { link: joystick, hold_button: trigger } \n" + vehicle, "pilot.hold_button"},
+      {"scenario: wall.yaml\npilot: { link: mavlink, stick: { dead_zone: 0.7 } }\n" + vehicle,
+       "pilot.stick.dead_zone: must be in [0, 0.5]"},
+      {"scenario: wall.yaml\npilot: { link: mavlink, hold_button: 16 }\n" + vehicle, "pilot.hold_button: must be in"},
+      {"scenario: missing.yaml\npilot: { link: mavlink }\n" + vehicle, "cannot open the scenario file"},
+      {"scenario: wall.yaml\nmethod: fancy\npilot: { link: mavlink }\n" + vehicle, "method"},
+      {"scenario: wall.yaml\n" + vehicle, "pilot: missing required key"},
+      {"scenario: [\n", "malformed YAML"},
+  };
+  for (const Case& c : cases) EXPECT_NE(error_of(c.yaml).find(c.expected), std::string::npos) << c.yaml << "\n-> "
+                                                                                                << error_of(c.yaml);
+}
+
+TEST(BridgeConfig, RefusesAMovingObstacleInTheMap) {
+  const std::string moving = std::string(SAFETELEOP_SOURCE_DIR) + "/scenarios/ch6-fig6.4-uncertain-obstacles.yaml";
+  const std::string e = error_of("scenario: " + moving + "\npilot: { link: mavlink }\nvehicle: { link: mavlink }\n");
+  EXPECT_NE(e.find("moves: the bridge's map is static"), std::string::npos) << e;
+}
+
+}  // namespace
+}  // namespace safeteleop::bridge
