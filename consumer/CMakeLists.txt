@@ -3,7 +3,7 @@ cmake_minimum_required(VERSION 3.25)
 project(safeteleop_consumer LANGUAGES CXX)
 find_package(safeteleop 0.1 REQUIRED)
 # Every module is an exported target (safeteleop::<module>), plus the umbrella safeteleop::safeteleop.
-foreach(module core geometry reach region qp mpc assist sim operator io flight report campaign safeteleop)
+foreach(module core geometry reach region qp mpc assist sim operator io flight report campaign bridge safeteleop)
   if(NOT TARGET safeteleop::${module})
     message(FATAL_ERROR "the installed package lacks safeteleop::${module}")
   endif()

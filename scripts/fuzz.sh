@@ -22,11 +22,11 @@ if ! grep -qs '^SAFETELEOP_FUZZ:BOOL=ON$' "$build/CMakeCache.txt"; then
     -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" -DSAFETELEOP_FUZZ=ON -DSAFETELEOP_BUILD_TESTS=OFF \
     -DSAFETELEOP_BUILD_BENCHMARKS=OFF -DSAFETELEOP_BUILD_EXAMPLES=OFF -DSAFETELEOP_BUILD_APPS=OFF >/dev/null
 fi
-cmake --build "$build" -j "$jobs" --target fuzz_scenario_parser fuzz_assistant_step
+cmake --build "$build" -j "$jobs" --target fuzz_scenario_parser fuzz_assistant_step fuzz_mavlink_parser
 
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-targets=(scenario_parser assistant_step)
+targets=(scenario_parser assistant_step mavlink_parser)
 fuzz_one() {
   local target=$1 work="$build/corpus-work/$1" artifacts="$build/artifacts/$1/" extra=()
   mkdir -p "$work" "$artifacts"

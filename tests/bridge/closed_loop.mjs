@@ -16,7 +16,7 @@ import path from 'node:path';
 
 const args = process.argv.slice(2);
 const opt = (name) => args[args.indexOf(name) + 1];
-const deps = opt('--deps');
+const deps = path.resolve(opt('--deps'));
 const cli = opt('--cli');
 const scenario = path.resolve(opt('--scenario'));
 const out = path.resolve(opt('--out'));

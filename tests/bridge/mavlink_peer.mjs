@@ -8,7 +8,7 @@ import { readFileSync } from 'node:fs';
 import path from 'node:path';
 
 const args = process.argv.slice(2);
-const deps = args[args.indexOf('--deps') + 1];
+const deps = path.resolve(args[args.indexOf('--deps') + 1]);
 const mode = args[args.length - 1];
 const require = createRequire(path.join(deps, 'node-mavlink', 'package.json'));
 const mav = require(path.join(deps, 'node-mavlink'));
