@@ -39,6 +39,8 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(yaml-cpp 0.7 REQUIRED)
 find_package(Threads REQUIRED)  # campaign: the worker pool
+find_package(zstd 1.4 REQUIRED CONFIG)  # io: MCAP chunk compression
+find_package(ZLIB REQUIRED)  # io: MCAP's CRC-32
 find_package(SDL2 2.24 REQUIRED CONFIG)  # bridge: game controllers (virtual ones for the tests need >= 2.24)
 
 # Warnings and sanitizers apply to everything built here (not exported to consumers).
@@ -65,7 +67,8 @@ safeteleop_add_module(mpc DEPS safeteleop::geometry safeteleop::qp safeteleop::r
 safeteleop_add_module(assist DEPS safeteleop::mpc safeteleop::region)
 safeteleop_add_module(sim DEPS safeteleop::geometry)
 safeteleop_add_module(operator DEPS safeteleop::core)
-safeteleop_add_module(io DEPS safeteleop::assist safeteleop::sim nlohmann_json::nlohmann_json yaml-cpp)
+safeteleop_add_module(io DEPS safeteleop::assist safeteleop::sim nlohmann_json::nlohmann_json yaml-cpp
+                      zstd::libzstd_shared ZLIB::ZLIB)
 safeteleop_add_module(flight DEPS safeteleop::io safeteleop::assist safeteleop::sim safeteleop::operator)
 safeteleop_add_module(report DEPS safeteleop::flight)
 safeteleop_add_module(campaign DEPS safeteleop::flight Threads::Threads)

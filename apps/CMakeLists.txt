@@ -47,6 +47,13 @@ if(SAFETELEOP_BUILD_TESTS)
                      --cli $<TARGET_FILE:safeteleop_cli> --scenario ${PROJECT_SOURCE_DIR}/scenarios/bridge/wall.yaml
                      --out ${CMAKE_CURRENT_BINARY_DIR}/bridge_closed_loop)
     set_tests_properties(bridge.closed_loop PROPERTIES LABELS "cli;bridge" TIMEOUT 180 RUN_SERIAL TRUE COST 300)
+    # `safeteleop run --mcap`: flight.mcap read by @mcap/core (streaming with CRCs, indexed) and its CDR channels
+    # decoded by @foxglove/rosmsg2-serialization with the file's own schemas (tests/report/mcap_check.mjs).
+    add_test(NAME report.mcap_reader
+             COMMAND ${SAFETELEOP_NODE} ${PROJECT_SOURCE_DIR}/tests/report/mcap_check.mjs --deps ${SAFETELEOP_WEB_DEPS}
+                     --cli $<TARGET_FILE:safeteleop_cli> --scenario ${PROJECT_SOURCE_DIR}/scenarios/default.yaml
+                     --out ${CMAKE_CURRENT_BINARY_DIR}/report_mcap)
+    set_tests_properties(report.mcap_reader PROPERTIES LABELS "cli;report" TIMEOUT 120)
   endif()
 endif()
 

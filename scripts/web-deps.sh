@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # scripts/web-deps.sh BUILD_DIR: the npm packages of the page, its end-to-end test and the bridge tests (three,
-# playwright-core, node-mavlink; versions pinned by web/package-lock.json) into BUILD_DIR/web-deps/node_modules,
+# playwright-core, node-mavlink, @mcap/core and its decoders; versions pinned by web/package-lock.json) into BUILD_DIR/web-deps/node_modules,
 # with `npm ci` (nothing is downloaded when the lock file and node_modules already agree).
 # Node.js: a node >= 18 on PATH is used as it is (it may come from outside Debian, whose npm would
 # conflict with it); otherwise Debian's nodejs and npm are installed. The browser is Debian's
@@ -19,8 +19,8 @@ fi
 deps="$build/web-deps"
 mkdir -p "$deps"
 if ! cmp -s "$root/web/package-lock.json" "$deps/package-lock.json" || [[ ! -d "$deps/node_modules/three" ]] ||
-  [[ ! -d "$deps/node_modules/playwright-core" ]] || [[ ! -d "$deps/node_modules/node-mavlink" ]]; then
+  [[ ! -d "$deps/node_modules/playwright-core" ]] || [[ ! -d "$deps/node_modules/node-mavlink" ]] || [[ ! -d "$deps/node_modules/@mcap/core" ]]; then
   cp "$root/web/package.json" "$root/web/package-lock.json" "$deps/"
   (cd "$deps" && npm ci --no-audit --no-fund --loglevel=error)
 fi
-echo "web-deps: $(cd "$deps" && node -e 'const fs = require("fs"); for (const p of ["three", "playwright-core", "node-mavlink"]) process.stdout.write(p + "@" + JSON.parse(fs.readFileSync("node_modules/" + p + "/package.json")).version + " ")')in $deps/node_modules"
+echo "web-deps: $(cd "$deps" && node -e 'const fs = require("fs"); for (const p of ["three", "playwright-core", "node-mavlink", "@mcap/core"]) process.stdout.write(p + "@" + JSON.parse(fs.readFileSync("node_modules/" + p + "/package.json")).version + " ")')in $deps/node_modules"

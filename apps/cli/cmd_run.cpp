@@ -13,6 +13,7 @@
 #include "commands.hpp"
 #include "safeteleop/flight/runner.hpp"
 #include "safeteleop/io/scenario.hpp"
+#include "safeteleop/report/mcap_log.hpp"
 #include "safeteleop/report/report.hpp"
 
 namespace safeteleop::cli {
@@ -29,6 +30,7 @@ struct RunArgs {
   double duration = 0.0;
   bool progress = false;
   bool no_timing = false;
+  bool mcap = false;
 };
 
 int run_run(const RunArgs& args) {
@@ -62,13 +64,15 @@ int run_run(const RunArgs& args) {
       args.out.empty() ? "runs/" + run.scenario.name + "-" + assist::to_string(run.scenario.assist.method)
                        : args.out;
   (void)report::write_run(run, dir);
+  if (args.mcap) (void)report::write_mcap(run, dir + "/flight.mcap");
   std::cout << report::summary_table(run.summary, run.scenario.goal.has_value());
   for (const std::string& note : report::run_notes(run)) std::cout << "  note: " << note << '\n';
   if (run.vehicle_failures > 0) {
     std::cout << "  vehicle step failures  " << run.vehicle_failures << '\n';
   }
   std::cout << "report: " << dir << "/ (log.csv, summary.json, top_view.svg, commands.svg, clearance.svg, "
-            << "cycle_time.svg" << (run.obstacles_move ? ", obstacles.csv" : "") << ")\n";
+            << "cycle_time.svg" << (run.obstacles_move ? ", obstacles.csv" : "") << (args.mcap ? ", flight.mcap" : "")
+            << ")\n";
   return kExitOk;
 }
 
@@ -91,6 +95,7 @@ void add_run_command(CLI::App& app, int& exit_code) {
       ->check(duration_check)
       ->default_str("");
   run->add_flag("--progress", args->progress, "progress line on stderr even when it is not a terminal");
+  run->add_flag("--mcap", args->mcap, "also write flight.mcap (Foxglove / Lichtblick; docs/mcap.md)");
   run->add_flag("--no-timing", args->no_timing, "write cycle_us = 0 (byte-identical logs for a seed)");
   run->callback([args, &exit_code] { exit_code = run_run(*args); });
 }

@@ -1,0 +1,285 @@
+#include "safeteleop/report/mcap_log.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <numeric>
+
+#include <nlohmann/json.hpp>
+
+#include "safeteleop/assist/assistant.hpp"
+
+namespace safeteleop::report {
+
+namespace {
+
+using nlohmann::json;
+
+// ---- ROS 2 CDR (XCDR1, little endian): encapsulation 00 01 00 00, then each primitive aligned to its size
+// relative to the first byte after the encapsulation ----
+class Cdr {
+ public:
+  Cdr() { bytes_ = std::string("\x00\x01\x00\x00", 4); }
+  void align(std::size_t n) {
+    while ((bytes_.size() - 4) % n != 0) bytes_.push_back('\0');
+  }
+  void i32(std::int32_t v) { put(&v, 4); }
+  void u32(std::uint32_t v) { put(&v, 4); }
+  void f64(double v) { put(&v, 8); }
+  void string(const std::string& s) {
+    u32(static_cast<std::uint32_t>(s.size() + 1));
+    bytes_ += s;
+    bytes_.push_back('\0');
+  }
+  void header(double t, const std::string& frame_id) {  // std_msgs/Header {Time stamp; string frame_id}
+    const double sec = std::floor(t);
+    i32(static_cast<std::int32_t>(sec));
+    u32(static_cast<std::uint32_t>(std::llround((t - sec) * 1e9) % 1000000000LL));
+    string(frame_id);
+  }
+  void vec3(const Vec3& v) {
+    for (int i = 0; i < 3; ++i) f64(v(i));
+  }
+  [[nodiscard]] const std::string& bytes() const noexcept { return bytes_; }
+
+ private:
+  void put(const void* p, std::size_t n) {  // x86-64 and aarch64: little endian already
+    align(n);
+    bytes_.append(static_cast<const char*>(p), n);
+  }
+  std::string bytes_;
+};
+
+// ros2msg schema texts: the message, then each dependency after a line of 80 '=' and "MSG: pkg/Name".
+const std::string kSeparator = std::string(80, '=') + "\n";
+const std::string kTime = "MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n";
+const std::string kHeader = "MSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n";
+const std::string kVector3 = "MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n";
+std::string accel_stamped_schema() {
+  return "std_msgs/Header header\ngeometry_msgs/Accel accel\n" + kSeparator + kHeader + kSeparator + kTime +
+         kSeparator + "MSG: geometry_msgs/Accel\ngeometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n" +
+         kSeparator + kVector3;
+}
+std::string odometry_schema() {
+  return "std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/PoseWithCovariance pose\n"
+         "geometry_msgs/TwistWithCovariance twist\n" +
+         kSeparator + kHeader + kSeparator + kTime + kSeparator +
+         "MSG: geometry_msgs/PoseWithCovariance\ngeometry_msgs/Pose pose\nfloat64[36] covariance\n" + kSeparator +
+         "MSG: geometry_msgs/Pose\ngeometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n" +
+         kSeparator + "MSG: geometry_msgs/Point\nfloat64 x\nfloat64 y\nfloat64 z\n" + kSeparator +
+         "MSG: geometry_msgs/Quaternion\nfloat64 x\nfloat64 y\nfloat64 z\nfloat64 w\n" + kSeparator +
+         "MSG: geometry_msgs/TwistWithCovariance\ngeometry_msgs/Twist twist\nfloat64[36] covariance\n" + kSeparator +
+         "MSG: geometry_msgs/Twist\ngeometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n" + kSeparator +
+         kVector3;
+}
+
+// ---- JSON schemas ----
+json vec3_schema() {
+  return {{"type", "object"},
+          {"properties", {{"x", {{"type", "number"}}}, {"y", {{"type", "number"}}}, {"z", {{"type", "number"}}}}}};
+}
+json object_schema(const std::string& title, json properties) {
+  return {{"$schema", "https://json-schema.org/draft/2020-12/schema"},
+          {"title", title},
+          {"type", "object"},
+          {"properties", std::move(properties)}};
+}
+json scene_update_schema() {
+  const json time = {{"type", "object"},
+                     {"properties", {{"sec", {{"type", "integer"}}}, {"nsec", {{"type", "integer"}}}}}};
+  const json color = {{"type", "object"},
+                      {"properties",
+                       {{"r", {{"type", "number"}}},
+                        {"g", {{"type", "number"}}},
+                        {"b", {{"type", "number"}}},
+                        {"a", {{"type", "number"}}}}}};
+  const json quaternion = {{"type", "object"},
+                           {"properties",
+                            {{"x", {{"type", "number"}}},
+                             {"y", {{"type", "number"}}},
+                             {"z", {{"type", "number"}}},
+                             {"w", {{"type", "number"}}}}}};
+  const json pose = {{"type", "object"}, {"properties", {{"position", vec3_schema()}, {"orientation", quaternion}}}};
+  const json sphere = {{"type", "object"},
+                       {"properties", {{"pose", pose}, {"size", vec3_schema()}, {"color", color}}}};
+  const json triangles = {{"type", "object"},
+                          {"properties",
+                           {{"pose", pose},
+                            {"points", {{"type", "array"}, {"items", vec3_schema()}}},
+                            {"color", color},
+                            {"colors", {{"type", "array"}, {"items", color}}},
+                            {"indices", {{"type", "array"}, {"items", {{"type", "integer"}}}}}}}};
+  const json entity = {{"type", "object"},
+                       {"properties",
+                        {{"timestamp", time},
+                         {"frame_id", {{"type", "string"}}},
+                         {"id", {{"type", "string"}}},
+                         {"lifetime", time},
+                         {"frame_locked", {{"type", "boolean"}}},
+                         {"spheres", {{"type", "array"}, {"items", sphere}}},
+                         {"triangles", {{"type", "array"}, {"items", triangles}}}}}};
+  return object_schema("foxglove.SceneUpdate",
+                       {{"deletions", {{"type", "array"}}}, {"entities", {{"type", "array"}, {"items", entity}}}});
+}
+
+json v3(const Vec3& v) { return {{"x", v.x()}, {"y", v.y()}, {"z", v.z()}}; }
+json stamp(double t) {
+  const double sec = std::floor(t);
+  return {{"sec", static_cast<std::int64_t>(sec)}, {"nsec", std::llround((t - sec) * 1e9) % 1000000000LL}};
+}
+json identity_pose(const Vec3& p) {
+  return {{"position", v3(p)}, {"orientation", {{"x", 0}, {"y", 0}, {"z", 0}, {"w", 1}}}};
+}
+
+/// The hull of `P` as a triangle list (each face: its vertices in angular order, fanned).
+std::vector<Vec3> hull_triangles(const geometry::Polytope& P) {
+  std::vector<Vec3> out;
+  const auto& V = P.vertices();
+  for (int f = 0; f < P.num_halfspaces(); ++f) {
+    const Vec3 a = P.A().row(f).transpose();
+    const double scale = std::max(1.0, std::abs(P.b()(f)));
+    std::vector<Vec3> face;
+    for (int j = 0; j < V.cols(); ++j) {
+      if (std::abs(a.dot(V.col(j)) - P.b()(f)) <= 1e-7 * scale) face.push_back(V.col(j));
+    }
+    if (face.size() < 3) continue;
+    const Vec3 centre = std::accumulate(face.begin(), face.end(), Vec3(Vec3::Zero())) / double(face.size());
+    const Vec3 n = a.normalized();
+    const Vec3 u = (face[0] - centre).normalized();
+    const Vec3 w = n.cross(u);
+    std::sort(face.begin(), face.end(), [&](const Vec3& p, const Vec3& q) {
+      return std::atan2((p - centre).dot(w), (p - centre).dot(u)) < std::atan2((q - centre).dot(w), (q - centre).dot(u));
+    });
+    for (std::size_t k = 1; k + 1 < face.size(); ++k) {
+      out.push_back(face[0]);
+      out.push_back(face[k]);
+      out.push_back(face[k + 1]);
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string cdr_accel_stamped(double t, const std::string& frame_id, const Vec3& linear) {
+  Cdr c;
+  c.header(t, frame_id);
+  c.vec3(linear);
+  c.vec3(Vec3::Zero());
+  return c.bytes();
+}
+
+std::string cdr_odometry(double t, const std::string& frame_id, const std::string& child_frame_id,
+                         const State& state) {
+  Cdr c;
+  c.header(t, frame_id);
+  c.string(child_frame_id);
+  c.vec3(state.p_W);
+  for (const double q : {0.0, 0.0, 0.0, 1.0}) c.f64(q);
+  for (int i = 0; i < 36; ++i) c.f64(0.0);
+  c.vec3(state.v_W);  // twist.linear, in child_frame_id per REP 147; here the world-aligned body (no attitude)
+  c.vec3(Vec3::Zero());
+  for (int i = 0; i < 36; ++i) c.f64(0.0);
+  return c.bytes();
+}
+
+std::uint64_t write_mcap(const flight::RunOutput& run, const std::string& path, io::McapCompression compression) {
+  io::McapOptions options;
+  options.compression = compression;
+  io::McapWriter w(path, options);
+  const auto vec_props = [] { return vec3_schema(); };
+  const auto s_state = w.add_schema(
+      "safeteleop.State", "jsonschema",
+      object_schema("safeteleop.State",
+                    {{"t", {{"type", "number"}}}, {"position", vec_props()}, {"velocity", vec_props()}})
+          .dump());
+  const auto s_command =
+      w.add_schema("safeteleop.Command", "jsonschema",
+                   object_schema("safeteleop.Command", {{"a_operator", vec_props()},
+                                                        {"a_assisted", vec_props()},
+                                                        {"a_corrective", vec_props()}})
+                       .dump());
+  const auto s_status = w.add_schema("safeteleop.Status", "jsonschema",
+                                     object_schema("safeteleop.Status", {{"status", {{"type", "string"}}},
+                                                                         {"clearance", {{"type", "number"}}},
+                                                                         {"clearance_min", {{"type", "number"}}},
+                                                                         {"active_obstacles", {{"type", "integer"}}},
+                                                                         {"cycle_us", {{"type", "number"}}}})
+                                         .dump());
+  const auto s_scene = w.add_schema("foxglove.SceneUpdate", "jsonschema", scene_update_schema().dump());
+  const auto s_odom = w.add_schema("nav_msgs/msg/Odometry", "ros2msg", odometry_schema());
+  const auto s_accel = w.add_schema("geometry_msgs/msg/AccelStamped", "ros2msg", accel_stamped_schema());
+  const auto c_state = w.add_channel("/safeteleop/state", "json", s_state);
+  const auto c_command = w.add_channel("/safeteleop/command", "json", s_command);
+  const auto c_status = w.add_channel("/safeteleop/status", "json", s_status);
+  const auto c_scene = w.add_channel("/safeteleop/scene", "json", s_scene);
+  const std::map<std::string, std::string> qos = {{"offered_qos_profiles", ""}};
+  const auto c_odom = w.add_channel("/safeteleop/odometry", "cdr", s_odom, qos);
+  const auto c_accel = w.add_channel("/safeteleop/accel_assisted", "cdr", s_accel, qos);
+  const auto c_accel_op = w.add_channel("/safeteleop/accel_operator", "cdr", s_accel, qos);
+
+  std::vector<std::vector<Vec3>> hulls;
+  for (const geometry::Polytope& P : run.obstacles) hulls.push_back(hull_triangles(P));
+  std::size_t obstacle_row = 0;
+  std::vector<Vec3> offsets(run.obstacles.size(), Vec3::Zero());
+  const double radius = run.scenario.vehicle.radius;
+  for (const io::LogRow& row : run.log) {
+    const auto t_ns = static_cast<std::uint64_t>(std::llround(std::max(row.t, 0.0) * 1e9));
+    w.write(c_state, t_ns,
+            json{{"t", row.t}, {"position", v3(row.state.p_W)}, {"velocity", v3(row.state.v_W)}}.dump());
+    w.write(c_command, t_ns,
+            json{{"a_operator", v3(row.a_operator)},
+                 {"a_assisted", v3(row.a_assisted)},
+                 {"a_corrective", v3(row.a_assisted - row.a_operator)}}
+                .dump());
+    w.write(c_status, t_ns,
+            json{{"status", assist::to_string(row.status)},
+                 {"clearance", std::isfinite(row.clearance) ? json(row.clearance) : json(nullptr)},
+                 {"clearance_min", std::isfinite(row.clearance_min) ? json(row.clearance_min) : json(nullptr)},
+                 {"active_obstacles", row.active_obstacles},
+                 {"cycle_us", row.cycle_us}}
+                .dump());
+    while (obstacle_row < run.obstacle_log.size() && run.obstacle_log[obstacle_row].t <= row.t + 1e-12) {
+      const io::ObstacleRow& o = run.obstacle_log[obstacle_row++];
+      if (o.obstacle >= 0 && static_cast<std::size_t>(o.obstacle) < offsets.size())
+        offsets[static_cast<std::size_t>(o.obstacle)] = o.offset_W;
+    }
+    const bool moving_status = assist::is_obstacle_status(row.status);
+    json entities = json::array();
+    entities.push_back(
+        {{"timestamp", stamp(row.t)},
+         {"frame_id", "world"},
+         {"id", "vehicle"},
+         {"lifetime", {{"sec", 0}, {"nsec", 0}}},
+         {"frame_locked", false},
+         {"spheres",
+          json::array({{{"pose", identity_pose(row.state.p_W)},
+                        {"size", v3(Vec3::Constant(2.0 * radius))},
+                        {"color", {{"r", moving_status ? 0.95 : 0.2}, {"g", moving_status ? 0.45 : 0.6}, {"b", 0.2},
+                                   {"a", 0.9}}}}})},
+         {"triangles", json::array()}});
+    for (std::size_t i = 0; i < hulls.size(); ++i) {
+      json points = json::array();
+      for (const Vec3& p : hulls[i]) points.push_back(v3(p + offsets[i]));
+      entities.push_back({{"timestamp", stamp(row.t)},
+                          {"frame_id", "world"},
+                          {"id", run.obstacle_names.size() > i ? run.obstacle_names[i] : "obstacle" + std::to_string(i)},
+                          {"lifetime", {{"sec", 0}, {"nsec", 0}}},
+                          {"frame_locked", false},
+                          {"spheres", json::array()},
+                          {"triangles", json::array({{{"pose", identity_pose(Vec3::Zero())},
+                                                      {"points", points},
+                                                      {"color", {{"r", 0.55}, {"g", 0.55}, {"b", 0.6}, {"a", 0.8}}},
+                                                      {"colors", json::array()},
+                                                      {"indices", json::array()}}})}});
+    }
+    w.write(c_scene, t_ns, json{{"deletions", json::array()}, {"entities", entities}}.dump());
+    w.write(c_odom, t_ns, cdr_odometry(row.t, "world", "base_link", row.state));
+    w.write(c_accel, t_ns, cdr_accel_stamped(row.t, "world", row.a_assisted));
+    w.write(c_accel_op, t_ns, cdr_accel_stamped(row.t, "world", row.a_operator));
+  }
+  w.close();
+  return w.message_count();
+}
+
+}  // namespace safeteleop::report
