@@ -4,6 +4,7 @@
 // file/field, printed by main).
 
 #include <cstdint>
+#include <filesystem>
 #include <iostream>
 #include <string>
 
@@ -40,7 +41,7 @@ int run_run(const RunArgs& args) {
   if (!args.method.empty()) options.method = parse_method_arg(args.method, "--method");
   if (args.seed_set) options.seed = args.seed;
   if (args.duration != 0.0) options.duration = args.duration;
-  options.dump_steps = args.dump_steps;
+  options.dump_steps = args.dump_steps || args.mcap;  // flight.mcap draws each cycle's sets from them
   options.record_timing = !args.no_timing;
   const bool terminal = ::isatty(STDERR_FILENO) == 1;
   const double duration = args.duration != 0.0 ? args.duration : scenario.duration;
@@ -58,13 +59,17 @@ int run_run(const RunArgs& args) {
       *next += 0.1 * total;
     };
   }
-  const flight::RunOutput run = flight::run_scenario(scenario, options);
+  flight::RunOutput run = flight::run_scenario(scenario, options);
   if (options.progress && (args.progress || terminal)) std::cerr << '\n';
   const std::string dir =
       args.out.empty() ? "runs/" + run.scenario.name + "-" + assist::to_string(run.scenario.assist.method)
                        : args.out;
+  if (args.mcap) {
+    std::filesystem::create_directories(dir);
+    (void)report::write_mcap(run, dir + "/flight.mcap");
+    if (!args.dump_steps) run.steps_jsonl.clear();  // steps.jsonl only when asked
+  }
   (void)report::write_run(run, dir);
-  if (args.mcap) (void)report::write_mcap(run, dir + "/flight.mcap");
   std::cout << report::summary_table(run.summary, run.scenario.goal.has_value());
   for (const std::string& note : report::run_notes(run)) std::cout << "  note: " << note << '\n';
   if (run.vehicle_failures > 0) {

@@ -5,6 +5,8 @@
 #include <cstring>
 #include <numeric>
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
 #include "safeteleop/assist/assistant.hpp"
@@ -109,6 +111,16 @@ json scene_update_schema() {
                             {"color", color},
                             {"colors", {{"type", "array"}, {"items", color}}},
                             {"indices", {{"type", "array"}, {"items", {{"type", "integer"}}}}}}}};
+  const json line = {{"type", "object"},
+                     {"properties",
+                      {{"type", {{"type", "integer"}}},  // 0 line strip, 1 line loop, 2 line list
+                       {"pose", pose},
+                       {"thickness", {{"type", "number"}}},
+                       {"scale_invariant", {{"type", "boolean"}}},
+                       {"points", {{"type", "array"}, {"items", vec3_schema()}}},
+                       {"color", color},
+                       {"colors", {{"type", "array"}, {"items", color}}},
+                       {"indices", {{"type", "array"}, {"items", {{"type", "integer"}}}}}}}};
   const json entity = {{"type", "object"},
                        {"properties",
                         {{"timestamp", time},
@@ -117,6 +129,7 @@ json scene_update_schema() {
                          {"lifetime", time},
                          {"frame_locked", {{"type", "boolean"}}},
                          {"spheres", {{"type", "array"}, {"items", sphere}}},
+                         {"lines", {{"type", "array"}, {"items", line}}},
                          {"triangles", {{"type", "array"}, {"items", triangles}}}}}};
   return object_schema("foxglove.SceneUpdate",
                        {{"deletions", {{"type", "array"}}}, {"entities", {{"type", "array"}, {"items", entity}}}});
@@ -157,6 +170,71 @@ std::vector<Vec3> hull_triangles(const geometry::Polytope& P) {
     }
   }
   return out;
+}
+
+json rgba(double r, double g, double b, double a) { return {{"r", r}, {"g", g}, {"b", b}, {"a", a}}; }
+
+json entity(double t, const std::string& id) {
+  return {{"timestamp", stamp(t)}, {"frame_id", "world"},        {"id", id},
+          {"lifetime", {{"sec", 0}, {"nsec", 0}}}, {"frame_locked", false}, {"spheres", json::array()},
+          {"lines", json::array()}, {"triangles", json::array()}};
+}
+
+Vec3 vec_of(const json& j) { return {j.at(0).get<double>(), j.at(1).get<double>(), j.at(2).get<double>()}; }
+
+/// The assistant's sets of one cycle (a steps.jsonl line): the plan (a line strip), the step-1 half-spaces
+/// (1.5 m squares on their planes, nearest the vehicle) and the reach ellipsoids at k = N/4, N/2, 3N/4, N (spheres
+/// scaled and turned to the ellipsoid's axes). Always the same three entities, empty when the cycle had none, so
+/// that Foxglove replaces the previous cycle's.
+void add_sets(json& entities, double t, const Vec3& p_W, const json& step) {
+  json plan = entity(t, "plan");
+  json planes = entity(t, "halfspaces");
+  json reach = entity(t, "reach");
+  if (step.contains("planned_p") && step["planned_p"].size() >= 2) {
+    json points = json::array();
+    for (const json& q : step["planned_p"]) points.push_back(v3(vec_of(q)));
+    plan["lines"].push_back({{"type", 0}, {"pose", identity_pose(Vec3::Zero())}, {"thickness", 0.03},
+                             {"scale_invariant", false}, {"points", points}, {"color", rgba(0.1, 0.5, 1.0, 1.0)},
+                             {"colors", json::array()}, {"indices", json::array()}});
+  }
+  if (step.contains("halfspaces") && !step["halfspaces"].empty()) {
+    json points = json::array();
+    for (const json& h : step["halfspaces"][0]["halfspaces"]) {
+      const Vec3 a = vec_of(h["a"]).normalized();
+      const double b = h["b"].get<double>() - h["margin"].get<double>();
+      const Vec3 centre = p_W - (a.dot(p_W) - b) * a;  // the plane's point nearest the vehicle
+      const Vec3 u = (std::abs(a.z()) < 0.9 ? a.cross(Vec3::UnitZ()) : a.cross(Vec3::UnitX())).normalized() * 0.75;
+      const Vec3 w = a.cross(u);
+      const Vec3 c00 = centre - u - w, c10 = centre + u - w, c11 = centre + u + w, c01 = centre - u + w;
+      for (const Vec3& q : {c00, c10, c11, c00, c11, c01})
+        points.push_back(v3(q));
+    }
+    if (!points.empty())
+      planes["triangles"].push_back({{"pose", identity_pose(Vec3::Zero())}, {"points", points},
+                                     {"color", rgba(0.9, 0.2, 0.2, 0.35)}, {"colors", json::array()},
+                                     {"indices", json::array()}});
+  }
+  if (step.contains("reach") && step["reach"].size() >= 2) {
+    const std::size_t N = step["reach"].size() - 1;
+    for (const std::size_t k : {N / 4, N / 2, 3 * N / 4, N}) {
+      const json& e = step["reach"][k];
+      Mat3 Q;
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) Q(i, j) = e["shape"][static_cast<std::size_t>(i)][static_cast<std::size_t>(j)].get<double>();
+      const Eigen::SelfAdjointEigenSolver<Mat3> eig(0.5 * (Q + Q.transpose()));
+      Mat3 R = eig.eigenvectors();
+      if (R.determinant() < 0) R.col(2) = -R.col(2);
+      const Eigen::Quaterniond q(R);
+      const Vec3 size = 2.0 * eig.eigenvalues().cwiseMax(0.0).cwiseSqrt();
+      reach["spheres"].push_back({{"pose", {{"position", v3(vec_of(e["center"]))},
+                                            {"orientation", {{"x", q.x()}, {"y", q.y()}, {"z", q.z()}, {"w", q.w()}}}}},
+                                  {"size", v3(size)},
+                                  {"color", rgba(0.3, 0.8, 0.4, 0.2)}});
+    }
+  }
+  entities.push_back(plan);
+  entities.push_back(planes);
+  entities.push_back(reach);
 }
 
 }  // namespace
@@ -257,6 +335,7 @@ std::uint64_t write_mcap(const flight::RunOutput& run, const std::string& path, 
                         {"size", v3(Vec3::Constant(2.0 * radius))},
                         {"color", {{"r", moving_status ? 0.95 : 0.2}, {"g", moving_status ? 0.45 : 0.6}, {"b", 0.2},
                                    {"a", 0.9}}}}})},
+         {"lines", json::array()},
          {"triangles", json::array()}});
     for (std::size_t i = 0; i < hulls.size(); ++i) {
       json points = json::array();
@@ -267,11 +346,18 @@ std::uint64_t write_mcap(const flight::RunOutput& run, const std::string& path, 
                           {"lifetime", {{"sec", 0}, {"nsec", 0}}},
                           {"frame_locked", false},
                           {"spheres", json::array()},
+                          {"lines", json::array()},
                           {"triangles", json::array({{{"pose", identity_pose(Vec3::Zero())},
                                                       {"points", points},
                                                       {"color", {{"r", 0.55}, {"g", 0.55}, {"b", 0.6}, {"a", 0.8}}},
                                                       {"colors", json::array()},
                                                       {"indices", json::array()}}})}});
+    }
+    const std::size_t cycle = static_cast<std::size_t>(&row - run.log.data());
+    if (cycle < run.steps_jsonl.size()) {
+      const json step = json::parse(run.steps_jsonl[cycle], nullptr, false);
+      if (!step.is_discarded() && std::abs(step.value("t", -1.0) - row.t) < 1e-9)
+        add_sets(entities, row.t, row.state.p_W, step);
     }
     w.write(c_scene, t_ns, json{{"deletions", json::array()}, {"entities", entities}}.dump());
     w.write(c_odom, t_ns, cdr_odometry(row.t, "world", "base_link", row.state));

@@ -114,8 +114,21 @@ const status = byTopic('/safeteleop/status').map((m) => JSON.parse(text.decode(m
 check(status.every((s, i) => s.status === rows[i].status), 'status messages equal log.csv');
 const scene = byTopic('/safeteleop/scene').map((m) => JSON.parse(text.decode(m.data)));
 check(scene.every((s) => s.entities.length >= 1 && s.entities[0].spheres.length === 1 &&
-  s.entities.slice(1).every((e) => e.triangles[0].points.length % 3 === 0 && e.triangles[0].points.length >= 12)),
+  s.entities.filter((e) => !['vehicle', 'plan', 'halfspaces', 'reach'].includes(e.id)).length === 3 &&
+  s.entities.filter((e) => !['vehicle', 'plan', 'halfspaces', 'reach'].includes(e.id))
+    .every((e) => e.triangles[0].points.length % 3 === 0 && e.triangles[0].points.length >= 12)),
   'scene updates: the vehicle sphere and each obstacle as a closed triangle list');
+const entity = (s, id) => s.entities.find((e) => e.id === id);
+check(scene.every((s) => entity(s, 'plan') && entity(s, 'halfspaces') && entity(s, 'reach')),
+  'every scene update carries the plan, half-space and reach entities');
+const withPlan = scene.filter((s) => entity(s, 'plan')?.lines.length === 1);
+const withPlanes = scene.filter((s) => entity(s, 'halfspaces')?.triangles.length === 1);
+console.log(`scene: ${withPlan.length} cycles with a plan, ${withPlanes.length} with half-spaces`);
+check(withPlan.length > 0 && withPlanes.length > 0, 'the assistant\'s plan and planes appear while it acts near the wall');
+check(scene.every((s) => (entity(s, 'reach')?.spheres ?? []).every((e) => ['x', 'y', 'z'].every((a) => e.size[a] >= 0) &&
+  Math.abs(Math.hypot(e.pose.orientation.x, e.pose.orientation.y, e.pose.orientation.z, e.pose.orientation.w) - 1) < 1e-9)),
+  'reach ellipsoids: non-negative axes, unit quaternions');
+check(scene.some((s) => entity(s, 'reach')?.spheres.length === 4), 'reach ellipsoids at k = N/4, N/2, 3N/4, N');
 for (const [topic, field] of [['/safeteleop/accel_assisted', 'a'], ['/safeteleop/accel_operator', 'ah']]) {
   const channel = topics.get(topic);
   const schema = reader.schemasById.get(channel.schemaId);

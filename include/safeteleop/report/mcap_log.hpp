@@ -4,8 +4,10 @@
 //   /safeteleop/state     json  safeteleop.State      {t, position, velocity}: the true state [m, m/s], W (ENU)
 //   /safeteleop/command   json  safeteleop.Command    {a_operator, a_assisted, a_corrective} [m/s²]
 //   /safeteleop/status    json  safeteleop.Status     {status, clearance, clearance_min, active_obstacles, cycle_us}
-//   /safeteleop/scene     json  foxglove.SceneUpdate  every cycle: the vehicle (a sphere of its radius) and the
-//                                                     obstacles (their hull as triangles, at their offsets)
+//   /safeteleop/scene     json  foxglove.SceneUpdate  every cycle: the vehicle (a sphere of its radius), the
+//                                                     obstacles (their hull as triangles, at their offsets) and, when
+//                                                     run.steps_jsonl holds the cycle, the assistant's plan, step-1
+//                                                     half-spaces and reach ellipsoids (k = N/4 … N)
 //   /safeteleop/odometry  cdr   nav_msgs/msg/Odometry            the state again, for ROS 2 tools (ros2msg schema)
 //   /safeteleop/accel_assisted, /safeteleop/accel_operator
 //                         cdr   geometry_msgs/msg/AccelStamped   the commands, for ROS 2 tools
