@@ -2,11 +2,12 @@
 // Assistant::step: median <= 200 us, p99 <= 1 ms) and the MAVLink codec.
 //
 // BM_BridgePilotToSetpoint/<case>: real sockets on loopback. Each iteration: the "autopilot" peer sends a
-// LOCAL_POSITION_NED, the "ground station" peer takes the time and sends a MANUAL_CONTROL, the bridge runs one
-// cycle (poll both links, step, send), the autopilot peer receives the SET_POSITION_TARGET_LOCAL_NED and takes the
-// time. added = (out - in) - the assistant's own step time (Result::times.total_us). The manual iteration time is
-// `added`; counters: added_p50_us / added_p99_us / added_max_us, step_p50_us, whole_p50_us / whole_p99_us. The peers'
-// own send and receive (node-free, our codec) are inside the interval: an upper bound of what the bridge adds.
+// LOCAL_POSITION_NED, the "ground station" peer takes the time and sends a MANUAL_CONTROL, the bridge runs
+// one cycle (poll both links, step, send), the autopilot peer receives the SET_POSITION_TARGET_LOCAL_NED and
+// takes the time. added = (out - in) - the assistant's own step time (Result::times.total_us). The manual
+// iteration time is `added`; counters: added_p50_us / added_p99_us / added_max_us, step_p50_us, whole_p50_us
+// / whole_p99_us. The peers' own send and receive (node-free, our codec) are inside the interval: an upper
+// bound of what the bridge adds.
 //   case 0 "far": the vehicle 2.5 m before the wall at rest (nothing in reach: the command passes);
 //   case 1 "near": 0.4 m before it at 1.2 m/s (the assistant corrects: its QP runs).
 #include <benchmark/benchmark.h>
@@ -45,9 +46,8 @@ struct Peer {
       Endpoint from;
       const std::size_t n = socket.receive(in, from);
       bool found = false;
-      parser.parse_datagram(std::span<const std::uint8_t>(in.data(), n), [&](const bridge::mavlink::Frame& f) {
-        found = found || f.header.msgid == 84;
-      });
+      parser.parse_datagram(std::span<const std::uint8_t>(in.data(), n),
+                            [&](const bridge::mavlink::Frame& f) { found = found || f.header.msgid == 84; });
       if (found) return true;
     }
     return false;
@@ -76,8 +76,8 @@ void BM_BridgePilotToSetpoint(benchmark::State& state) {
   const Endpoint pilot_at = pilot->local(), vehicle_at = vehicle->local();
   assist::Options options;
   options.deadline_us = 1e6;
-  bridge::Bridge b(options, {geometry::Polytope::box(Vec3(3.0, -2, 0), Vec3(3.2, 2, 2.5))}, {}, std::move(pilot),
-                   std::move(vehicle));
+  bridge::Bridge b(options, {geometry::Polytope::box(Vec3(3.0, -2, 0), Vec3(3.2, 2, 2.5))}, {},
+                   std::move(pilot), std::move(vehicle));
   // NED: x north = y_W, y east = x_W, z down = -z_W.
   const float x_W = near ? 2.3F : 0.5F, v_W = near ? 1.2F : 0.0F;
   bridge::mavlink::ManualControl mc;
@@ -148,11 +148,12 @@ void BM_MavlinkParseOdometry(benchmark::State& state) {
   bridge::mavlink::Parser parser;
   for (auto _ : state) {
     int frames = 0;
-    parser.parse_datagram(std::span<const std::uint8_t>(frame.data(), n), [&](const bridge::mavlink::Frame& f) {
-      bridge::mavlink::Odometry back;
-      frames += bridge::mavlink::decode(f, back) ? 1 : 0;
-      benchmark::DoNotOptimize(back);
-    });
+    parser.parse_datagram(std::span<const std::uint8_t>(frame.data(), n),
+                          [&](const bridge::mavlink::Frame& f) {
+                            bridge::mavlink::Odometry back;
+                            frames += bridge::mavlink::decode(f, back) ? 1 : 0;
+                            benchmark::DoNotOptimize(back);
+                          });
     benchmark::DoNotOptimize(frames);
   }
 }

@@ -1,6 +1,6 @@
 // The bridge with your own transport: implement bridge::PilotLink and bridge::VehicleLink (here in memory: a
-// pilot holding the stick full forward and a double-integrator "vehicle"), give them to bridge::Bridge, and call
-// cycle() at the assistant's rate. The MAVLink links of `safeteleop bridge` are two such classes
+// pilot holding the stick full forward and a double-integrator "vehicle"), give them to bridge::Bridge, and
+// call cycle() at the assistant's rate. The MAVLink links of `safeteleop bridge` are two such classes
 // (bridge/mavlink_links.hpp); docs/bridges.md has the rest.
 #include <cstdio>
 #include <memory>
@@ -49,8 +49,8 @@ int main() {
   auto pilot = std::make_unique<FullForward>();
   auto vehicle = std::make_unique<PointMass>();
   PointMass* v = vehicle.get();
-  bridge::Bridge b(options, {geometry::Polytope::box(Vec3(3.0, -2, 0), Vec3(3.2, 2, 2.5))}, {}, std::move(pilot),
-                   std::move(vehicle));
+  bridge::Bridge b(options, {geometry::Polytope::box(Vec3(3.0, -2, 0), Vec3(3.2, 2, 2.5))}, {},
+                   std::move(pilot), std::move(vehicle));
   const double Ts = b.period();
   double min_clearance = 1e9;
   for (int k = 0; k < 180; ++k) {  // 6 s

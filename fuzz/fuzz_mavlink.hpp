@@ -3,9 +3,10 @@
 // corpus (tests/bridge/test_mavlink_fuzz.cpp). Returns "" when it holds, else what was violated.
 //
 //  mavlink_parser(bytes): the bytes are one datagram. The parser never crashes; every frame it delivers is a
-//    known message with a payload no longer than 255 bytes; decoded and encoded again with the same sender and
-//    sequence number, then parsed and decoded again, it gives back every field bit for bit (encode ∘ decode is
-//    the identity on what the parser accepts); and parsing the same datagram twice delivers the same frames.
+//    known message with a payload no longer than 255 bytes; decoded and encoded again with the same sender
+//    and sequence number, then parsed and decoded again, it gives back every field bit for bit (encode ∘
+//    decode is the identity on what the parser accepts); and parsing the same datagram twice delivers the
+//    same frames.
 
 #include <bit>
 #include <cstdint>
@@ -29,7 +30,8 @@ std::string round_trip(const bridge::mavlink::Frame& frame, const M& decoded) {
   const std::size_t n = encoder.encode(decoded, buffer);
   Parser parser;
   std::vector<Frame> again;
-  parser.parse_datagram(std::span<const std::uint8_t>(buffer.data(), n), [&](const Frame& f) { again.push_back(f); });
+  parser.parse_datagram(std::span<const std::uint8_t>(buffer.data(), n),
+                        [&](const Frame& f) { again.push_back(f); });
   if (again.size() != 1) return std::string("re-encoded ") + frame.info->name + " did not parse back";
   if (again[0].header.seq != frame.header.seq || again[0].header.sysid != frame.header.sysid)
     return "re-encoded header differs";
@@ -58,7 +60,8 @@ inline std::string mavlink_parser(const std::uint8_t* data, std::size_t size) {
   if (second != frames.size()) return "parsing twice delivered different frame counts";
   if (parser.counters().frames != frames.size()) return "frames counter differs from the frames delivered";
   for (const Frame& f : frames) {
-    if (f.info == nullptr || find_message(f.header.msgid) != f.info) return "a delivered frame has no known message";
+    if (f.info == nullptr || find_message(f.header.msgid) != f.info)
+      return "a delivered frame has no known message";
     std::string problem;
     Heartbeat hb;
     ManualControl mc;
@@ -67,14 +70,22 @@ inline std::string mavlink_parser(const std::uint8_t* data, std::size_t size) {
     SetPositionTargetLocalNed sp;
     CommandLong cl;
     CommandAck ack;
-    if (decode(f, hb)) problem = detail::round_trip(f, hb);
-    else if (decode(f, mc)) problem = detail::round_trip(f, mc);
-    else if (decode(f, lp)) problem = detail::round_trip(f, lp);
-    else if (decode(f, od)) problem = detail::round_trip(f, od);
-    else if (decode(f, sp)) problem = detail::round_trip(f, sp);
-    else if (decode(f, cl)) problem = detail::round_trip(f, cl);
-    else if (decode(f, ack)) problem = detail::round_trip(f, ack);
-    else problem = "a delivered frame decodes as no message";
+    if (decode(f, hb))
+      problem = detail::round_trip(f, hb);
+    else if (decode(f, mc))
+      problem = detail::round_trip(f, mc);
+    else if (decode(f, lp))
+      problem = detail::round_trip(f, lp);
+    else if (decode(f, od))
+      problem = detail::round_trip(f, od);
+    else if (decode(f, sp))
+      problem = detail::round_trip(f, sp);
+    else if (decode(f, cl))
+      problem = detail::round_trip(f, cl);
+    else if (decode(f, ack))
+      problem = detail::round_trip(f, ack);
+    else
+      problem = "a delivered frame decodes as no message";
     if (!problem.empty()) return problem;
   }
   return {};

@@ -1,8 +1,8 @@
-// The `safeteleop` Python package's native part (pybind11, Debian's pybind11-dev; docs/python.md). Thin: every
-// number comes from the C++ API (assist::Assistant, io::load_scenario, flight::run_scenario, campaign::run); the
-// package's __init__.py adds the numpy structured array / pandas conversion and the docstrings' examples.
-// Errors: safeteleop::InvalidArgument → ValueError with the C++ message (it names the field); long runs release
-// the GIL.
+// The `safeteleop` Python package's native part (pybind11, Debian's pybind11-dev; docs/python.md). Thin:
+// every number comes from the C++ API (assist::Assistant, io::load_scenario, flight::run_scenario,
+// campaign::run); the package's __init__.py adds the numpy structured array / pandas conversion and the
+// docstrings' examples. Errors: safeteleop::InvalidArgument → ValueError with the C++ message (it names the
+// field); long runs release the GIL.
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -84,8 +84,10 @@ assist::Options options_from(const py::kwargs& kw) {
     } else if (key == "max_obstacles") {
       o.max_obstacles = value.cast<int>();
     } else {
-      throw InvalidArgument(key + ": unknown option (method, rate, horizon, acceleration, velocity, vehicle_radius, "
-                                  "safety_distance, comfort_margin, deadline_us, max_obstacles)");
+      throw InvalidArgument(
+          key +
+          ": unknown option (method, rate, horizon, acceleration, velocity, vehicle_radius, "
+          "safety_distance, comfort_margin, deadline_us, max_obstacles)");
     }
   }
   return o;
@@ -203,7 +205,8 @@ py::dict run_dict(const flight::RunOutput& run) {
 }
 
 flight::RunOutput fly(const std::string& path, const std::optional<std::string>& method,
-                      const std::optional<std::uint64_t>& seed, const std::optional<double>& duration, bool timing) {
+                      const std::optional<std::uint64_t>& seed, const std::optional<double>& duration,
+                      bool timing) {
   const io::Scenario scenario = io::load_scenario(path);
   flight::RunOptions o;
   if (method) o.method = assist::parse_method(*method, "method");
@@ -235,7 +238,8 @@ PYBIND11_MODULE(_safeteleop, m) {
   py::class_<PyAssistant>(m, "Assistant")
       .def(py::init([](const py::kwargs& kw) { return PyAssistant(options_from(kw)); }))
       .def_static(
-          "from_scenario", [](const std::string& path) { return PyAssistant(io::load_scenario(path).assist); },
+          "from_scenario",
+          [](const std::string& path) { return PyAssistant(io::load_scenario(path).assist); },
           py::arg("path"))
       .def("step", &PyAssistant::step, py::arg("t"), py::arg("p"), py::arg("v"), py::arg("a_operator"),
            py::arg("obstacles") = py::list())
@@ -256,7 +260,8 @@ PYBIND11_MODULE(_safeteleop, m) {
         d["rate"] = s.assist.rate;
         d["horizon"] = s.assist.horizon;
         d["vehicle_radius"] = s.vehicle.radius;
-        d["acceleration"] = py::make_tuple(array_of(s.assist.acceleration.lower), array_of(s.assist.acceleration.upper));
+        d["acceleration"] =
+            py::make_tuple(array_of(s.assist.acceleration.lower), array_of(s.assist.acceleration.upper));
         d["velocity"] = py::make_tuple(array_of(s.assist.velocity.lower), array_of(s.assist.velocity.upper));
         py::list obstacles;
         for (const io::ObstacleSpec& o : s.obstacles) {
@@ -276,23 +281,23 @@ PYBIND11_MODULE(_safeteleop, m) {
       py::arg("path"));
   m.def(
       "run",
-      [](const std::string& path, const std::optional<std::string>& method, const std::optional<std::uint64_t>& seed,
-         const std::optional<double>& duration, bool timing) {
-        return run_dict(fly(path, method, seed, duration, timing));
-      },
+      [](const std::string& path, const std::optional<std::string>& method,
+         const std::optional<std::uint64_t>& seed, const std::optional<double>& duration,
+         bool timing) { return run_dict(fly(path, method, seed, duration, timing)); },
       py::arg("path"), py::arg("method") = py::none(), py::arg("seed") = py::none(),
       py::arg("duration") = py::none(), py::arg("timing") = false);
   m.def(
       "campaign",
-      [](std::int64_t runs, std::uint64_t seed, const std::vector<std::string>& methods, double duration, int threads,
-         const std::string& out) {
+      [](std::int64_t runs, std::uint64_t seed, const std::vector<std::string>& methods, double duration,
+         int threads, const std::string& out) {
         campaign::RunSettings settings;
         settings.options.runs = runs;
         settings.options.seed = seed;
         settings.options.duration = duration;
         settings.options.record_timing = false;
         settings.options.methods.clear();
-        for (const std::string& name : methods) settings.options.methods.push_back(assist::parse_method(name, "methods"));
+        for (const std::string& name : methods)
+          settings.options.methods.push_back(assist::parse_method(name, "methods"));
         settings.threads = threads;
         campaign::Result result;
         {
@@ -306,6 +311,7 @@ PYBIND11_MODULE(_safeteleop, m) {
         d["scenarios"] = result.scenarios;
         return d;
       },
-      py::arg("runs"), py::arg("seed") = 1, py::arg("methods") = std::vector<std::string>{"terminal", "tube", "guarded"},
-      py::arg("duration") = 8.0, py::arg("threads") = 0, py::arg("out"));
+      py::arg("runs"), py::arg("seed") = 1,
+      py::arg("methods") = std::vector<std::string>{"terminal", "tube", "guarded"}, py::arg("duration") = 8.0,
+      py::arg("threads") = 0, py::arg("out"));
 }

@@ -3,9 +3,10 @@
 #   1. formatting check (clang-format)
 #   2. ONE build with AddressSanitizer + UndefinedBehaviorSanitizer and -Werror (-O1): the library, unit tests,
 #      examples, CLI and benchmarks (with clang also the fuzz targets, and precompiled test headers)
-#   3. every test under the sanitizers (one ctest run): unit tests, CLI tests, examples, the e2e browser test
+#   3. every test under the sanitizers (one ctest run): unit tests, CLI tests, examples, the e2e browser test,
+#      the bridge closed loop, the MCAP reader check, pytest of the Python package
 #      and a smoke run of every benchmark (label bench)
-#   4. a libFuzzer smoke run of both fuzz targets (scripts/fuzz.sh: its own clang build, or this one with clang)
+#   4. a libFuzzer smoke run of the fuzz targets (scripts/fuzz.sh: its own clang build, or this one with clang)
 #   5. install + a consumer project built against the installed package (find_package(safeteleop))
 # The Release build of the main job is scripts/run.sh's.
 set -euo pipefail

@@ -76,8 +76,8 @@ int run_run(const RunArgs& args) {
     std::cout << "  vehicle step failures  " << run.vehicle_failures << '\n';
   }
   std::cout << "report: " << dir << "/ (log.csv, summary.json, top_view.svg, commands.svg, clearance.svg, "
-            << "cycle_time.svg" << (run.obstacles_move ? ", obstacles.csv" : "") << (args.mcap ? ", flight.mcap" : "")
-            << ")\n";
+            << "cycle_time.svg" << (run.obstacles_move ? ", obstacles.csv" : "")
+            << (args.mcap ? ", flight.mcap" : "") << ")\n";
   return kExitOk;
 }
 

@@ -1,7 +1,7 @@
 // `safeteleop sim-vehicle SCENARIO --mavlink LISTEN [--remote ADDR] [--rate HZ] [--odometry] [--duration T]
 // [--seed S] [--out DIR]`: our simulator behind MAVLink, as an autopilot in SITL (bridge::SimVehicle;
-// docs/bridges.md). It runs in real time until the scenario's duration (or --duration) or SIGINT / SIGTERM, then
-// writes the same report as `safeteleop run` (log.csv, summary.json, figures) for the time flown.
+// docs/bridges.md). It runs in real time until the scenario's duration (or --duration) or SIGINT / SIGTERM,
+// then writes the same report as `safeteleop run` (log.csv, summary.json, figures) for the time flown.
 
 #include <atomic>
 #include <csignal>
@@ -53,8 +53,9 @@ int run_sim(const SimArgs& args) {
   bridge::SimVehicle sim(scenario, options, flight_options);
   std::cout << "sim-vehicle: " << scenario.name << " (" << io::vehicle_model_name(scenario.vehicle.model)
             << "), MAVLink system " << int(options.system_id) << " on " << sim.local().to_string()
-            << ", state (LOCAL_POSITION_NED" << (options.odometry ? " + ODOMETRY" : "") << ") at " << options.rate
-            << " Hz to " << options.remote.to_string() << ", " << sim.flight().scenario().duration << " s" << std::endl;
+            << ", state (LOCAL_POSITION_NED" << (options.odometry ? " + ODOMETRY" : "") << ") at "
+            << options.rate << " Hz to " << options.remote.to_string() << ", "
+            << sim.flight().scenario().duration << " s" << std::endl;
 
   g_stop.store(false);
   std::signal(SIGINT, on_signal);
@@ -67,7 +68,8 @@ int run_sim(const SimArgs& args) {
       const State x = sim.flight().true_state();
       std::cout << "t " << sim.flight().t() << " s  p [" << x.p_W.transpose() << "]  v [" << x.v_W.transpose()
                 << "]  clearance " << sim.flight().clearance() << " m  setpoints "
-                << sim.counters().acceleration_setpoints << (sim.counters().failsafe_cycles > 0 ? "  failsafe cycles " : "")
+                << sim.counters().acceleration_setpoints
+                << (sim.counters().failsafe_cycles > 0 ? "  failsafe cycles " : "")
                 << (sim.counters().failsafe_cycles > 0 ? std::to_string(sim.counters().failsafe_cycles) : "")
                 << std::endl;
     }
@@ -90,10 +92,11 @@ int run_sim(const SimArgs& args) {
   run.vehicle_failures = f.vehicle_failures();
   run.summary = f.summary();
   const bridge::SimVehicleCounters& c = sim.counters();
-  std::cout << "sim-vehicle: " << c.cycles << " cycles (" << loop.overruns << " overruns), setpoints: acceleration "
-            << c.acceleration_setpoints << ", velocity " << c.velocity_setpoints << ", position " << c.position_setpoints
-            << "; failsafe cycles " << c.failsafe_cycles << ", commands " << c.commands << ", malformed frames "
-            << c.malformed << "\n";
+  std::cout << "sim-vehicle: " << c.cycles << " cycles (" << loop.overruns
+            << " overruns), setpoints: acceleration " << c.acceleration_setpoints << ", velocity "
+            << c.velocity_setpoints << ", position " << c.position_setpoints << "; failsafe cycles "
+            << c.failsafe_cycles << ", commands " << c.commands << ", malformed frames " << c.malformed
+            << "\n";
   std::cout << report::summary_table(run.summary, run.scenario.goal.has_value());
   if (!args.out.empty()) {
     (void)report::write_run(run, args.out);
@@ -106,16 +109,16 @@ int run_sim(const SimArgs& args) {
 
 void add_sim_vehicle_command(CLI::App& app, int& exit_code) {
   auto args = std::make_shared<SimArgs>();
-  CLI::App* cmd = app.add_subcommand("sim-vehicle", "our simulator behind MAVLink, like an autopilot in SITL");
+  CLI::App* cmd =
+      app.add_subcommand("sim-vehicle", "our simulator behind MAVLink, like an autopilot in SITL");
   cmd->add_option("scenario", args->scenario, "scenario file (world, vehicle model, limits)")->required();
   cmd->add_option("--mavlink", args->listen, "address to listen on for setpoints (HOST:PORT)");
   cmd->add_option("--remote", args->remote, "address the state is sent to (the bridge's vehicle.listen)");
   cmd->add_option("--rate", args->rate, "autopilot loop and state rate [Hz]");
   cmd->add_flag("--odometry", args->odometry, "send ODOMETRY as well as LOCAL_POSITION_NED");
   cmd->add_option("--duration", args->duration, "seconds to fly (default: the scenario's duration)");
-  cmd->add_option("--seed", args->seed, "run seed (default: the scenario's)")->each([args](const std::string&) {
-    args->seed_set = true;
-  });
+  cmd->add_option("--seed", args->seed, "run seed (default: the scenario's)")
+      ->each([args](const std::string&) { args->seed_set = true; });
   cmd->add_option("--out", args->out, "folder for the report (log.csv, summary.json, figures)");
   cmd->callback([args, &exit_code] { exit_code = run_sim(*args); });
 }

@@ -13,10 +13,10 @@
 #include "safeteleop/core/version.hpp"
 
 namespace safeteleop::cli {
-void add_run_command(CLI::App& app, int& exit_code);       // cmd_run.cpp
-void add_compare_command(CLI::App& app, int& exit_code);   // cmd_compare.cpp
-void add_campaign_command(CLI::App& app, int& exit_code);  // cmd_campaign.cpp
-void add_serve_command(CLI::App& app, int& exit_code);     // apps/serve/cmd_serve.cpp
+void add_run_command(CLI::App& app, int& exit_code);          // cmd_run.cpp
+void add_compare_command(CLI::App& app, int& exit_code);      // cmd_compare.cpp
+void add_campaign_command(CLI::App& app, int& exit_code);     // cmd_campaign.cpp
+void add_serve_command(CLI::App& app, int& exit_code);        // apps/serve/cmd_serve.cpp
 void add_bridge_command(CLI::App& app, int& exit_code);       // cmd_bridge.cpp
 void add_sim_vehicle_command(CLI::App& app, int& exit_code);  // cmd_sim_vehicle.cpp
 }  // namespace safeteleop::cli
@@ -26,7 +26,9 @@ int main(int argc, char** argv) {
   CLI::App app{"safeteleop: collision-avoidance assistance for UAV teleoperation"};
   app.set_version_flag("--version", std::string(safeteleop::version()));
   app.require_subcommand(1);
-  app.footer("Commands: run, compare, campaign, serve, bridge, sim-vehicle, qp. `safeteleop COMMAND --help` lists its options.");
+  app.footer(
+      "Commands: run, compare, campaign, serve, bridge, sim-vehicle, qp. `safeteleop COMMAND --help` lists "
+      "its options.");
   // Every option's help shows its default ([...]); the subcommands inherit this.
   app.option_defaults()->always_capture_default();
   int exit_code = cli::kExitOk;

@@ -36,8 +36,10 @@ const char* to_string(Mode mode) noexcept {
 }
 
 void BridgeOptions::validate() const {
-  require(std::isfinite(state_timeout) && state_timeout > 0.0, "bridge.state_timeout", "must be > 0", state_timeout);
-  require(std::isfinite(pilot_timeout) && pilot_timeout > 0.0, "bridge.pilot_timeout", "must be > 0", pilot_timeout);
+  require(std::isfinite(state_timeout) && state_timeout > 0.0, "bridge.state_timeout", "must be > 0",
+          state_timeout);
+  require(std::isfinite(pilot_timeout) && pilot_timeout > 0.0, "bridge.pilot_timeout", "must be > 0",
+          pilot_timeout);
   require(std::isfinite(brake_time_constant) && brake_time_constant > 0.0, "bridge.brake_time_constant",
           "must be > 0", brake_time_constant);
   stick.validate("pilot.stick");
@@ -45,7 +47,8 @@ void BridgeOptions::validate() const {
 }
 
 Bridge::Bridge(const assist::Options& assist_options, std::vector<geometry::Polytope> map,
-               const BridgeOptions& options, std::unique_ptr<PilotLink> pilot, std::unique_ptr<VehicleLink> vehicle)
+               const BridgeOptions& options, std::unique_ptr<PilotLink> pilot,
+               std::unique_ptr<VehicleLink> vehicle)
     : assistant_(assist_options),
       options_(options),
       pilot_(std::move(pilot)),
@@ -85,7 +88,8 @@ Vec3 Bridge::braking_command(const State& state) const noexcept {
 double Bridge::map_clearance(const Vec3& p_W) const noexcept {
   double clearance = std::numeric_limits<double>::infinity();
   for (const geometry::Polytope& P : map_)
-    clearance = std::min(clearance, geometry::sphere_signed_distance(P, p_W, assistant_.options().vehicle_radius).distance);
+    clearance = std::min(
+        clearance, geometry::sphere_signed_distance(P, p_W, assistant_.options().vehicle_radius).distance);
   return clearance;
 }
 
@@ -107,7 +111,8 @@ const CycleReport& Bridge::cycle(double now) noexcept {
   if (state_samples == 0 && vehicle_sample_.samples > 0) r.events |= kEventFirstState;
   r.state_age = vehicle_sample_.samples == 0 ? std::numeric_limits<double>::infinity()
                                              : now - vehicle_sample_.t_received;
-  r.pilot_age = pilot_sample_.samples == 0 ? std::numeric_limits<double>::infinity() : now - pilot_sample_.t_received;
+  r.pilot_age =
+      pilot_sample_.samples == 0 ? std::numeric_limits<double>::infinity() : now - pilot_sample_.t_received;
   r.state = vehicle_sample_.state;
 
   // 2. the state
@@ -172,7 +177,8 @@ const CycleReport& Bridge::cycle(double now) noexcept {
     cue = scale > 0.0 ? std::min(1.0, r.result.a_corrective.norm() / scale) : 0.0;
   }
   pilot_->cue(cue);
-  r.clearance = vehicle_sample_.samples == 0 ? std::numeric_limits<double>::infinity() : map_clearance(r.state.p_W);
+  r.clearance =
+      vehicle_sample_.samples == 0 ? std::numeric_limits<double>::infinity() : map_clearance(r.state.p_W);
   ++counters_.cycles_by_mode[static_cast<int>(r.mode)];
   r.cycle_us = static_cast<double>(monotonic_ns() - started_ns) * 1e-3;
   return r;

@@ -15,15 +15,16 @@ using io::yaml::Field;
 using io::yaml::MapField;
 using io::yaml::NameEntry;
 
-constexpr std::array<NameEntry<PilotKind>, 2> kPilotKinds{{{"mavlink", PilotKind::mavlink},
-                                                           {"joystick", PilotKind::joystick}}};
-constexpr std::array<NameEntry<StaleAction>, 2> kStaleActions{{{"brake", StaleAction::brake},
-                                                               {"hold", StaleAction::hold}}};
+constexpr std::array<NameEntry<PilotKind>, 2> kPilotKinds{
+    {{"mavlink", PilotKind::mavlink}, {"joystick", PilotKind::joystick}}};
+constexpr std::array<NameEntry<StaleAction>, 2> kStaleActions{
+    {{"brake", StaleAction::brake}, {"hold", StaleAction::hold}}};
 constexpr std::array<NameEntry<StateMessage>, 2> kStateMessages{
     {{"local_position_ned", StateMessage::local_position_ned}, {"odometry", StateMessage::odometry}}};
-constexpr std::array<NameEntry<ModeRequest>, 3> kModeRequests{{{"none", ModeRequest::none},
-                                                               {"px4_offboard", ModeRequest::px4_offboard},
-                                                               {"ardupilot_guided", ModeRequest::ardupilot_guided}}};
+constexpr std::array<NameEntry<ModeRequest>, 3> kModeRequests{
+    {{"none", ModeRequest::none},
+     {"px4_offboard", ModeRequest::px4_offboard},
+     {"ardupilot_guided", ModeRequest::ardupilot_guided}}};
 constexpr std::array<NameEntry<operators::HmiMappingType>, 2> kHmiTypes{
     {{"position", operators::HmiMappingType::kPosition}, {"velocity", operators::HmiMappingType::kVelocity}}};
 
@@ -44,7 +45,9 @@ Endpoint endpoint(const Field& f) {
   return e;
 }
 
-std::uint8_t id8(const Field& f, int min_value) { return static_cast<std::uint8_t>(f.as_int(min_value, 255)); }
+std::uint8_t id8(const Field& f, int min_value) {
+  return static_cast<std::uint8_t>(f.as_int(min_value, 255));
+}
 
 ManualAxis manual_axis(const Field& f) {
   const std::string text = f.as_string();
@@ -100,7 +103,8 @@ void parse_pilot(const Field& field, BridgeConfig& c) {
              (mavlink ? "mavlink" : "joystick"));
     }
   };
-  for (const std::string_view key : {"listen", "remote", "system_id", "component_id", "throttle_centre", "throttle_min"})
+  for (const std::string_view key :
+       {"listen", "remote", "system_id", "component_id", "throttle_centre", "throttle_min"})
     only(key, mavlink);
   for (const std::string_view key : {"rumble", "rumble_threshold"}) only(key, !mavlink);
   if (mavlink) {
@@ -168,11 +172,13 @@ BridgeConfig parse_root(const Context& ctx, const YAML::Node& root, const std::s
   }
   for (std::size_t i = 0; i < c.scenario.obstacles.size(); ++i) {
     if (c.scenario.obstacles[i].motion) {
-      scenario.fail_no_value("obstacle '" + c.scenario.obstacles[i].name +
-                             "' moves: the bridge's map is static (only the scenario's static obstacles are used)");
+      scenario.fail_no_value(
+          "obstacle '" + c.scenario.obstacles[i].name +
+          "' moves: the bridge's map is static (only the scenario's static obstacles are used)");
     }
   }
-  parse_bridge(m.optional("bridge").value_or(Field{&ctx, YAML::Node(YAML::NodeType::Map), "bridge"}), c.bridge);
+  parse_bridge(m.optional("bridge").value_or(Field{&ctx, YAML::Node(YAML::NodeType::Map), "bridge"}),
+               c.bridge);
   parse_pilot(m.required("pilot"), c);
   parse_vehicle(m.required("vehicle"), c.vehicle);
   checked(top, [&] { c.bridge.validate(); });
@@ -181,7 +187,8 @@ BridgeConfig parse_root(const Context& ctx, const YAML::Node& root, const std::s
 
 }  // namespace
 
-BridgeConfig parse_bridge_config(std::string_view yaml_text, std::string_view source_name, const std::string& base_dir) {
+BridgeConfig parse_bridge_config(std::string_view yaml_text, std::string_view source_name,
+                                 const std::string& base_dir) {
   const Context ctx{std::string(source_name)};
   if (yaml_text.size() > io::kMaxFileBytes)
     io::yaml::fail_text(ctx, YAML::Mark::null_mark(), "the file is larger than a configuration may be");

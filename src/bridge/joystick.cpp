@@ -17,14 +17,16 @@ SDL_GameControllerAxis axis_of(const std::string& name) noexcept {
 }  // namespace
 
 void JoystickOptions::validate() const {
-  for (const auto& [field, a] : {std::pair{"pilot.axes.forward", &forward}, std::pair{"pilot.axes.left", &left},
-                                 std::pair{"pilot.axes.up", &up}}) {
+  for (const auto& [field, a] : {std::pair{"pilot.axes.forward", &forward},
+                                 std::pair{"pilot.axes.left", &left}, std::pair{"pilot.axes.up", &up}}) {
     require(axis_of(a->axis) != SDL_CONTROLLER_AXIS_INVALID, field,
-            "must be a game-controller axis: leftx, lefty, rightx, righty, lefttrigger, righttrigger", a->axis);
+            "must be a game-controller axis: leftx, lefty, rightx, righty, lefttrigger, righttrigger",
+            a->axis);
   }
-  require(hold_button.empty() || SDL_GameControllerGetButtonFromString(hold_button.c_str()) !=
-                                     SDL_CONTROLLER_BUTTON_INVALID,
-          "pilot.hold_button", "must be a game-controller button (a, b, x, y, back, start, leftshoulder, ...) or \"\"",
+  require(hold_button.empty() ||
+              SDL_GameControllerGetButtonFromString(hold_button.c_str()) != SDL_CONTROLLER_BUTTON_INVALID,
+          "pilot.hold_button",
+          "must be a game-controller button (a, b, x, y, back, start, leftshoulder, ...) or \"\"",
           hold_button);
   require(std::isfinite(rumble_threshold) && rumble_threshold >= 0.0 && rumble_threshold <= 1.0,
           "pilot.rumble_threshold", "must be in [0, 1]", rumble_threshold);
@@ -44,16 +46,20 @@ struct JoystickPilotLink::Impl {
 JoystickPilotLink::JoystickPilotLink(const JoystickOptions& options)
     : impl_(std::make_unique<Impl>()), options_(options) {
   options_.validate();
-  SDL_SetHint(SDL_HINT_JOYSTICK_ALLOW_BACKGROUND_EVENTS, "1");  // no window: every device is "in the background"
+  SDL_SetHint(SDL_HINT_JOYSTICK_ALLOW_BACKGROUND_EVENTS,
+              "1");  // no window: every device is "in the background"
   if (SDL_InitSubSystem(SDL_INIT_GAMECONTROLLER) != 0)
-    throw std::runtime_error(std::string("pilot: cannot initialise SDL's game controllers: ") + SDL_GetError());
-  // No event queue: the state is read directly each poll (SDL_GameControllerUpdate also detects hot-plugging).
+    throw std::runtime_error(std::string("pilot: cannot initialise SDL's game controllers: ") +
+                             SDL_GetError());
+  // No event queue: the state is read directly each poll (SDL_GameControllerUpdate also detects
+  // hot-plugging).
   SDL_GameControllerEventState(SDL_IGNORE);
   SDL_JoystickEventState(SDL_IGNORE);
   impl_->forward = axis_of(options_.forward.axis);
   impl_->left = axis_of(options_.left.axis);
   impl_->up = axis_of(options_.up.axis);
-  if (!options_.hold_button.empty()) impl_->hold = SDL_GameControllerGetButtonFromString(options_.hold_button.c_str());
+  if (!options_.hold_button.empty())
+    impl_->hold = SDL_GameControllerGetButtonFromString(options_.hold_button.c_str());
 }
 
 JoystickPilotLink::~JoystickPilotLink() {
@@ -103,9 +109,11 @@ void JoystickPilotLink::poll(double now, PilotSample& newest) noexcept {
 
 void JoystickPilotLink::cue(double strength) noexcept {
   if (!options_.rumble || impl_->controller == nullptr) return;
-  const double s = std::isfinite(strength) && strength >= options_.rumble_threshold ? std::min(strength, 1.0) : 0.0;
+  const double s =
+      std::isfinite(strength) && strength >= options_.rumble_threshold ? std::min(strength, 1.0) : 0.0;
   if (s == 0.0 && last_rumble_ == 0.0) return;
-  // Refreshed every cycle while correcting (a 200 ms effect outlives a missed cycle), stopped once when it ends.
+  // Refreshed every cycle while correcting (a 200 ms effect outlives a missed cycle), stopped once when it
+  // ends.
   const auto level = static_cast<Uint16>(std::lround(s * 65535.0));
   if (SDL_GameControllerRumble(impl_->controller, level, level, s > 0.0 ? 200 : 0) == 0) ++rumble_commands_;
   last_rumble_ = s;

@@ -96,9 +96,7 @@ const MessageInfo& info_of(MessageId id) noexcept {
   return *find_message(static_cast<std::uint32_t>(id));  // every MessageId is in kMessages
 }
 
-bool is(const Frame& frame, MessageId id) noexcept {
-  return frame.info != nullptr && frame.info->id == id;
-}
+bool is(const Frame& frame, MessageId id) noexcept { return frame.info != nullptr && frame.info->id == id; }
 
 }  // namespace
 
@@ -254,7 +252,8 @@ std::size_t Parser::next(std::span<const std::uint8_t> rest) noexcept {
     ++counters_.truncated;
     return 1;
   }
-  const std::uint32_t msgid = static_cast<std::uint32_t>(rest[7]) | (static_cast<std::uint32_t>(rest[8]) << 8) |
+  const std::uint32_t msgid = static_cast<std::uint32_t>(rest[7]) |
+                              (static_cast<std::uint32_t>(rest[8]) << 8) |
                               (static_cast<std::uint32_t>(rest[9]) << 16);
   const MessageInfo* info = find_message(msgid);
   if (info == nullptr) {
@@ -263,8 +262,8 @@ std::size_t Parser::next(std::span<const std::uint8_t> rest) noexcept {
   }
   std::uint16_t crc = crc_x25(rest.subspan(1, kHeaderBytes - 1 + length));
   crc = crc_accumulate(info->crc_extra, crc);
-  const std::uint16_t sent = static_cast<std::uint16_t>(rest[kHeaderBytes + length] |
-                                                        (rest[kHeaderBytes + length + 1] << 8));
+  const std::uint16_t sent =
+      static_cast<std::uint16_t>(rest[kHeaderBytes + length] | (rest[kHeaderBytes + length + 1] << 8));
   if (crc != sent) {
     ++counters_.bad_crc;
     return 1;

@@ -47,13 +47,14 @@ const char* to_string(ModeRequest mode) noexcept {
 }
 
 void MavlinkVehicleOptions::validate() const {
-  require(std::isfinite(heartbeat_period) && heartbeat_period > 0.0, "vehicle.heartbeat_period", "must be > 0",
-          heartbeat_period);
+  require(std::isfinite(heartbeat_period) && heartbeat_period > 0.0, "vehicle.heartbeat_period",
+          "must be > 0", heartbeat_period);
   require(std::isfinite(command_delay) && command_delay >= 0.0, "vehicle.command_delay", "must be >= 0",
           command_delay);
-  require(std::isfinite(restart_threshold) && restart_threshold > 0.0, "vehicle.restart_threshold", "must be > 0",
-          restart_threshold);
-  require(target_system != 0, "vehicle.target_system", "must be in [1, 255] (0 is broadcast)", int(target_system));
+  require(std::isfinite(restart_threshold) && restart_threshold > 0.0, "vehicle.restart_threshold",
+          "must be > 0", restart_threshold);
+  require(target_system != 0, "vehicle.target_system", "must be in [1, 255] (0 is broadcast)",
+          int(target_system));
 }
 
 MavlinkVehicleLink::MavlinkVehicleLink(const MavlinkVehicleOptions& options)
@@ -251,11 +252,11 @@ void MavlinkVehicleLink::send(double now, const Setpoint& setpoint) noexcept {
 void MavlinkPilotOptions::validate() const {
   for (const auto& [field, a] : {std::pair{"pilot.axes.forward", forward}, std::pair{"pilot.axes.left", left},
                                  std::pair{"pilot.axes.up", up}}) {
-    require(a.axis == 'x' || a.axis == 'y' || a.axis == 'z' || a.axis == 'r', field, "must be one of x, y, z, r",
-            std::string(1, a.axis));
+    require(a.axis == 'x' || a.axis == 'y' || a.axis == 'z' || a.axis == 'r', field,
+            "must be one of x, y, z, r", std::string(1, a.axis));
   }
-  require(std::isfinite(throttle_min) && throttle_min >= -1000.0 && throttle_min < 1000.0, "pilot.throttle_min",
-          "must be in [-1000, 1000)", throttle_min);
+  require(std::isfinite(throttle_min) && throttle_min >= -1000.0 && throttle_min < 1000.0,
+          "pilot.throttle_min", "must be in [-1000, 1000)", throttle_min);
   require(std::isfinite(throttle_centre) && throttle_centre > throttle_min && throttle_centre < 1000.0,
           "pilot.throttle_centre", "must be in (throttle_min, 1000)", throttle_centre);
   require(hold_button >= -1 && hold_button <= 15, "pilot.hold_button", "must be in [-1, 15] (-1 = none)",

@@ -20,8 +20,10 @@ void SimVehicleOptions::validate() const {
   require(std::isfinite(rate) && rate >= 1.0 && rate <= 1000.0, "sim.rate", "must be in [1, 1000] Hz", rate);
   require(std::isfinite(setpoint_timeout) && setpoint_timeout > 0.0, "sim.setpoint_timeout", "must be > 0",
           setpoint_timeout);
-  require(std::isfinite(velocity_gain) && velocity_gain > 0.0, "sim.velocity_gain", "must be > 0", velocity_gain);
-  require(std::isfinite(position_gain) && position_gain >= 0.0, "sim.position_gain", "must be >= 0", position_gain);
+  require(std::isfinite(velocity_gain) && velocity_gain > 0.0, "sim.velocity_gain", "must be > 0",
+          velocity_gain);
+  require(std::isfinite(position_gain) && position_gain >= 0.0, "sim.position_gain", "must be >= 0",
+          position_gain);
   require(remote.valid(), "sim.remote", "must be set (where the state goes)");
 }
 
@@ -94,7 +96,8 @@ void SimVehicle::cycle(double now) {
     if (uses(sp.type_mask, mavlink::kIgnorePosition))
       a += options_.position_gain * (enu_from_ned(Vec3(sp.x, sp.y, sp.z)) - x.p_W);
   } else if (uses(sp.type_mask, mavlink::kIgnorePosition)) {
-    a = options_.position_gain * (enu_from_ned(Vec3(sp.x, sp.y, sp.z)) - x.p_W) - options_.velocity_gain * x.v_W;
+    a = options_.position_gain * (enu_from_ned(Vec3(sp.x, sp.y, sp.z)) - x.p_W) -
+        options_.velocity_gain * x.v_W;
   }
   if (!a.allFinite()) a = -options_.velocity_gain * x.v_W;  // a NaN setpoint field: the failsafe
   command_W_ = a;
@@ -105,8 +108,9 @@ void SimVehicle::cycle(double now) {
     mavlink::Heartbeat hb;
     hb.type = mavlink::kMavTypeQuadrotor;
     hb.autopilot = mavlink::kMavAutopilotGeneric;
-    hb.base_mode = static_cast<std::uint8_t>((counters_.armed ? mavlink::kMavModeFlagSafetyArmed : 0) |
-                                             (counters_.custom_mode != 0 ? mavlink::kMavModeFlagCustomModeEnabled : 0));
+    hb.base_mode =
+        static_cast<std::uint8_t>((counters_.armed ? mavlink::kMavModeFlagSafetyArmed : 0) |
+                                  (counters_.custom_mode != 0 ? mavlink::kMavModeFlagCustomModeEnabled : 0));
     hb.custom_mode = counters_.custom_mode;
     transmit(encoder_.encode(hb, out_));
     next_heartbeat_ = now + 1.0;

@@ -60,7 +60,8 @@ Endpoint Endpoint::parse(std::string_view text, std::string_view field) {
 
 std::string Endpoint::to_string() const {
   return std::to_string((address >> 24) & 0xFF) + "." + std::to_string((address >> 16) & 0xFF) + "." +
-         std::to_string((address >> 8) & 0xFF) + "." + std::to_string(address & 0xFF) + ":" + std::to_string(port);
+         std::to_string((address >> 8) & 0xFF) + "." + std::to_string(address & 0xFF) + ":" +
+         std::to_string(port);
 }
 
 UdpSocket::UdpSocket(const Endpoint& local, std::string_view field) {
@@ -71,7 +72,8 @@ UdpSocket::UdpSocket(const Endpoint& local, std::string_view field) {
     const int err = errno;
     ::close(fd_);
     fd_ = -1;
-    throw std::runtime_error(std::string(field) + ": cannot bind " + local.to_string() + ": " + std::strerror(err));
+    throw std::runtime_error(std::string(field) + ": cannot bind " + local.to_string() + ": " +
+                             std::strerror(err));
   }
   sockaddr_in bound{};
   socklen_t size = sizeof(bound);
@@ -97,7 +99,8 @@ UdpSocket& UdpSocket::operator=(UdpSocket&& other) noexcept {
 std::size_t UdpSocket::receive(std::span<std::uint8_t> buffer, Endpoint& from) noexcept {
   sockaddr_in a{};
   socklen_t size = sizeof(a);
-  const ssize_t n = ::recvfrom(fd_, buffer.data(), buffer.size(), MSG_DONTWAIT, reinterpret_cast<sockaddr*>(&a), &size);
+  const ssize_t n =
+      ::recvfrom(fd_, buffer.data(), buffer.size(), MSG_DONTWAIT, reinterpret_cast<sockaddr*>(&a), &size);
   if (n <= 0) return 0;
   from.address = ntohl(a.sin_addr.s_addr);
   from.port = ntohs(a.sin_port);
@@ -107,8 +110,8 @@ std::size_t UdpSocket::receive(std::span<std::uint8_t> buffer, Endpoint& from) n
 bool UdpSocket::send(std::span<const std::uint8_t> bytes, const Endpoint& to) noexcept {
   if (!to.valid()) return false;
   const sockaddr_in a = to_sockaddr(to);
-  const ssize_t n =
-      ::sendto(fd_, bytes.data(), bytes.size(), MSG_DONTWAIT, reinterpret_cast<const sockaddr*>(&a), sizeof(a));
+  const ssize_t n = ::sendto(fd_, bytes.data(), bytes.size(), MSG_DONTWAIT,
+                             reinterpret_cast<const sockaddr*>(&a), sizeof(a));
   return n == static_cast<ssize_t>(bytes.size());
 }
 

@@ -74,7 +74,8 @@ void McapWriter::emit(const std::string& bytes) {
   offset_ += bytes.size();
 }
 
-std::uint16_t McapWriter::add_schema(std::string_view name, std::string_view encoding, std::string_view data) {
+std::uint16_t McapWriter::add_schema(std::string_view name, std::string_view encoding,
+                                     std::string_view data) {
   require(!closed_, "mcap", "the file is closed");
   require(schema_records_.size() < 65534, "mcap", "too many schemas");
   const auto id = static_cast<std::uint16_t>(schema_records_.size() + 1);
@@ -89,7 +90,8 @@ std::uint16_t McapWriter::add_schema(std::string_view name, std::string_view enc
 }
 
 std::uint16_t McapWriter::add_channel(std::string_view topic, std::string_view message_encoding,
-                                      std::uint16_t schema_id, const std::map<std::string, std::string>& metadata) {
+                                      std::uint16_t schema_id,
+                                      const std::map<std::string, std::string>& metadata) {
   require(!closed_, "mcap", "the file is closed");
   require(schema_id <= schema_records_.size(), "mcap.schema_id", "names no schema", schema_id);
   require(channel_records_.size() < 65535, "mcap", "too many channels");

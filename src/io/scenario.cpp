@@ -14,8 +14,8 @@
 #include <Eigen/Eigenvalues>
 
 #include "safeteleop/geometry/distance.hpp"
-#include "safeteleop/io/detail/yaml_field.hpp"
 #include "safeteleop/geometry/ellipsoid.hpp"
+#include "safeteleop/io/detail/yaml_field.hpp"
 
 namespace safeteleop::io {
 

@@ -18,8 +18,8 @@ void HmiOptions::validate() const {
 
 void StickShaping::validate(std::string_view prefix) const {
   const std::string p(prefix);
-  require(std::isfinite(dead_zone) && dead_zone >= 0.0 && dead_zone <= 0.5, p + ".dead_zone", "must be in [0, 0.5]",
-          dead_zone);
+  require(std::isfinite(dead_zone) && dead_zone >= 0.0 && dead_zone <= 0.5, p + ".dead_zone",
+          "must be in [0, 0.5]", dead_zone);
   require(std::isfinite(expo) && expo >= 0.0 && expo <= 1.0, p + ".expo", "must be in [0, 1]", expo);
 }
 

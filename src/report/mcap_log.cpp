@@ -59,26 +59,30 @@ const std::string kHeader = "MSG: std_msgs/Header\nbuiltin_interfaces/Time stamp
 const std::string kVector3 = "MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n";
 std::string accel_stamped_schema() {
   return "std_msgs/Header header\ngeometry_msgs/Accel accel\n" + kSeparator + kHeader + kSeparator + kTime +
-         kSeparator + "MSG: geometry_msgs/Accel\ngeometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n" +
+         kSeparator +
+         "MSG: geometry_msgs/Accel\ngeometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n" +
          kSeparator + kVector3;
 }
 std::string odometry_schema() {
   return "std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/PoseWithCovariance pose\n"
          "geometry_msgs/TwistWithCovariance twist\n" +
          kSeparator + kHeader + kSeparator + kTime + kSeparator +
-         "MSG: geometry_msgs/PoseWithCovariance\ngeometry_msgs/Pose pose\nfloat64[36] covariance\n" + kSeparator +
+         "MSG: geometry_msgs/PoseWithCovariance\ngeometry_msgs/Pose pose\nfloat64[36] covariance\n" +
+         kSeparator +
          "MSG: geometry_msgs/Pose\ngeometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n" +
          kSeparator + "MSG: geometry_msgs/Point\nfloat64 x\nfloat64 y\nfloat64 z\n" + kSeparator +
          "MSG: geometry_msgs/Quaternion\nfloat64 x\nfloat64 y\nfloat64 z\nfloat64 w\n" + kSeparator +
-         "MSG: geometry_msgs/TwistWithCovariance\ngeometry_msgs/Twist twist\nfloat64[36] covariance\n" + kSeparator +
-         "MSG: geometry_msgs/Twist\ngeometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n" + kSeparator +
-         kVector3;
+         "MSG: geometry_msgs/TwistWithCovariance\ngeometry_msgs/Twist twist\nfloat64[36] covariance\n" +
+         kSeparator +
+         "MSG: geometry_msgs/Twist\ngeometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n" +
+         kSeparator + kVector3;
 }
 
 // ---- JSON schemas ----
 json vec3_schema() {
   return {{"type", "object"},
-          {"properties", {{"x", {{"type", "number"}}}, {"y", {{"type", "number"}}}, {"z", {{"type", "number"}}}}}};
+          {"properties",
+           {{"x", {{"type", "number"}}}, {"y", {{"type", "number"}}}, {"z", {{"type", "number"}}}}}};
 }
 json object_schema(const std::string& title, json properties) {
   return {{"$schema", "https://json-schema.org/draft/2020-12/schema"},
@@ -101,7 +105,8 @@ json scene_update_schema() {
                              {"y", {{"type", "number"}}},
                              {"z", {{"type", "number"}}},
                              {"w", {{"type", "number"}}}}}};
-  const json pose = {{"type", "object"}, {"properties", {{"position", vec3_schema()}, {"orientation", quaternion}}}};
+  const json pose = {{"type", "object"},
+                     {"properties", {{"position", vec3_schema()}, {"orientation", quaternion}}}};
   const json sphere = {{"type", "object"},
                        {"properties", {{"pose", pose}, {"size", vec3_schema()}, {"color", color}}}};
   const json triangles = {{"type", "object"},
@@ -131,8 +136,8 @@ json scene_update_schema() {
                          {"spheres", {{"type", "array"}, {"items", sphere}}},
                          {"lines", {{"type", "array"}, {"items", line}}},
                          {"triangles", {{"type", "array"}, {"items", triangles}}}}}};
-  return object_schema("foxglove.SceneUpdate",
-                       {{"deletions", {{"type", "array"}}}, {"entities", {{"type", "array"}, {"items", entity}}}});
+  return object_schema("foxglove.SceneUpdate", {{"deletions", {{"type", "array"}}},
+                                                {"entities", {{"type", "array"}, {"items", entity}}}});
 }
 
 json v3(const Vec3& v) { return {{"x", v.x()}, {"y", v.y()}, {"z", v.z()}}; }
@@ -161,7 +166,8 @@ std::vector<Vec3> hull_triangles(const geometry::Polytope& P) {
     const Vec3 u = (face[0] - centre).normalized();
     const Vec3 w = n.cross(u);
     std::sort(face.begin(), face.end(), [&](const Vec3& p, const Vec3& q) {
-      return std::atan2((p - centre).dot(w), (p - centre).dot(u)) < std::atan2((q - centre).dot(w), (q - centre).dot(u));
+      return std::atan2((p - centre).dot(w), (p - centre).dot(u)) <
+             std::atan2((q - centre).dot(w), (q - centre).dot(u));
     });
     for (std::size_t k = 1; k + 1 < face.size(); ++k) {
       out.push_back(face[0]);
@@ -175,17 +181,22 @@ std::vector<Vec3> hull_triangles(const geometry::Polytope& P) {
 json rgba(double r, double g, double b, double a) { return {{"r", r}, {"g", g}, {"b", b}, {"a", a}}; }
 
 json entity(double t, const std::string& id) {
-  return {{"timestamp", stamp(t)}, {"frame_id", "world"},        {"id", id},
-          {"lifetime", {{"sec", 0}, {"nsec", 0}}}, {"frame_locked", false}, {"spheres", json::array()},
-          {"lines", json::array()}, {"triangles", json::array()}};
+  return {{"timestamp", stamp(t)},
+          {"frame_id", "world"},
+          {"id", id},
+          {"lifetime", {{"sec", 0}, {"nsec", 0}}},
+          {"frame_locked", false},
+          {"spheres", json::array()},
+          {"lines", json::array()},
+          {"triangles", json::array()}};
 }
 
 Vec3 vec_of(const json& j) { return {j.at(0).get<double>(), j.at(1).get<double>(), j.at(2).get<double>()}; }
 
 /// The assistant's sets of one cycle (a steps.jsonl line): the plan (a line strip), the step-1 half-spaces
-/// (1.5 m squares on their planes, nearest the vehicle) and the reach ellipsoids at k = N/4, N/2, 3N/4, N (spheres
-/// scaled and turned to the ellipsoid's axes). Always the same three entities, empty when the cycle had none, so
-/// that Foxglove replaces the previous cycle's.
+/// (1.5 m squares on their planes, nearest the vehicle) and the reach ellipsoids at k = N/4, N/2, 3N/4, N
+/// (spheres scaled and turned to the ellipsoid's axes). Always the same three entities, empty when the cycle
+/// had none, so that Foxglove replaces the previous cycle's.
 void add_sets(json& entities, double t, const Vec3& p_W, const json& step) {
   json plan = entity(t, "plan");
   json planes = entity(t, "halfspaces");
@@ -193,9 +204,14 @@ void add_sets(json& entities, double t, const Vec3& p_W, const json& step) {
   if (step.contains("planned_p") && step["planned_p"].size() >= 2) {
     json points = json::array();
     for (const json& q : step["planned_p"]) points.push_back(v3(vec_of(q)));
-    plan["lines"].push_back({{"type", 0}, {"pose", identity_pose(Vec3::Zero())}, {"thickness", 0.03},
-                             {"scale_invariant", false}, {"points", points}, {"color", rgba(0.1, 0.5, 1.0, 1.0)},
-                             {"colors", json::array()}, {"indices", json::array()}});
+    plan["lines"].push_back({{"type", 0},
+                             {"pose", identity_pose(Vec3::Zero())},
+                             {"thickness", 0.03},
+                             {"scale_invariant", false},
+                             {"points", points},
+                             {"color", rgba(0.1, 0.5, 1.0, 1.0)},
+                             {"colors", json::array()},
+                             {"indices", json::array()}});
   }
   if (step.contains("halfspaces") && !step["halfspaces"].empty()) {
     json points = json::array();
@@ -203,15 +219,17 @@ void add_sets(json& entities, double t, const Vec3& p_W, const json& step) {
       const Vec3 a = vec_of(h["a"]).normalized();
       const double b = h["b"].get<double>() - h["margin"].get<double>();
       const Vec3 centre = p_W - (a.dot(p_W) - b) * a;  // the plane's point nearest the vehicle
-      const Vec3 u = (std::abs(a.z()) < 0.9 ? a.cross(Vec3::UnitZ()) : a.cross(Vec3::UnitX())).normalized() * 0.75;
+      const Vec3 u =
+          (std::abs(a.z()) < 0.9 ? a.cross(Vec3::UnitZ()) : a.cross(Vec3::UnitX())).normalized() * 0.75;
       const Vec3 w = a.cross(u);
       const Vec3 c00 = centre - u - w, c10 = centre + u - w, c11 = centre + u + w, c01 = centre - u + w;
-      for (const Vec3& q : {c00, c10, c11, c00, c11, c01})
-        points.push_back(v3(q));
+      for (const Vec3& q : {c00, c10, c11, c00, c11, c01}) points.push_back(v3(q));
     }
     if (!points.empty())
-      planes["triangles"].push_back({{"pose", identity_pose(Vec3::Zero())}, {"points", points},
-                                     {"color", rgba(0.9, 0.2, 0.2, 0.35)}, {"colors", json::array()},
+      planes["triangles"].push_back({{"pose", identity_pose(Vec3::Zero())},
+                                     {"points", points},
+                                     {"color", rgba(0.9, 0.2, 0.2, 0.35)},
+                                     {"colors", json::array()},
                                      {"indices", json::array()}});
   }
   if (step.contains("reach") && step["reach"].size() >= 2) {
@@ -220,16 +238,19 @@ void add_sets(json& entities, double t, const Vec3& p_W, const json& step) {
       const json& e = step["reach"][k];
       Mat3 Q;
       for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) Q(i, j) = e["shape"][static_cast<std::size_t>(i)][static_cast<std::size_t>(j)].get<double>();
+        for (int j = 0; j < 3; ++j)
+          Q(i, j) = e["shape"][static_cast<std::size_t>(i)][static_cast<std::size_t>(j)].get<double>();
       const Eigen::SelfAdjointEigenSolver<Mat3> eig(0.5 * (Q + Q.transpose()));
       Mat3 R = eig.eigenvectors();
       if (R.determinant() < 0) R.col(2) = -R.col(2);
       const Eigen::Quaterniond q(R);
       const Vec3 size = 2.0 * eig.eigenvalues().cwiseMax(0.0).cwiseSqrt();
-      reach["spheres"].push_back({{"pose", {{"position", v3(vec_of(e["center"]))},
-                                            {"orientation", {{"x", q.x()}, {"y", q.y()}, {"z", q.z()}, {"w", q.w()}}}}},
-                                  {"size", v3(size)},
-                                  {"color", rgba(0.3, 0.8, 0.4, 0.2)}});
+      reach["spheres"].push_back(
+          {{"pose",
+            {{"position", v3(vec_of(e["center"]))},
+             {"orientation", {{"x", q.x()}, {"y", q.y()}, {"z", q.z()}, {"w", q.w()}}}}},
+           {"size", v3(size)},
+           {"color", rgba(0.3, 0.8, 0.4, 0.2)}});
     }
   }
   entities.push_back(plan);
@@ -255,13 +276,15 @@ std::string cdr_odometry(double t, const std::string& frame_id, const std::strin
   c.vec3(state.p_W);
   for (const double q : {0.0, 0.0, 0.0, 1.0}) c.f64(q);
   for (int i = 0; i < 36; ++i) c.f64(0.0);
-  c.vec3(state.v_W);  // twist.linear, in child_frame_id per REP 147; here the world-aligned body (no attitude)
+  c.vec3(
+      state.v_W);  // twist.linear, in child_frame_id per REP 147; here the world-aligned body (no attitude)
   c.vec3(Vec3::Zero());
   for (int i = 0; i < 36; ++i) c.f64(0.0);
   return c.bytes();
 }
 
-std::uint64_t write_mcap(const flight::RunOutput& run, const std::string& path, io::McapCompression compression) {
+std::uint64_t write_mcap(const flight::RunOutput& run, const std::string& path,
+                         io::McapCompression compression) {
   io::McapOptions options;
   options.compression = compression;
   io::McapWriter w(path, options);
@@ -271,19 +294,19 @@ std::uint64_t write_mcap(const flight::RunOutput& run, const std::string& path, 
       object_schema("safeteleop.State",
                     {{"t", {{"type", "number"}}}, {"position", vec_props()}, {"velocity", vec_props()}})
           .dump());
-  const auto s_command =
-      w.add_schema("safeteleop.Command", "jsonschema",
-                   object_schema("safeteleop.Command", {{"a_operator", vec_props()},
-                                                        {"a_assisted", vec_props()},
-                                                        {"a_corrective", vec_props()}})
+  const auto s_command = w.add_schema(
+      "safeteleop.Command", "jsonschema",
+      object_schema("safeteleop.Command",
+                    {{"a_operator", vec_props()}, {"a_assisted", vec_props()}, {"a_corrective", vec_props()}})
+          .dump());
+  const auto s_status =
+      w.add_schema("safeteleop.Status", "jsonschema",
+                   object_schema("safeteleop.Status", {{"status", {{"type", "string"}}},
+                                                       {"clearance", {{"type", "number"}}},
+                                                       {"clearance_min", {{"type", "number"}}},
+                                                       {"active_obstacles", {{"type", "integer"}}},
+                                                       {"cycle_us", {{"type", "number"}}}})
                        .dump());
-  const auto s_status = w.add_schema("safeteleop.Status", "jsonschema",
-                                     object_schema("safeteleop.Status", {{"status", {{"type", "string"}}},
-                                                                         {"clearance", {{"type", "number"}}},
-                                                                         {"clearance_min", {{"type", "number"}}},
-                                                                         {"active_obstacles", {{"type", "integer"}}},
-                                                                         {"cycle_us", {{"type", "number"}}}})
-                                         .dump());
   const auto s_scene = w.add_schema("foxglove.SceneUpdate", "jsonschema", scene_update_schema().dump());
   const auto s_odom = w.add_schema("nav_msgs/msg/Odometry", "ros2msg", odometry_schema());
   const auto s_accel = w.add_schema("geometry_msgs/msg/AccelStamped", "ros2msg", accel_stamped_schema());
@@ -310,13 +333,14 @@ std::uint64_t write_mcap(const flight::RunOutput& run, const std::string& path, 
                  {"a_assisted", v3(row.a_assisted)},
                  {"a_corrective", v3(row.a_assisted - row.a_operator)}}
                 .dump());
-    w.write(c_status, t_ns,
-            json{{"status", assist::to_string(row.status)},
-                 {"clearance", std::isfinite(row.clearance) ? json(row.clearance) : json(nullptr)},
-                 {"clearance_min", std::isfinite(row.clearance_min) ? json(row.clearance_min) : json(nullptr)},
-                 {"active_obstacles", row.active_obstacles},
-                 {"cycle_us", row.cycle_us}}
-                .dump());
+    w.write(
+        c_status, t_ns,
+        json{{"status", assist::to_string(row.status)},
+             {"clearance", std::isfinite(row.clearance) ? json(row.clearance) : json(nullptr)},
+             {"clearance_min", std::isfinite(row.clearance_min) ? json(row.clearance_min) : json(nullptr)},
+             {"active_obstacles", row.active_obstacles},
+             {"cycle_us", row.cycle_us}}
+            .dump());
     while (obstacle_row < run.obstacle_log.size() && run.obstacle_log[obstacle_row].t <= row.t + 1e-12) {
       const io::ObstacleRow& o = run.obstacle_log[obstacle_row++];
       if (o.obstacle >= 0 && static_cast<std::size_t>(o.obstacle) < offsets.size())
@@ -324,34 +348,36 @@ std::uint64_t write_mcap(const flight::RunOutput& run, const std::string& path, 
     }
     const bool moving_status = assist::is_obstacle_status(row.status);
     json entities = json::array();
-    entities.push_back(
-        {{"timestamp", stamp(row.t)},
-         {"frame_id", "world"},
-         {"id", "vehicle"},
-         {"lifetime", {{"sec", 0}, {"nsec", 0}}},
-         {"frame_locked", false},
-         {"spheres",
-          json::array({{{"pose", identity_pose(row.state.p_W)},
-                        {"size", v3(Vec3::Constant(2.0 * radius))},
-                        {"color", {{"r", moving_status ? 0.95 : 0.2}, {"g", moving_status ? 0.45 : 0.6}, {"b", 0.2},
-                                   {"a", 0.9}}}}})},
-         {"lines", json::array()},
-         {"triangles", json::array()}});
+    entities.push_back({{"timestamp", stamp(row.t)},
+                        {"frame_id", "world"},
+                        {"id", "vehicle"},
+                        {"lifetime", {{"sec", 0}, {"nsec", 0}}},
+                        {"frame_locked", false},
+                        {"spheres", json::array({{{"pose", identity_pose(row.state.p_W)},
+                                                  {"size", v3(Vec3::Constant(2.0 * radius))},
+                                                  {"color",
+                                                   {{"r", moving_status ? 0.95 : 0.2},
+                                                    {"g", moving_status ? 0.45 : 0.6},
+                                                    {"b", 0.2},
+                                                    {"a", 0.9}}}}})},
+                        {"lines", json::array()},
+                        {"triangles", json::array()}});
     for (std::size_t i = 0; i < hulls.size(); ++i) {
       json points = json::array();
       for (const Vec3& p : hulls[i]) points.push_back(v3(p + offsets[i]));
-      entities.push_back({{"timestamp", stamp(row.t)},
-                          {"frame_id", "world"},
-                          {"id", run.obstacle_names.size() > i ? run.obstacle_names[i] : "obstacle" + std::to_string(i)},
-                          {"lifetime", {{"sec", 0}, {"nsec", 0}}},
-                          {"frame_locked", false},
-                          {"spheres", json::array()},
-                          {"lines", json::array()},
-                          {"triangles", json::array({{{"pose", identity_pose(Vec3::Zero())},
-                                                      {"points", points},
-                                                      {"color", {{"r", 0.55}, {"g", 0.55}, {"b", 0.6}, {"a", 0.8}}},
-                                                      {"colors", json::array()},
-                                                      {"indices", json::array()}}})}});
+      entities.push_back(
+          {{"timestamp", stamp(row.t)},
+           {"frame_id", "world"},
+           {"id", run.obstacle_names.size() > i ? run.obstacle_names[i] : "obstacle" + std::to_string(i)},
+           {"lifetime", {{"sec", 0}, {"nsec", 0}}},
+           {"frame_locked", false},
+           {"spheres", json::array()},
+           {"lines", json::array()},
+           {"triangles", json::array({{{"pose", identity_pose(Vec3::Zero())},
+                                       {"points", points},
+                                       {"color", {{"r", 0.55}, {"g", 0.55}, {"b", 0.6}, {"a", 0.8}}},
+                                       {"colors", json::array()},
+                                       {"indices", json::array()}}})}});
     }
     const std::size_t cycle = static_cast<std::size_t>(&row - run.log.data());
     if (cycle < run.steps_jsonl.size()) {

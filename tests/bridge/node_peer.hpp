@@ -26,11 +26,11 @@ inline std::vector<std::string> run_node(const std::string& script, const std::s
     return lines;
   }
   const auto input = std::filesystem::temp_directory_path() /
-                     ("safeteleop_node_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "_" +
-                      std::to_string(reinterpret_cast<std::uintptr_t>(&lines)) + ".txt");
+                     ("safeteleop_node_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
+                      "_" + std::to_string(reinterpret_cast<std::uintptr_t>(&lines)) + ".txt");
   std::ofstream(input) << stdin_text;
-  const std::string command = node + " " + node_script(script) + " --deps " + SAFETELEOP_NODE_MODULES + " " + args +
-                              " < " + input.string();
+  const std::string command = node + " " + node_script(script) + " --deps " + SAFETELEOP_NODE_MODULES + " " +
+                              args + " < " + input.string();
   FILE* pipe = ::popen(command.c_str(), "r");
   if (pipe == nullptr) {
     ADD_FAILURE() << "cannot run " << command;

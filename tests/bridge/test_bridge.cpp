@@ -1,6 +1,6 @@
-// The bridge's loop and its MAVLink links: faults (stale state, lost pilot, out-of-order, duplicate, restarted,
-// NaN, other targets), frames (NED at the edge, ODOMETRY body velocity), the stick mapping, and the real-time
-// contract (no allocation in a cycle with datagrams waiting on real sockets).
+// The bridge's loop and its MAVLink links: faults (stale state, lost pilot, out-of-order, duplicate,
+// restarted, NaN, other targets), frames (NED at the edge, ODOMETRY body velocity), the stick mapping, and
+// the real-time contract (no allocation in a cycle with datagrams waiting on real sockets).
 #include "safeteleop/bridge/bridge.hpp"
 
 #include <gtest/gtest.h>
@@ -59,7 +59,9 @@ assist::Options options() {
   o.deadline_us = 1e6;  // sanitizer builds: no deadline fallback
   return o;
 }
-std::vector<geometry::Polytope> wall() { return {geometry::Polytope::box(Vec3(3.0, -2, 0), Vec3(3.2, 2, 2.5))}; }
+std::vector<geometry::Polytope> wall() {
+  return {geometry::Polytope::box(Vec3(3.0, -2, 0), Vec3(3.2, 2, 2.5))};
+}
 
 struct Rig {
   FakePilot* pilot;
@@ -252,7 +254,9 @@ struct Peer {
     const std::size_t n = encoder.encode(m, buffer);
     ASSERT_TRUE(socket.send(std::span<const std::uint8_t>(buffer.data(), n), to));
   }
-  void send_raw(const std::vector<std::uint8_t>& bytes, const Endpoint& to) { ASSERT_TRUE(socket.send(bytes, to)); }
+  void send_raw(const std::vector<std::uint8_t>& bytes, const Endpoint& to) {
+    ASSERT_TRUE(socket.send(bytes, to));
+  }
   /// Frames received within `timeout_us`.
   std::vector<mavlink::Frame> receive(std::int64_t timeout_us = 200000) {
     std::vector<mavlink::Frame> frames;
@@ -287,8 +291,8 @@ TEST(MavlinkVehicle, ReadsNedStateAndDropsOutOfOrderDuplicateNanAndOtherSystems)
   ASSERT_EQ(s.samples, 1U);
   EXPECT_EQ(s.state.p_W, Vec3(2.0, 1.0, 3.0));  // NED (n, e, d) → ENU (e, n, −d)
   EXPECT_EQ(s.state.v_W, Vec3(-0.25, 0.5, -0.125));
-  autopilot.send(mavlink::LocalPositionNed{900, 9, 9, 9, 0, 0, 0}, link.local());     // older
-  autopilot.send(mavlink::LocalPositionNed{1000, 9, 9, 9, 0, 0, 0}, link.local());    // same time
+  autopilot.send(mavlink::LocalPositionNed{900, 9, 9, 9, 0, 0, 0}, link.local());   // older
+  autopilot.send(mavlink::LocalPositionNed{1000, 9, 9, 9, 0, 0, 0}, link.local());  // same time
   const float nan = std::nanf("");
   autopilot.send(mavlink::LocalPositionNed{1100, nan, 0, 0, 0, 0, 0}, link.local());  // NaN
   stranger.send(mavlink::LocalPositionNed{1200, 9, 9, 9, 0, 0, 0}, link.local());     // another system
@@ -411,7 +415,8 @@ TEST(MavlinkVehicle, RequestsAModeAndArmingOnlyWhenConfiguredAndReportsTheAck) {
   }
 }
 
-// The real-time contract with the real links: a cycle with datagrams waiting (pilot and vehicle) allocates nothing.
+// The real-time contract with the real links: a cycle with datagrams waiting (pilot and vehicle) allocates
+// nothing.
 TEST(Bridge, ACycleOnRealSocketsAllocatesNothing) {
   Peer gcs(255, 190), autopilot(1, 1);
   MavlinkPilotOptions po;
@@ -434,8 +439,8 @@ TEST(Bridge, ACycleOnRealSocketsAllocatesNothing) {
     mc.z = 500;
     gcs.send(mc, pilot_at);
     const double x = std::min(0.02 * k, 2.4);
-    autopilot.send(mavlink::LocalPositionNed{static_cast<std::uint32_t>(10 * k + 10), 0.0F, static_cast<float>(x),
-                                             -1.0F, 0.0F, 1.0F, 0.0F},
+    autopilot.send(mavlink::LocalPositionNed{static_cast<std::uint32_t>(10 * k + 10), 0.0F,
+                                             static_cast<float>(x), -1.0F, 0.0F, 1.0F, 0.0F},
                    vehicle_at);
     if (k % 10 == 0) settle();
     testing::AllocationScope scope;

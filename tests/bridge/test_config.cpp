@@ -1,4 +1,5 @@
-// bridge.yaml: the shipped configurations load; every bad value is an error naming the file position and the key.
+// bridge.yaml: the shipped configurations load; every bad value is an error naming the file position and the
+// key.
 #include "safeteleop/bridge/config.hpp"
 
 #include <gtest/gtest.h>
@@ -52,28 +53,34 @@ TEST(BridgeConfig, BadValuesNameTheKey) {
       {head + "vehicle: { link: mavlink, target_system: 0 }\n", "vehicle.target_system: must be in [1, 255]"},
       {head + "vehicle: { link: mavlink, arm: yes }\n", "vehicle.arm: must be true or false"},
       {head + vehicle + "bridge: { state_timeout: -1 }\n", "bridge.state_timeout: must be > 0"},
-      {head + vehicle + "bridge: { on_stale_state: land }\n", "bridge.on_stale_state: must be one of brake | hold"},
+      {head + vehicle + "bridge: { on_stale_state: land }\n",
+       "bridge.on_stale_state: must be one of brake | hold"},
       {head + vehicle + "bridge: { state_timout: 1 }\n", "did you mean 'state_timeout'"},
-      {"scenario: wall.yaml\npilot: { link: mavlink, axes: { forward: w } }\n" + vehicle, "pilot.axes.forward"},
+      {"scenario: wall.yaml\npilot: { link: mavlink, axes: { forward: w } }\n" + vehicle,
+       "pilot.axes.forward"},
       {"scenario: wall.yaml\npilot: { link: mavlink, rumble: true }\n" + vehicle,
        "pilot.rumble: is a key of pilot.link joystick"},
       {"scenario: wall.yaml\npilot: { link: joystick, axes: { up: wheel } }\n" + vehicle, "pilot.axes.up"},
-      {"scenario: wall.yaml\npilot: { link: joystick, hold_button: trigger } \n" + vehicle, "pilot.hold_button"},
+      {"scenario: wall.yaml\npilot: { link: joystick, hold_button: trigger } \n" + vehicle,
+       "pilot.hold_button"},
       {"scenario: wall.yaml\npilot: { link: mavlink, stick: { dead_zone: 0.7 } }\n" + vehicle,
        "pilot.stick.dead_zone: must be in [0, 0.5]"},
-      {"scenario: wall.yaml\npilot: { link: mavlink, hold_button: 16 }\n" + vehicle, "pilot.hold_button: must be in"},
+      {"scenario: wall.yaml\npilot: { link: mavlink, hold_button: 16 }\n" + vehicle,
+       "pilot.hold_button: must be in"},
       {"scenario: missing.yaml\npilot: { link: mavlink }\n" + vehicle, "cannot open the scenario file"},
       {"scenario: wall.yaml\nmethod: fancy\npilot: { link: mavlink }\n" + vehicle, "method"},
       {"scenario: wall.yaml\n" + vehicle, "pilot: missing required key"},
       {"scenario: [\n", "malformed YAML"},
   };
-  for (const Case& c : cases) EXPECT_NE(error_of(c.yaml).find(c.expected), std::string::npos) << c.yaml << "\n-> "
-                                                                                                << error_of(c.yaml);
+  for (const Case& c : cases)
+    EXPECT_NE(error_of(c.yaml).find(c.expected), std::string::npos) << c.yaml << "\n-> " << error_of(c.yaml);
 }
 
 TEST(BridgeConfig, RefusesAMovingObstacleInTheMap) {
-  const std::string moving = std::string(SAFETELEOP_SOURCE_DIR) + "/scenarios/ch6-fig6.4-uncertain-obstacles.yaml";
-  const std::string e = error_of("scenario: " + moving + "\npilot: { link: mavlink }\nvehicle: { link: mavlink }\n");
+  const std::string moving =
+      std::string(SAFETELEOP_SOURCE_DIR) + "/scenarios/ch6-fig6.4-uncertain-obstacles.yaml";
+  const std::string e =
+      error_of("scenario: " + moving + "\npilot: { link: mavlink }\nvehicle: { link: mavlink }\n");
   EXPECT_NE(e.find("moves: the bridge's map is static"), std::string::npos) << e;
 }
 

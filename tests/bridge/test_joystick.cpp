@@ -1,6 +1,7 @@
-// The game-controller pilot against SDL2's own virtual controller (SDL_JoystickAttachVirtualEx, headless): axes
-// reach the assistant as the mapped acceleration, the hold button brakes, unplugging stops the samples and
-// plugging back reconnects, and the rumble callback sees the cue while the assistant corrects and not otherwise.
+// The game-controller pilot against SDL2's own virtual controller (SDL_JoystickAttachVirtualEx, headless):
+// axes reach the assistant as the mapped acceleration, the hold button brakes, unplugging stops the samples
+// and plugging back reconnects, and the rumble callback sees the cue while the assistant corrects and not
+// otherwise.
 #include "safeteleop/bridge/joystick.hpp"
 
 #include <gtest/gtest.h>
@@ -21,7 +22,8 @@ int SDLCALL rumble(void* userdata, Uint16 low, Uint16 high) {
   return 0;
 }
 
-/// A virtual game controller (the SDL_JOYSTICK_TYPE_GAMECONTROLLER layout: SDL maps it as a standard controller).
+/// A virtual game controller (the SDL_JOYSTICK_TYPE_GAMECONTROLLER layout: SDL maps it as a standard
+/// controller).
 class VirtualController {
  public:
   explicit VirtualController(RumbleLog* log) {
@@ -45,7 +47,9 @@ class VirtualController {
     SDL_QuitSubSystem(SDL_INIT_GAMECONTROLLER);
   }
   void axis(SDL_GameControllerAxis a, Sint16 value) { SDL_JoystickSetVirtualAxis(joystick_, a, value); }
-  void button(SDL_GameControllerButton b, bool down) { SDL_JoystickSetVirtualButton(joystick_, b, down ? 1 : 0); }
+  void button(SDL_GameControllerButton b, bool down) {
+    SDL_JoystickSetVirtualButton(joystick_, b, down ? 1 : 0);
+  }
   void detach() {
     if (joystick_ != nullptr) SDL_JoystickClose(joystick_);
     joystick_ = nullptr;

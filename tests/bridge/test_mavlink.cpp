@@ -1,5 +1,6 @@
-// MAVLink v2 codec: checked against node-mavlink (npm), an independent implementation, byte for byte both ways,
-// and against malformed input (every single-byte corruption, every truncation, unknown ids, signed frames).
+// MAVLink v2 codec: checked against node-mavlink (npm), an independent implementation, byte for byte both
+// ways, and against malformed input (every single-byte corruption, every truncation, unknown ids, signed
+// frames).
 #include "safeteleop/bridge/mavlink.hpp"
 
 #include <gtest/gtest.h>
@@ -31,7 +32,8 @@ std::string hex(const Bytes& bytes) {
 }
 Bytes unhex(const std::string& text) {
   Bytes out;
-  for (std::size_t i = 0; i + 1 < text.size(); i += 2) out.push_back(static_cast<std::uint8_t>(std::stoi(text.substr(i, 2), nullptr, 16)));
+  for (std::size_t i = 0; i + 1 < text.size(); i += 2)
+    out.push_back(static_cast<std::uint8_t>(std::stoi(text.substr(i, 2), nullptr, 16)));
   return out;
 }
 template <typename M>
@@ -89,8 +91,8 @@ struct FixedList {
   CommandAck ack{kMavCmdComponentArmDisarm, 0};
 
   std::vector<Bytes> encode_all(Encoder& e) const {
-    return {encode(e, hb), encode(e, mc), encode(e, mc2), encode(e, lp), encode(e, od), encode(e, sp), encode(e, cl),
-            encode(e, ack)};
+    return {encode(e, hb), encode(e, mc), encode(e, mc2), encode(e, lp),
+            encode(e, od), encode(e, sp), encode(e, cl),  encode(e, ack)};
   }
 };
 
@@ -212,8 +214,13 @@ TEST(MavlinkInterop, NodeMavlinkDecodesRandomMessagesWeSendFieldForField) {
     s.target_component = static_cast<std::uint8_t>(u8(rng));
     s.coordinate_frame = static_cast<std::uint8_t>(zero_or_not(rng) == 0 ? 0 : u8(rng));
     setpoints.push_back(s);
-    LocalPositionNed p{static_cast<std::uint32_t>(rng()), value(rng), value(rng), value(rng),
-                       value(rng), maybe_zero(value(rng)), maybe_zero(value(rng))};
+    LocalPositionNed p{static_cast<std::uint32_t>(rng()),
+                       value(rng),
+                       value(rng),
+                       value(rng),
+                       value(rng),
+                       maybe_zero(value(rng)),
+                       maybe_zero(value(rng))};
     positions.push_back(p);
     Odometry o;
     o.time_usec = (static_cast<std::uint64_t>(rng()) << 32) | rng();
@@ -268,7 +275,8 @@ TEST(MavlinkInterop, NodeMavlinkDecodesRandomMessagesWeSendFieldForField) {
     EXPECT_TRUE(same(positions[k].x, number(p["fields"]["x"])));
     EXPECT_TRUE(same(positions[k].vz, number(p["fields"]["vz"])));
     EXPECT_EQ(o["fields"]["timeUsec"].get<std::string>(), std::to_string(odometry[k].time_usec));
-    for (int i = 0; i < 4; ++i) EXPECT_TRUE(same(odometry[k].q[static_cast<std::size_t>(i)], number(o["fields"]["q"][i])));
+    for (int i = 0; i < 4; ++i)
+      EXPECT_TRUE(same(odometry[k].q[static_cast<std::size_t>(i)], number(o["fields"]["q"][i])));
     for (int i = 0; i < 21; ++i)
       EXPECT_TRUE(same(odometry[k].velocity_covariance[static_cast<std::size_t>(i)],
                        number(o["fields"]["velocityCovariance"][i])));
@@ -295,7 +303,8 @@ TEST(MavlinkParser, RoundTripsEveryMessageAndKeepsTheSequence) {
 }
 
 // Every single-byte corruption of a frame is caught (CRC-16 detects every burst of <= 16 bits), and every
-// truncation: no frame is delivered and a cause is counted; a good frame after the bad one still comes through.
+// truncation: no frame is delivered and a cause is counted; a good frame after the bad one still comes
+// through.
 TEST(MavlinkParser, NoCorruptedOrTruncatedFrameIsDelivered) {
   Encoder encoder(1, 1);
   SetPositionTargetLocalNed sp;
@@ -323,7 +332,8 @@ TEST(MavlinkParser, NoCorruptedOrTruncatedFrameIsDelivered) {
   }
   for (std::size_t n = 1; n < good.size(); ++n) {
     Parser parser;
-    const std::vector<Frame> frames = parse(parser, Bytes(good.begin(), good.begin() + static_cast<std::ptrdiff_t>(n)));
+    const std::vector<Frame> frames =
+        parse(parser, Bytes(good.begin(), good.begin() + static_cast<std::ptrdiff_t>(n)));
     EXPECT_TRUE(frames.empty()) << n;
     EXPECT_GE(parser.counters().truncated, 1U) << n;
   }
@@ -332,23 +342,27 @@ TEST(MavlinkParser, NoCorruptedOrTruncatedFrameIsDelivered) {
 TEST(MavlinkParser, SkipsUnknownSignedAndV1FramesAndReadsWhatFollows) {
   Encoder encoder(1, 1);
   const Bytes hb = encode(encoder, Heartbeat{});
-  // An unknown id (ATTITUDE, 30) with a well-formed header: skipped as a whole, even with a 0xFD in its payload.
+  // An unknown id (ATTITUDE, 30) with a well-formed header: skipped as a whole, even with a 0xFD in its
+  // payload.
   Bytes unknown = {kMagicV2, 4, 0, 0, 9, 1, 1, 30, 0, 0, 0xFD, 0xFD, 0x01, 0x02, 0x11, 0x22};
   // A signed heartbeat: valid CRC, incompat flag 0x01, 13 signature bytes.
   Bytes signed_hb = hb;
   signed_hb[2] = kIncompatSigned;
-  std::uint16_t crc = crc_x25(std::span<const std::uint8_t>(signed_hb.data() + 1, kHeaderBytes - 1 + signed_hb[1]));
+  std::uint16_t crc =
+      crc_x25(std::span<const std::uint8_t>(signed_hb.data() + 1, kHeaderBytes - 1 + signed_hb[1]));
   crc = crc_accumulate(50, crc);
   signed_hb[signed_hb.size() - 2] = static_cast<std::uint8_t>(crc & 0xFF);
   signed_hb[signed_hb.size() - 1] = static_cast<std::uint8_t>(crc >> 8);
   signed_hb.insert(signed_hb.end(), kSignatureBytes, 0xAB);
   // A v1 heartbeat (9 payload bytes, checksum over len..payload and crc_extra 50).
   Bytes v1 = {kMagicV1, 9, 0, 1, 1, 0, 0, 0, 0, 0, 2, 12, 0, 4, 3};
-  const std::uint16_t v1_crc = crc_accumulate(50, crc_x25(std::span<const std::uint8_t>(v1.data() + 1, v1.size() - 1)));
+  const std::uint16_t v1_crc =
+      crc_accumulate(50, crc_x25(std::span<const std::uint8_t>(v1.data() + 1, v1.size() - 1)));
   v1.push_back(static_cast<std::uint8_t>(v1_crc & 0xFF));
   v1.push_back(static_cast<std::uint8_t>(v1_crc >> 8));
   Bytes datagram = {0x00, 0x42};  // noise
-  for (const Bytes* b : std::initializer_list<const Bytes*>{&unknown, &signed_hb, &v1, &hb}) datagram.insert(datagram.end(), b->begin(), b->end());
+  for (const Bytes* b : std::initializer_list<const Bytes*>{&unknown, &signed_hb, &v1, &hb})
+    datagram.insert(datagram.end(), b->begin(), b->end());
   Parser parser;
   const std::vector<Frame> frames = parse(parser, datagram);
   ASSERT_EQ(frames.size(), 1U);

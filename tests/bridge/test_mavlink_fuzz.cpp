@@ -1,5 +1,6 @@
-// Replays the committed corpus and crash inputs of fuzz_mavlink_parser (fuzz/corpus|regressions/mavlink_parser/)
-// through its property (fuzz/fuzz_mavlink.hpp), plus seeded random and mutated datagrams, in the test build.
+// Replays the committed corpus and crash inputs of fuzz_mavlink_parser
+// (fuzz/corpus|regressions/mavlink_parser/) through its property (fuzz/fuzz_mavlink.hpp), plus seeded random
+// and mutated datagrams, in the test build.
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
@@ -51,7 +52,8 @@ TEST(MavlinkFuzz, CorpusRegressionsAndMutations) {
           m.resize(at(rng));
           break;
         default:
-          m.insert(m.begin() + static_cast<std::ptrdiff_t>(m.empty() ? 0 : at(rng)), static_cast<std::uint8_t>(rng()));
+          m.insert(m.begin() + static_cast<std::ptrdiff_t>(m.empty() ? 0 : at(rng)),
+                   static_cast<std::uint8_t>(rng()));
           break;
       }
       ASSERT_EQ(mavlink_parser(m.data(), m.size()), "");

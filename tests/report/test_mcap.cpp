@@ -1,5 +1,6 @@
-// io::McapWriter read back by an independent reader (npm @mcap/core through tests/report/mcap_check.mjs): many
-// small chunks, both compressions, channels interleaved with times out of order inside a chunk, an empty file.
+// io::McapWriter read back by an independent reader (npm @mcap/core through tests/report/mcap_check.mjs):
+// many small chunks, both compressions, channels interleaved with times out of order inside a chunk, an empty
+// file.
 #include "safeteleop/io/mcap.hpp"
 
 #include "safeteleop/core/error.hpp"
@@ -20,9 +21,10 @@ int run_checker(const std::string& file, std::uint64_t expect, const std::string
     ADD_FAILURE() << "node was not found at configure time";
     return -1;
   }
-  const std::string command = node + " " + std::string(SAFETELEOP_SOURCE_DIR) + "/tests/report/mcap_check.mjs --deps " +
-                              SAFETELEOP_NODE_MODULES + " --file " + file + " --expect " + std::to_string(expect) +
-                              " --compression '" + compression + "' > " + file + ".txt 2>&1";
+  const std::string command = node + " " + std::string(SAFETELEOP_SOURCE_DIR) +
+                              "/tests/report/mcap_check.mjs --deps " + SAFETELEOP_NODE_MODULES + " --file " +
+                              file + " --expect " + std::to_string(expect) + " --compression '" +
+                              compression + "' > " + file + ".txt 2>&1";
   return std::system(command.c_str());
 }
 
@@ -47,7 +49,8 @@ TEST(Mcap, AnIndependentReaderReadsEveryRecordAndIndex) {
         const bool on_a = rng() % 3 != 0;
         const auto channel = on_a ? a : b;
         const std::uint32_t seq = on_a ? seq_a++ : seq_b++;
-        std::string payload = "m";  // built in steps: g++ 12 warns (-Wrestrict, a false positive) on "m" + to_string
+        std::string payload =
+            "m";  // built in steps: g++ 12 warns (-Wrestrict, a false positive) on "m" + to_string
         payload += std::to_string(channel);
         payload += '-';
         payload += std::to_string(seq);

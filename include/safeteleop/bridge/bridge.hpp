@@ -2,7 +2,8 @@
 // The bridge: the assistant between a real pilot and a real vehicle (docs/bridges.md).
 //
 // One Bridge::cycle(now), at the assistant's rate, in this order:
-//   1. poll every link (never blocks): the newest pilot sample and the newest vehicle state replace the held ones;
+//   1. poll every link (never blocks): the newest pilot sample and the newest vehicle state replace the held
+//   ones;
 //   2. the vehicle state: none yet → nothing is sent (Mode::waiting_for_state); older than
 //      BridgeOptions::state_timeout → never acted on: the vehicle is told to brake to hover (a zero-velocity
 //      setpoint, flown by the autopilot's own estimator) or to hold the last known position
@@ -14,13 +15,12 @@
 //   4. a_assisted = Assistant::step(now, state, a_operator, map obstacles);
 //   5. the vehicle link sends a_assisted (an acceleration-only setpoint), the pilot link gets the cue (the
 //      correction's size, for rumble / haptics), and the cycle's CycleReport is filled.
-// A link fault is counted, never thrown: malformed frames, out-of-order or duplicate samples, sequence gaps, a
-// vehicle that stops sending state (Event::state_lost after state_timeout, Event::state_recovered when fresh
-// state comes back) and a pilot that stops sending (Event::pilot_lost / pilot_recovered).
-// Real-time contract: construction allocates and validates (throws InvalidArgument naming the field);
-// cycle() is noexcept and allocation-free (tests/bridge counts), its cost the assistant's step plus the parse
-// of what arrived.
-// Units: SI; frames: world W = ENU, z up (NED only inside the MAVLink links).
+// A link fault is counted, never thrown: malformed frames, out-of-order or duplicate samples, sequence gaps,
+// a vehicle that stops sending state (Event::state_lost after state_timeout, Event::state_recovered when
+// fresh state comes back) and a pilot that stops sending (Event::pilot_lost / pilot_recovered). Real-time
+// contract: construction allocates and validates (throws InvalidArgument naming the field); cycle() is
+// noexcept and allocation-free (tests/bridge counts), its cost the assistant's step plus the parse of what
+// arrived. Units: SI; frames: world W = ENU, z up (NED only inside the MAVLink links).
 
 #include <cstdint>
 #include <limits>
@@ -42,9 +42,9 @@ inline constexpr double kNever = -std::numeric_limits<double>::infinity();
 /// z up), each in [-1, 1], before shaping.
 struct PilotSample {
   Vec3 stick = Vec3::Zero();
-  bool hold = false;            ///< the stop / hold button
-  double t_received = kNever;   ///< bridge clock [s]
-  std::uint64_t samples = 0;    ///< accepted since start
+  bool hold = false;           ///< the stop / hold button
+  double t_received = kNever;  ///< bridge clock [s]
+  std::uint64_t samples = 0;   ///< accepted since start
 };
 
 /// The vehicle's newest state, in W (ENU).
@@ -70,13 +70,13 @@ struct Setpoint {
 
 /// Faults and traffic of one link (all monotone counters).
 struct LinkCounters {
-  std::uint64_t datagrams = 0;       ///< received
-  std::uint64_t accepted = 0;        ///< samples that became the newest one
-  std::uint64_t malformed = 0;       ///< frames the parser dropped (bad CRC, truncated, signed, v1, bad flags)
-  std::uint64_t unknown = 0;         ///< frames of messages the link does not use
-  std::uint64_t out_of_order = 0;    ///< samples older than the newest one (dropped)
-  std::uint64_t duplicates = 0;      ///< samples equal in time to the newest one (dropped)
-  std::uint64_t sequence_gaps = 0;   ///< frames missing by the sender's sequence numbers
+  std::uint64_t datagrams = 0;      ///< received
+  std::uint64_t accepted = 0;       ///< samples that became the newest one
+  std::uint64_t malformed = 0;      ///< frames the parser dropped (bad CRC, truncated, signed, v1, bad flags)
+  std::uint64_t unknown = 0;        ///< frames of messages the link does not use
+  std::uint64_t out_of_order = 0;   ///< samples older than the newest one (dropped)
+  std::uint64_t duplicates = 0;     ///< samples equal in time to the newest one (dropped)
+  std::uint64_t sequence_gaps = 0;  ///< frames missing by the sender's sequence numbers
   std::uint64_t invalid_values = 0;  ///< NaN / out-of-range fields, unsupported frames (dropped)
   std::uint64_t wrong_target = 0;    ///< addressed to another system
   std::uint64_t sent = 0;            ///< datagrams sent
@@ -90,7 +90,8 @@ class PilotLink {
   virtual ~PilotLink() = default;
   /// Reads what waits (never blocks, never allocates) and updates `newest`; also sends the link's heartbeats.
   virtual void poll(double now, PilotSample& newest) noexcept = 0;
-  /// The assistant's cue this cycle, in [0, 1] (0 = no correction): rumble / haptics where the device has them.
+  /// The assistant's cue this cycle, in [0, 1] (0 = no correction): rumble / haptics where the device has
+  /// them.
   virtual void cue(double /*strength*/) noexcept {}
   [[nodiscard]] virtual const LinkCounters& counters() const noexcept = 0;
   [[nodiscard]] virtual const char* name() const noexcept = 0;
@@ -114,13 +115,14 @@ enum class StaleAction : std::uint8_t {
 [[nodiscard]] const char* to_string(StaleAction action) noexcept;
 
 struct BridgeOptions {
-  double state_timeout = 0.06;        ///< [s] older state is never acted on (default: < 2 cycles at 30 Hz)
-  double pilot_timeout = 0.3;         ///< [s] no pilot sample for longer: brake to hover
+  double state_timeout = 0.06;  ///< [s] older state is never acted on (default: < 2 cycles at 30 Hz)
+  double pilot_timeout = 0.3;   ///< [s] no pilot sample for longer: brake to hover
   StaleAction on_stale_state = StaleAction::brake;
-  double brake_time_constant = 0.5;   ///< [s] a_operator = −v / τ while braking (pilot lost / hold)
-  operators::StickShaping stick{};    ///< dead zone, expo
-  /// The HMI mapping of the shaped stick (its sample_time is set to the assistant's period): position (default,
-  /// a = gain · h, gain 1 = the full acceleration box at full deflection) or the thesis's velocity mapping (3.14).
+  double brake_time_constant = 0.5;  ///< [s] a_operator = −v / τ while braking (pilot lost / hold)
+  operators::StickShaping stick{};   ///< dead zone, expo
+  /// The HMI mapping of the shaped stick (its sample_time is set to the assistant's period): position
+  /// (default, a = gain · h, gain 1 = the full acceleration box at full deflection) or the thesis's velocity
+  /// mapping (3.14).
   operators::HmiOptions hmi{operators::HmiMappingType::kPosition, 1.0, 1.0 / 30.0, 0.0};
   void validate() const;  ///< throws InvalidArgument naming "bridge.<field>"
 };
@@ -144,24 +146,24 @@ enum Event : std::uint32_t {
 };
 
 struct CycleReport {
-  double t = 0.0;                     ///< bridge clock [s]
+  double t = 0.0;  ///< bridge clock [s]
   std::uint64_t cycle = 0;
   Mode mode = Mode::waiting_for_state;
-  std::uint32_t events = 0;           ///< Event bits
-  State state{};                      ///< the state acted on (held)
-  double state_age = kNever;          ///< [s] (+inf before the first)
-  double pilot_age = kNever;          ///< [s]
-  Vec3 a_operator = Vec3::Zero();     ///< [m/s²]
-  assist::Result result{};            ///< the assistant's answer (default when it did not run)
+  std::uint32_t events = 0;        ///< Event bits
+  State state{};                   ///< the state acted on (held)
+  double state_age = kNever;       ///< [s] (+inf before the first)
+  double pilot_age = kNever;       ///< [s]
+  Vec3 a_operator = Vec3::Zero();  ///< [m/s²]
+  assist::Result result{};         ///< the assistant's answer (default when it did not run)
   bool assistant_ran = false;
   Setpoint setpoint{};
-  double clearance = 0.0;             ///< [m] to the map (sphere of the vehicle radius), +inf with no obstacle
-  double cycle_us = 0.0;              ///< the whole cycle [µs]
+  double clearance = 0.0;  ///< [m] to the map (sphere of the vehicle radius), +inf with no obstacle
+  double cycle_us = 0.0;   ///< the whole cycle [µs]
 };
 
 struct BridgeCounters {
   std::uint64_t cycles = 0;
-  std::uint64_t state_lost = 0;       ///< times the state went stale
+  std::uint64_t state_lost = 0;  ///< times the state went stale
   std::uint64_t pilot_lost = 0;
   std::uint64_t cycles_by_mode[5] = {};
 };
@@ -170,8 +172,9 @@ class Bridge {
  public:
   /// `map`: the static obstacles (W, offset 0), registered with the assistant here. Throws InvalidArgument
   /// naming the field for bad options; the links must be non-null.
-  Bridge(const assist::Options& assist_options, std::vector<geometry::Polytope> map, const BridgeOptions& options,
-         std::unique_ptr<PilotLink> pilot, std::unique_ptr<VehicleLink> vehicle);
+  Bridge(const assist::Options& assist_options, std::vector<geometry::Polytope> map,
+         const BridgeOptions& options, std::unique_ptr<PilotLink> pilot,
+         std::unique_ptr<VehicleLink> vehicle);
   ~Bridge();
   Bridge(const Bridge&) = delete;
   Bridge& operator=(const Bridge&) = delete;

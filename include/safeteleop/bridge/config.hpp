@@ -1,7 +1,7 @@
 #pragma once
-// The configuration file of `safeteleop bridge` (YAML; docs/bridges.md lists every key). It names a scenario file
-// for the static map, the limits and the assistant's options (its operator and duration are not used), and the
-// links. Loading validates everything once and throws InvalidArgument of the scenario files' form
+// The configuration file of `safeteleop bridge` (YAML; docs/bridges.md lists every key). It names a scenario
+// file for the static map, the limits and the assistant's options (its operator and duration are not used),
+// and the links. Loading validates everything once and throws InvalidArgument of the scenario files' form
 //   <file>:<line>:<column>: <key path>: <what is wrong> (got <value>)
 // e.g. "bridge.yaml:7:11: vehicle.listen: port must be an integer in [0, 65535] (got '127.0.0.1:99999')".
 

@@ -13,8 +13,12 @@
 namespace safeteleop::bridge {
 
 /// p_NED from p_ENU (and back: the same map).
-[[nodiscard]] inline Vec3 ned_from_enu(const Vec3& v_enu) noexcept { return {v_enu.y(), v_enu.x(), -v_enu.z()}; }
-[[nodiscard]] inline Vec3 enu_from_ned(const Vec3& v_ned) noexcept { return {v_ned.y(), v_ned.x(), -v_ned.z()}; }
+[[nodiscard]] inline Vec3 ned_from_enu(const Vec3& v_enu) noexcept {
+  return {v_enu.y(), v_enu.x(), -v_enu.z()};
+}
+[[nodiscard]] inline Vec3 enu_from_ned(const Vec3& v_ned) noexcept {
+  return {v_ned.y(), v_ned.x(), -v_ned.z()};
+}
 
 /// Rotation of a unit quaternion (w, x, y, z) (MAVLink ODOMETRY.q: body FRD to local NED); the quaternion is
 /// normalised here. A zero or non-finite quaternion gives the zero matrix (the caller drops the sample).

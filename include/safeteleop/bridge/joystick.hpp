@@ -1,11 +1,12 @@
 #pragma once
-// A game controller as the pilot's stick (SDL2's GameController API; docs/bridges.md): any controller SDL knows
-// (Xbox, PlayStation, Switch Pro, most USB gamepads, and virtual ones), hot-plugged: when the controller is
-// unplugged the samples stop (the bridge brakes after pilot_timeout) and the first controller that appears is
-// opened. Mode-2 layout by default: right stick = forward / left, left stick vertical = up. While the assistant
-// corrects, the controller rumbles with a strength proportional to the correction (the thesis's haptic cue,
-// Sec. 3.3 / Ch. 8: the pilot feels that the assistant acts); rumble stops when the correction ends.
-// poll() and cue() never block or throw; they allocate only when a controller is plugged in (SDL opens it).
+// A game controller as the pilot's stick (SDL2's GameController API; docs/bridges.md): any controller SDL
+// knows (Xbox, PlayStation, Switch Pro, most USB gamepads, and virtual ones), hot-plugged: when the
+// controller is unplugged the samples stop (the bridge brakes after pilot_timeout) and the first controller
+// that appears is opened. Mode-2 layout by default: right stick = forward / left, left stick vertical = up.
+// While the assistant corrects, the controller rumbles with a strength proportional to the correction (the
+// thesis's haptic cue, Sec. 3.3 / Ch. 8: the pilot feels that the assistant acts); rumble stops when the
+// correction ends. poll() and cue() never block or throw; they allocate only when a controller is plugged in
+// (SDL opens it).
 
 #include <memory>
 #include <string>
@@ -25,7 +26,7 @@ struct JoystickOptions {
   JoystickAxis forward{"righty", true};
   JoystickAxis left{"rightx", true};
   JoystickAxis up{"lefty", true};
-  std::string hold_button = "a";   ///< SDL button name ("a", "b", "x", "y", "leftshoulder", ...); "" = none
+  std::string hold_button = "a";  ///< SDL button name ("a", "b", "x", "y", "leftshoulder", ...); "" = none
   bool rumble = true;
   double rumble_threshold = 0.02;  ///< cues below this do not rumble, in [0, 1]
   void validate() const;           ///< throws InvalidArgument naming "pilot.<field>"

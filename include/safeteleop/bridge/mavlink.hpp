@@ -29,7 +29,8 @@ inline constexpr std::size_t kHeaderBytes = 10;  ///< magic .. msgid
 inline constexpr std::size_t kChecksumBytes = 2;
 inline constexpr std::size_t kSignatureBytes = 13;
 inline constexpr std::size_t kMaxPayloadBytes = 255;
-inline constexpr std::size_t kMaxFrameBytes = kHeaderBytes + kMaxPayloadBytes + kChecksumBytes + kSignatureBytes;
+inline constexpr std::size_t kMaxFrameBytes =
+    kHeaderBytes + kMaxPayloadBytes + kChecksumBytes + kSignatureBytes;
 inline constexpr std::uint8_t kIncompatSigned = 0x01;
 using FrameBuffer = std::array<std::uint8_t, kMaxFrameBytes>;
 
@@ -80,12 +81,12 @@ inline constexpr std::uint16_t kForceSetpoint = 0x0200;
 inline constexpr std::uint16_t kIgnoreYaw = 0x0400;
 inline constexpr std::uint16_t kIgnoreYawRate = 0x0800;
 /// Acceleration only (position, velocity, yaw and yaw rate ignored): 0x0C3F (interfaces.md).
-inline constexpr std::uint16_t kTypeMaskAccelerationOnly = kIgnorePosition | kIgnoreVelocity | kIgnoreYaw |
-                                                           kIgnoreYawRate;
-inline constexpr std::uint16_t kTypeMaskVelocityOnly = kIgnorePosition | kIgnoreAcceleration | kIgnoreYaw |
-                                                       kIgnoreYawRate;
-inline constexpr std::uint16_t kTypeMaskPositionOnly = kIgnoreVelocity | kIgnoreAcceleration | kIgnoreYaw |
-                                                       kIgnoreYawRate;
+inline constexpr std::uint16_t kTypeMaskAccelerationOnly =
+    kIgnorePosition | kIgnoreVelocity | kIgnoreYaw | kIgnoreYawRate;
+inline constexpr std::uint16_t kTypeMaskVelocityOnly =
+    kIgnorePosition | kIgnoreAcceleration | kIgnoreYaw | kIgnoreYawRate;
+inline constexpr std::uint16_t kTypeMaskPositionOnly =
+    kIgnoreVelocity | kIgnoreAcceleration | kIgnoreYaw | kIgnoreYawRate;
 /// MANUAL_CONTROL: INT16_MAX marks an axis as invalid (not sent).
 inline constexpr std::int16_t kManualAxisInvalid = 32767;
 
@@ -114,11 +115,11 @@ struct LocalPositionNed {
 };
 struct Odometry {
   std::uint64_t time_usec = 0;
-  float x = 0, y = 0, z = 0;                   ///< m, in frame_id
-  std::array<float, 4> q{1.0F, 0, 0, 0};       ///< w, x, y, z: body (child_frame_id) to frame_id
-  float vx = 0, vy = 0, vz = 0;                ///< m/s, in child_frame_id
+  float x = 0, y = 0, z = 0;              ///< m, in frame_id
+  std::array<float, 4> q{1.0F, 0, 0, 0};  ///< w, x, y, z: body (child_frame_id) to frame_id
+  float vx = 0, vy = 0, vz = 0;           ///< m/s, in child_frame_id
   float rollspeed = 0, pitchspeed = 0, yawspeed = 0;
-  std::array<float, 21> pose_covariance{};     ///< NaN in [0]: unknown
+  std::array<float, 21> pose_covariance{};  ///< NaN in [0]: unknown
   std::array<float, 21> velocity_covariance{};
   std::uint8_t frame_id = kMavFrameLocalNed;
   std::uint8_t child_frame_id = kMavFrameBodyFrd;
@@ -192,14 +193,14 @@ class Encoder {
 
 /// What the parser dropped, by cause (every byte of a datagram is accounted for by a frame or a cause).
 struct ParserCounters {
-  std::uint64_t frames = 0;          ///< valid frames of known messages delivered
-  std::uint64_t bad_crc = 0;         ///< checksum mismatch (a frame start was found; its bytes are skipped)
-  std::uint64_t truncated = 0;       ///< a datagram ended inside a frame
-  std::uint64_t unknown_id = 0;      ///< checksum unverifiable (crc_extra unknown): the frame is skipped
-  std::uint64_t signed_frames = 0;   ///< signed (cannot be verified without a key): dropped
-  std::uint64_t bad_flags = 0;       ///< unknown incompatibility flags: dropped
-  std::uint64_t v1_frames = 0;       ///< MAVLink 1 frames (checksum verified): dropped
-  std::uint64_t skipped_bytes = 0;   ///< bytes before a magic byte (noise)
+  std::uint64_t frames = 0;         ///< valid frames of known messages delivered
+  std::uint64_t bad_crc = 0;        ///< checksum mismatch (a frame start was found; its bytes are skipped)
+  std::uint64_t truncated = 0;      ///< a datagram ended inside a frame
+  std::uint64_t unknown_id = 0;     ///< checksum unverifiable (crc_extra unknown): the frame is skipped
+  std::uint64_t signed_frames = 0;  ///< signed (cannot be verified without a key): dropped
+  std::uint64_t bad_flags = 0;      ///< unknown incompatibility flags: dropped
+  std::uint64_t v1_frames = 0;      ///< MAVLink 1 frames (checksum verified): dropped
+  std::uint64_t skipped_bytes = 0;  ///< bytes before a magic byte (noise)
   [[nodiscard]] std::uint64_t dropped() const noexcept {
     return bad_crc + truncated + unknown_id + signed_frames + bad_flags + v1_frames;
   }

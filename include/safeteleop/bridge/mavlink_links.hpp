@@ -1,16 +1,18 @@
 #pragma once
 // The MAVLink links of the bridge (UDP, MAVLink v2; docs/bridges.md):
-//   MavlinkVehicleLink: to an autopilot (PX4, ArduPilot, `safeteleop sim-vehicle`): reads its HEARTBEAT and its
+//   MavlinkVehicleLink: to an autopilot (PX4, ArduPilot, `safeteleop sim-vehicle`): reads its HEARTBEAT and
+//   its
 //     state (LOCAL_POSITION_NED or ODOMETRY, NED → ENU here), sends our HEARTBEAT (1 Hz) and the setpoints
-//     (SET_POSITION_TARGET_LOCAL_NED: acceleration only, type_mask 0x0C3F; zero velocity or a position when the
-//     state is stale), and, only when the configuration asks, one mode switch and one arm request (COMMAND_LONG,
-//     repeated until acknowledged, each one reported).
-//   MavlinkPilotLink: from a ground station (QGroundControl, or any sender of MANUAL_CONTROL): appears to it as
+//     (SET_POSITION_TARGET_LOCAL_NED: acceleration only, type_mask 0x0C3F; zero velocity or a position when
+//     the state is stale), and, only when the configuration asks, one mode switch and one arm request
+//     (COMMAND_LONG, repeated until acknowledged, each one reported).
+//   MavlinkPilotLink: from a ground station (QGroundControl, or any sender of MANUAL_CONTROL): appears to it
+//   as
 //     a vehicle (HEARTBEAT), reads MANUAL_CONTROL addressed to its system id.
-// Samples out of order (older vehicle time, or a MANUAL_CONTROL sequence number behind the newest), duplicates,
-// NaN fields, unsupported frames and other targets are dropped and counted (LinkCounters); a clock that goes back
-// by more than restart_threshold, or after silence longer than it, is a restart of the peer: accepted, counted.
-// poll() and send() never block, throw or allocate.
+// Samples out of order (older vehicle time, or a MANUAL_CONTROL sequence number behind the newest),
+// duplicates, NaN fields, unsupported frames and other targets are dropped and counted (LinkCounters); a
+// clock that goes back by more than restart_threshold, or after silence longer than it, is a restart of the
+// peer: accepted, counted. poll() and send() never block, throw or allocate.
 
 #include <array>
 #include <cstdint>
@@ -42,11 +44,11 @@ struct MavlinkVehicleOptions {
   std::uint8_t target_component = 1;
   StateMessage state = StateMessage::local_position_ned;
   ModeRequest mode = ModeRequest::none;
-  bool arm = false;                   ///< send MAV_CMD_COMPONENT_ARM_DISARM(1): only if true
-  double heartbeat_period = 1.0;      ///< [s]
-  double command_delay = 1.0;         ///< [s] of streaming setpoints before a mode / arm request (PX4 needs them)
-  double restart_threshold = 0.5;     ///< [s], see the header comment
-  void validate() const;              ///< throws InvalidArgument naming "vehicle.<field>"
+  bool arm = false;               ///< send MAV_CMD_COMPONENT_ARM_DISARM(1): only if true
+  double heartbeat_period = 1.0;  ///< [s]
+  double command_delay = 1.0;     ///< [s] of streaming setpoints before a mode / arm request (PX4 needs them)
+  double restart_threshold = 0.5;  ///< [s], see the header comment
+  void validate() const;           ///< throws InvalidArgument naming "vehicle.<field>"
 };
 
 /// What the vehicle link saw of the autopilot (for the status line).
@@ -55,7 +57,7 @@ struct VehicleStatus {
   bool armed = false;
   std::uint32_t custom_mode = 0;
   std::uint8_t autopilot = 0;
-  std::uint16_t last_command = 0;   ///< the last COMMAND_LONG we sent (0 = none)
+  std::uint16_t last_command = 0;      ///< the last COMMAND_LONG we sent (0 = none)
   std::uint8_t last_ack_result = 255;  ///< its COMMAND_ACK result (0 = accepted; 255 = none yet)
   int commands_sent = 0;
 };
@@ -97,7 +99,8 @@ class MavlinkVehicleLink final : public VehicleLink {
   bool arm_done_ = false;
 };
 
-/// MANUAL_CONTROL axes → world axes: each world axis takes one MANUAL_CONTROL axis (x, y, z, r), optionally negated.
+/// MANUAL_CONTROL axes → world axes: each world axis takes one MANUAL_CONTROL axis (x, y, z, r), optionally
+/// negated.
 struct ManualAxis {
   char axis = 'x';  ///< 'x' | 'y' | 'z' | 'r'
   bool negate = false;
@@ -105,17 +108,17 @@ struct ManualAxis {
 
 struct MavlinkPilotOptions {
   Endpoint listen{kLoopback, 14551};  ///< where the ground station sends MANUAL_CONTROL
-  Endpoint remote{};                  ///< where our heartbeats go; not set: the sender of the first valid frame
-  std::uint8_t system_id = 1;         ///< the vehicle id the ground station sees (MANUAL_CONTROL.target)
+  Endpoint remote{};           ///< where our heartbeats go; not set: the sender of the first valid frame
+  std::uint8_t system_id = 1;  ///< the vehicle id the ground station sees (MANUAL_CONTROL.target)
   std::uint8_t component_id = 1;
-  ManualAxis forward{'x', false};     ///< +x_W: pitch stick forward
-  ManualAxis left{'y', true};         ///< +y_W: roll stick left (MANUAL_CONTROL y is right-positive)
-  ManualAxis up{'z', false};          ///< +z_W: throttle up
-  double throttle_centre = 500.0;     ///< z at which vertical is zero (QGroundControl sends z in 0..1000)
-  double throttle_min = 0.0;          ///< z of full down (QGroundControl 0; a sender of -1000..1000: -1000)
-  int hold_button = -1;               ///< bit of buttons that holds (brake to hover); -1 = none
-  double heartbeat_period = 1.0;      ///< [s]
-  void validate() const;              ///< throws InvalidArgument naming "pilot.<field>"
+  ManualAxis forward{'x', false};  ///< +x_W: pitch stick forward
+  ManualAxis left{'y', true};      ///< +y_W: roll stick left (MANUAL_CONTROL y is right-positive)
+  ManualAxis up{'z', false};       ///< +z_W: throttle up
+  double throttle_centre = 500.0;  ///< z at which vertical is zero (QGroundControl sends z in 0..1000)
+  double throttle_min = 0.0;       ///< z of full down (QGroundControl 0; a sender of -1000..1000: -1000)
+  int hold_button = -1;            ///< bit of buttons that holds (brake to hover); -1 = none
+  double heartbeat_period = 1.0;   ///< [s]
+  void validate() const;           ///< throws InvalidArgument naming "pilot.<field>"
 };
 
 class MavlinkPilotLink final : public PilotLink {
@@ -128,7 +131,8 @@ class MavlinkPilotLink final : public PilotLink {
   [[nodiscard]] Endpoint local() const noexcept { return socket_.local(); }
 
   /// The normalised stick of a MANUAL_CONTROL message under `options` (exposed for tests).
-  [[nodiscard]] static Vec3 stick_of(const mavlink::ManualControl& m, const MavlinkPilotOptions& options) noexcept;
+  [[nodiscard]] static Vec3 stick_of(const mavlink::ManualControl& m,
+                                     const MavlinkPilotOptions& options) noexcept;
 
  private:
   MavlinkPilotOptions options_;

@@ -1,15 +1,18 @@
 #pragma once
-// `safeteleop sim-vehicle`: our simulator behind MAVLink, acting as an autopilot does in SITL (docs/bridges.md).
+// `safeteleop sim-vehicle`: our simulator behind MAVLink, acting as an autopilot does in SITL
+// (docs/bridges.md).
 //
 // One SimVehicle::cycle(now), at SimVehicleOptions::rate (the autopilot's loop; 50 Hz default):
-//   1. read what arrived: SET_POSITION_TARGET_LOCAL_NED (acceleration, velocity or position, by its type_mask,
+//   1. read what arrived: SET_POSITION_TARGET_LOCAL_NED (acceleration, velocity or position, by its
+//   type_mask,
 //      NED → ENU), COMMAND_LONG (mode / arm: acknowledged with COMMAND_ACK, accepted, recorded);
 //   2. the acceleration the autopilot flies: the setpoint's acceleration; a velocity or position setpoint
 //      through its own controller a = k_v (v_sp − v) [+ k_p (p_sp − p)]; no setpoint for longer than
 //      setpoint_timeout (or none yet): its failsafe, braking to hover a = −k_v v;
 //   3. one cycle of the scenario's flight (flight::Flight with method `none`: the command clipped to the
 //      scenario's acceleration box, the vehicle model, disturbance and sensor noise of the file) — so the log
-//      is the same log.csv / summary.json as `safeteleop run` writes, its a_operator column the command flown;
+//      is the same log.csv / summary.json as `safeteleop run` writes, its a_operator column the command
+//      flown;
 //   4. send HEARTBEAT (1 Hz) and the state (LOCAL_POSITION_NED, and ODOMETRY when asked) to the remote.
 // The simulated time advances by 1 / rate per cycle: call cycle() at that rate of wall-clock time.
 // Setup throws InvalidArgument naming the field; cycle() does not throw (it allocates only the log row).
@@ -29,13 +32,13 @@ struct SimVehicleOptions {
   Endpoint listen{kLoopback, 14580};  ///< where setpoints arrive (PX4 SITL's onboard port)
   Endpoint remote{kLoopback, 14540};  ///< where state goes (the bridge's vehicle.listen)
   std::uint8_t system_id = 1;
-  std::uint8_t component_id = 1;      ///< MAV_COMP_ID_AUTOPILOT1
-  double rate = 50.0;                 ///< [Hz] autopilot loop and state messages
-  bool odometry = false;              ///< also send ODOMETRY (frame LOCAL_NED, velocity in BODY_FRD, yaw 0)
-  double setpoint_timeout = 0.5;      ///< [s] then the failsafe brakes
-  double velocity_gain = 2.0;         ///< k_v [1/s]
-  double position_gain = 1.0;         ///< k_p [1/s²]
-  void validate() const;              ///< throws InvalidArgument naming "sim.<field>"
+  std::uint8_t component_id = 1;  ///< MAV_COMP_ID_AUTOPILOT1
+  double rate = 50.0;             ///< [Hz] autopilot loop and state messages
+  bool odometry = false;          ///< also send ODOMETRY (frame LOCAL_NED, velocity in BODY_FRD, yaw 0)
+  double setpoint_timeout = 0.5;  ///< [s] then the failsafe brakes
+  double velocity_gain = 2.0;     ///< k_v [1/s]
+  double position_gain = 1.0;     ///< k_p [1/s²]
+  void validate() const;          ///< throws InvalidArgument naming "sim.<field>"
 };
 
 struct SimVehicleCounters {
@@ -53,9 +56,11 @@ struct SimVehicleCounters {
 
 class SimVehicle {
  public:
-  /// `scenario`: the world and vehicle flown; its assist.rate is replaced by options.rate and its method by `none`
-  /// (the assistance is the bridge's, not ours). `flight_options` as for flight::Flight (duration, seed, endless).
-  SimVehicle(const io::Scenario& scenario, const SimVehicleOptions& options, flight::FlightOptions flight_options);
+  /// `scenario`: the world and vehicle flown; its assist.rate is replaced by options.rate and its method by
+  /// `none` (the assistance is the bridge's, not ours). `flight_options` as for flight::Flight (duration,
+  /// seed, endless).
+  SimVehicle(const io::Scenario& scenario, const SimVehicleOptions& options,
+             flight::FlightOptions flight_options);
   /// One autopilot cycle at wall time `now` [s]. Precondition: !finished().
   void cycle(double now);
   [[nodiscard]] bool finished() const noexcept { return flight_.finished(); }

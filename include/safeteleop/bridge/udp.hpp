@@ -15,7 +15,8 @@ namespace safeteleop::bridge {
 struct Endpoint {
   std::uint32_t address = 0;  ///< e.g. 0x7F000001 = 127.0.0.1
   std::uint16_t port = 0;
-  /// "HOST:PORT" with HOST a dotted quad or a name (resolved once, here); throws InvalidArgument naming `field`.
+  /// "HOST:PORT" with HOST a dotted quad or a name (resolved once, here); throws InvalidArgument naming
+  /// `field`.
   static Endpoint parse(std::string_view text, std::string_view field);
   [[nodiscard]] std::string to_string() const;
   [[nodiscard]] bool valid() const noexcept { return port != 0; }

@@ -2,16 +2,17 @@
 // MCAP files (https://mcap.dev/spec, format version 0): the log format Foxglove, Lichtblick and `ros2 bag`
 // read. No MCAP writer is packaged for Debian, so this is one, written to the specification: chunked
 // (zstd-compressed, or uncompressed), with a message index per channel after every chunk, a summary section
-// (schemas, channels, statistics, chunk indexes), summary offsets, and the data-section and summary CRCs (CRC-32,
-// zlib's). tests/report checks every file it writes with an independent reader (npm @mcap/core: the indexed
-// reader, and the streaming reader with CRC validation).
+// (schemas, channels, statistics, chunk indexes), summary offsets, and the data-section and summary CRCs
+// (CRC-32, zlib's). tests/report checks every file it writes with an independent reader (npm @mcap/core: the
+// indexed reader, and the streaming reader with CRC validation).
 //
 //   io::McapWriter w(path, {.profile = "ros2"});
 //   const auto schema = w.add_schema("foxglove.SceneUpdate", "jsonschema", schema_text);
 //   const auto channel = w.add_channel("/scene", "json", schema);
 //   w.write(channel, t_ns, payload);
 //   w.close();  // summary, footer; also done by the destructor (errors then are swallowed)
-// Setup and I/O errors throw InvalidArgument naming the path. Times are nanoseconds (log time = publish time).
+// Setup and I/O errors throw InvalidArgument naming the path. Times are nanoseconds (log time = publish
+// time).
 
 #include <cstdint>
 #include <fstream>
@@ -25,7 +26,7 @@ namespace safeteleop::io {
 enum class McapCompression : std::uint8_t { none, zstd };
 
 struct McapOptions {
-  std::string profile;        ///< "" (none) or "ros2" (the ROS 2 profile: ros2msg schemas, cdr messages)
+  std::string profile;  ///< "" (none) or "ros2" (the ROS 2 profile: ros2msg schemas, cdr messages)
   std::string library = "safeteleop";
   McapCompression compression = McapCompression::zstd;
   std::size_t chunk_size = 1 << 20;  ///< uncompressed bytes of records per chunk before it is written
@@ -42,8 +43,8 @@ class McapWriter {
   /// A schema (encoding: "jsonschema", "ros2msg", "protobuf", ...); returns its id (>= 1).
   std::uint16_t add_schema(std::string_view name, std::string_view encoding, std::string_view data);
   /// A channel (message_encoding: "json", "cdr", ...); schema 0 = schemaless. Returns its id.
-  std::uint16_t add_channel(std::string_view topic, std::string_view message_encoding, std::uint16_t schema_id,
-                            const std::map<std::string, std::string>& metadata = {});
+  std::uint16_t add_channel(std::string_view topic, std::string_view message_encoding,
+                            std::uint16_t schema_id, const std::map<std::string, std::string>& metadata = {});
   /// One message at log (and publish) time `time_ns`.
   void write(std::uint16_t channel_id, std::uint64_t time_ns, std::string_view data);
   /// Writes the last chunk, the summary and the footer; the file is complete afterwards.

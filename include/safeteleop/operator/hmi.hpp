@@ -43,7 +43,9 @@ struct StickShaping {
   /// Throws InvalidArgument naming "<prefix>.dead_zone" / "<prefix>.expo".
   void validate(std::string_view prefix = "stick") const;
   [[nodiscard]] double apply(double h) const noexcept;
-  [[nodiscard]] Vec3 apply(const Vec3& h) const noexcept { return {apply(h.x()), apply(h.y()), apply(h.z())}; }
+  [[nodiscard]] Vec3 apply(const Vec3& h) const noexcept {
+    return {apply(h.x()), apply(h.y()), apply(h.z())};
+  }
 };
 
 class HmiMapping {

@@ -1,15 +1,17 @@
 #pragma once
 // flight.mcap: a run as an MCAP file for Foxglove / Lichtblick (docs/mcap.md).
 // Channels (log time = the cycle's time t, ns from the start of the run):
-//   /safeteleop/state     json  safeteleop.State      {t, position, velocity}: the true state [m, m/s], W (ENU)
-//   /safeteleop/command   json  safeteleop.Command    {a_operator, a_assisted, a_corrective} [m/s²]
-//   /safeteleop/status    json  safeteleop.Status     {status, clearance, clearance_min, active_obstacles, cycle_us}
-//   /safeteleop/scene     json  foxglove.SceneUpdate  every cycle: the vehicle (a sphere of its radius), the
-//                                                     obstacles (their hull as triangles, at their offsets) and, when
-//                                                     run.steps_jsonl holds the cycle, the assistant's plan, step-1
-//                                                     half-spaces and reach ellipsoids (k = N/4 … N)
-//   /safeteleop/odometry  cdr   nav_msgs/msg/Odometry            the state again, for ROS 2 tools (ros2msg schema)
-//   /safeteleop/accel_assisted, /safeteleop/accel_operator
+//   /safeteleop/state     json  safeteleop.State      {t, position, velocity}: the true state [m, m/s], W
+//   (ENU) /safeteleop/command   json  safeteleop.Command    {a_operator, a_assisted, a_corrective} [m/s²]
+//   /safeteleop/status    json  safeteleop.Status     {status, clearance, clearance_min, active_obstacles,
+//   cycle_us} /safeteleop/scene     json  foxglove.SceneUpdate  every cycle: the vehicle (a sphere of its
+//   radius), the
+//                                                     obstacles (their hull as triangles, at their offsets)
+//                                                     and, when run.steps_jsonl holds the cycle, the
+//                                                     assistant's plan, step-1 half-spaces and reach
+//                                                     ellipsoids (k = N/4 … N)
+//   /safeteleop/odometry  cdr   nav_msgs/msg/Odometry            the state again, for ROS 2 tools (ros2msg
+//   schema) /safeteleop/accel_assisted, /safeteleop/accel_operator
 //                         cdr   geometry_msgs/msg/AccelStamped   the commands, for ROS 2 tools
 // Frame "world" = W. Throws InvalidArgument naming the path when the file cannot be written.
 
@@ -26,7 +28,7 @@ std::uint64_t write_mcap(const flight::RunOutput& run, const std::string& path,
 
 /// XCDR1 little-endian encodings of the ROS 2 messages above (exposed for tests).
 [[nodiscard]] std::string cdr_accel_stamped(double t, const std::string& frame_id, const Vec3& linear);
-[[nodiscard]] std::string cdr_odometry(double t, const std::string& frame_id, const std::string& child_frame_id,
-                                       const State& state);
+[[nodiscard]] std::string cdr_odometry(double t, const std::string& frame_id,
+                                       const std::string& child_frame_id, const State& state);
 
 }  // namespace safeteleop::report

@@ -47,7 +47,7 @@ inline std::string location(const Context& ctx, const YAML::Mark& mark) {
 }
 
 [[noreturn]] inline void fail(const Context& ctx, const YAML::Mark& mark, const std::string& path,
-                       const std::string& message, const std::string& got = {}) {
+                              const std::string& message, const std::string& got = {}) {
   fail_text(ctx, mark, path + ": " + message + (got.empty() ? std::string() : " (got " + got + ")"));
 }
 
@@ -267,7 +267,7 @@ class MapField {
       const YAML::Node key = it->first;
       if (!key.IsScalar()) {
         yaml::fail(*field_.ctx, key.Mark(), field_.path.empty() ? "<root>" : field_.path,
-                 "keys must be strings", show(key));
+                   "keys must be strings", show(key));
       }
       const std::string& name = key.Scalar();
       if (std::find(allowed_.begin(), allowed_.end(), name) == allowed_.end()) {
@@ -275,9 +275,9 @@ class MapField {
         std::string list;
         for (const auto k : allowed_) list += (list.empty() ? "" : ", ") + std::string(k);
         yaml::fail(*field_.ctx, key.Mark(), sub(name),
-                 "unknown key" +
-                     (suggestion.empty() ? std::string() : " (did you mean '" + suggestion + "'?)") +
-                     "; allowed here: " + list);
+                   "unknown key" +
+                       (suggestion.empty() ? std::string() : " (did you mean '" + suggestion + "'?)") +
+                       "; allowed here: " + list);
       }
       if (std::find(seen.begin(), seen.end(), name) != seen.end()) {
         yaml::fail(*field_.ctx, key.Mark(), sub(name), "duplicate key");
