@@ -180,7 +180,7 @@ std::string legend(double x, double y, double width, const std::vector<LegendEnt
   std::string s;
   double cx = x, cy = y;
   for (const LegendEntry& e : entries) {
-    const double w = 30.0 + 7.0 * static_cast<double>(e.label.size());
+    const double w = 36.0 + 7.0 * static_cast<double>(e.label.size());
     if (cx + w > x + width && cx > x) {
       cx = x;
       cy += 16.0;
@@ -219,30 +219,44 @@ std::string legend(double x, double y, double width, const std::vector<LegendEnt
   return s;
 }
 
-/// Text labels that must not overlap: each is tried above, below, right and left of its anchor,
-/// and left out when every place is taken.
+/// Text labels that must not overlap each other nor what is `taken` (markers), nor leave `bounds`
+/// (the plot area): each is tried above, below, right and left of its anchor, and left out when
+/// every place is taken.
 struct LabelPlacer {
   struct Box {
     double x0, y0, x1, y1;
   };
   std::vector<Box> taken;
+  Box bounds{-std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity(),
+             std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
   bool free(const Box& b) const {
+    if (b.x0 < bounds.x0 || b.y0 < bounds.y0 || b.x1 > bounds.x1 || b.y1 > bounds.y1) return false;
     for (const Box& t : taken) {
       if (b.x0 < t.x1 && t.x0 < b.x1 && b.y0 < t.y1 && t.y0 < b.y1) return false;
     }
     return true;
   }
   /// SVG text or "" when no place is free. (x, y): anchor [px]; gap: distance from the anchor [px].
-  std::string place(double x, double y, double gap, const std::string& text, const std::string& cls) {
-    const double w = 6.5 * static_cast<double>(text.size()), h = 12.0;
-    const std::array<Box, 4> tries = {
-        Box{x - w / 2, y - gap - h, x + w / 2, y - gap}, Box{x - w / 2, y + gap, x + w / 2, y + gap + h},
-        Box{x + gap, y - h / 2, x + gap + w, y + h / 2}, Box{x - gap - w, y - h / 2, x - gap, y + h / 2}};
-    for (const Box& b : tries) {
-      if (!free(b)) continue;
-      taken.push_back(b);
-      return "<text class=\"" + cls + "\" x=\"" + num(0.5 * (b.x0 + b.x1)) + "\" y=\"" + num(b.y1 - 2) +
-             "\" text-anchor=\"middle\">" + xml_escape(text) + "</text>\n";
+  /// Width: 7 px a character (the widest average of the 12 px sans-serif faces a viewer may pick).
+  /// `rings` > 1 also tries farther out (one text line per ring); `fill` colours the text.
+  std::string place(double x, double y, double gap, const std::string& text, const std::string& cls,
+                    int rings = 1, const std::string& fill = "") {
+    const double w = 7.0 * static_cast<double>(text.size()), h = 12.0;
+    for (int k = 0; k < rings; ++k) {
+      const double g = gap + (h + 2.0) * k;
+      const std::array<Box, 4> tries = {
+          Box{x - w / 2, y - g - h, x + w / 2, y - g}, Box{x - w / 2, y + g, x + w / 2, y + g + h},
+          Box{x + g, y - h / 2, x + g + w, y + h / 2}, Box{x - g - w, y - h / 2, x - g, y + h / 2}};
+      for (const Box& b : tries) {
+        if (!free(b)) continue;
+        taken.push_back(b);
+        return "<text class=\"" + cls + "\" x=\"" + num(0.5 * (b.x0 + b.x1)) + "\" y=\"" + num(b.y1 - 2) +
+               "\" text-anchor=\"middle\"" +
+               (fill.empty()
+                    ? ""
+                    : " fill=\"" + fill + "\" stroke=\"white\" stroke-width=\"3\" paint-order=\"stroke\"") +
+               ">" + xml_escape(text) + "</text>\n";
+      }
     }
     return "";
   }
@@ -313,6 +327,33 @@ Frame top_frame(const std::vector<geometry::Polytope>& obstacles, double inflati
   return f;
 }
 
+/// The part of a trajectory that sets a figure's extent: up to its first collision (after it the
+/// simulated vehicle passes through the obstacle, which would shrink the scene to a corner).
+std::vector<Vec3> until_collision(const std::vector<Vec3>& p_W, const std::optional<Vec3>& collision_W) {
+  if (!collision_W || p_W.empty()) return p_W;
+  std::size_t first = 0;
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < p_W.size(); ++i) {
+    const double d = (p_W[i] - *collision_W).squaredNorm();
+    if (d < best) {
+      best = d;
+      first = i;
+    }
+    if (d == 0.0) break;
+  }
+  return {p_W.begin(), p_W.begin() + static_cast<std::ptrdiff_t>(first) + 1};
+}
+
+/// The first collision: a red cross (<path class="collision">).
+std::string collision_cross(const Frame& f, const Vec3& p_W) {
+  const double x = f.X(p_W.x()), y = f.Y(p_W.y());
+  return "<path class=\"collision\" d=\"M" + num(x - 6) + "," + num(y - 6) +
+         " l12,12 m-12,0 l12,-12\" stroke=\"" + kCollisionColor + "\" stroke-width=\"3\"/>\n";
+}
+
+/// The plot area of `f` as a label box.
+LabelPlacer::Box plot_area(const Frame& f) { return {f.px, f.py, f.px + f.width, f.py + f.height}; }
+
 std::string obstacles_layer(const Frame& f, const std::vector<geometry::Polytope>& obstacles,
                             const std::vector<Vec3>& offsets, double inflation) {
   std::string s;
@@ -328,8 +369,10 @@ std::string obstacles_layer(const Frame& f, const std::vector<geometry::Polytope
 
 std::string top_view_svg(const flight::RunOutput& run) {
   const double inflation = run.scenario.vehicle.radius + run.scenario.assist.safety_distance;
-  const Frame f = top_frame(run.obstacles, inflation, {run.physics_positions_W});
   const std::string method = assist::to_string(run.scenario.assist.method);
+  const std::optional<Vec3> collision_W = labelled_trajectory(run, method).collision_W;
+  const Frame f =
+      top_frame(run.obstacles, inflation, {until_collision(run.physics_positions_W, collision_W)});
   const char* color = method_color(method);
   std::string s =
       header(f.width + 90, f.height + 120, "Top view: " + run.scenario.name + " (" + method + ")");
@@ -357,6 +400,7 @@ std::string top_view_svg(const flight::RunOutput& run) {
   const double r_px = run.scenario.vehicle.radius / (f.x1 - f.x0) * f.width;
   std::string labels;
   LabelPlacer placer;
+  placer.bounds = plot_area(f);
   for (const flight::Snapshot& snap : run.snapshots) {
     placer.taken.push_back({f.X(snap.p_W.x()) - r_px, f.Y(snap.p_W.y()) - r_px, f.X(snap.p_W.x()) + r_px,
                             f.Y(snap.p_W.y()) + r_px});
@@ -402,11 +446,13 @@ std::string top_view_svg(const flight::RunOutput& run) {
       labels += placer.place(f.X(snap.p_W.x()), f.Y(snap.p_W.y()), r_px + 3, t, "instant");
     }
   }
+  if (collision_W) s += collision_cross(f, *collision_W);
   s += clip_end();
   s += labels;
   std::vector<LegendEntry> entries = {{"obstacle", "#444444", LegendEntry::Kind::box, "#bbbbbb"},
                                       {"inflated by R + d_s", "#888888", LegendEntry::Kind::dashed_box},
                                       {"trajectory (" + method + ")", color, LegendEntry::Kind::line}};
+  if (collision_W) entries.push_back({"first collision", kCollisionColor, LegendEntry::Kind::cross});
   if (!run.snapshots.empty()) entries.push_back({"vehicle at t", "black", LegendEntry::Kind::circle});
   if (any_plane) entries.push_back({"separating planes, step 1", "#2ca02c", LegendEntry::Kind::line});
   if (any_reach) entries.push_back({"reach sets k = N/4 ... N", "#9467bd", LegendEntry::Kind::line});
@@ -495,7 +541,8 @@ std::string cycle_histogram_svg(const flight::RunOutput& run, int bins) {
   bins = std::max(bins, 1);
   double hi = 0.0;
   for (const io::LogRow& r : run.log) hi = std::max(hi, r.cycle_us);
-  if (hi <= 0.0) hi = 1.0;
+  const bool recorded = hi > 0.0;
+  if (!recorded) hi = 1.0;
   std::vector<int> count(static_cast<std::size_t>(bins), 0);
   for (const io::LogRow& r : run.log) {
     const int b = std::min(bins - 1, static_cast<int>(r.cycle_us / hi * bins));
@@ -512,6 +559,17 @@ std::string cycle_histogram_svg(const flight::RunOutput& run, int bins) {
       header(f.width + 90, f.height + 100,
              "Assistant cycle time (" + std::string(assist::to_string(run.scenario.assist.method)) + ")");
   s += axes(f, "cycle time [µs]", "cycles");
+  if (!recorded) {
+    // --no-timing (cycle_us = 0 on every row): no histogram of zeros that reads as "0 µs".
+    s += "<text class=\"no-timing\" x=\"" + num(f.px + f.width / 2) + "\" y=\"" + num(f.py + f.height / 2) +
+         "\" text-anchor=\"middle\" font-size=\"16\">cycle times not recorded (the run used "
+         "--no-timing)</text>\n";
+    s += legend(f.px, f.py + f.height + 52, f.width,
+                {{"no data: cycle_us = 0 in log.csv", "#888888", LegendEntry::Kind::box, "none"},
+                 {"rerun without --no-timing to measure", "#888888", LegendEntry::Kind::line}});
+    s += "</svg>\n";
+    return s;
+  }
   s += clip_begin(f);
   for (int b = 0; b < bins; ++b) {
     const double xa = hi * b / bins, xb = hi * (b + 1) / bins;
@@ -541,7 +599,7 @@ std::string cycle_histogram_svg(const flight::RunOutput& run, int bins) {
 std::string overlay_svg(const std::vector<geometry::Polytope>& obstacles, double inflation,
                         const std::vector<LabelledTrajectory>& trajectories, const std::string& title) {
   std::vector<std::vector<Vec3>> all;
-  for (const auto& t : trajectories) all.push_back(t.p_W);
+  for (const auto& t : trajectories) all.push_back(until_collision(t.p_W, t.collision_W));
   const Frame f = top_frame(obstacles, inflation, all);
   std::string s =
       header(f.width + 90, f.height + 120 + 16.0 * static_cast<double>(trajectories.size()), title);
@@ -565,7 +623,15 @@ std::string overlay_svg(const std::vector<geometry::Polytope>& obstacles, double
     entries.push_back({tr.label, color, LegendEntry::Kind::line});
   }
   // Markers on top of every line: the end of each run, where it came to rest, its first collision.
+  // Labels keep off every marker and stay inside the plot area.
   LabelPlacer placer;
+  placer.bounds = plot_area(f);
+  for (const LabelledTrajectory& tr : trajectories) {
+    for (const std::optional<Vec3>& m :
+         {tr.p_W.empty() ? std::optional<Vec3>() : tr.p_W.back(), tr.stop_W, tr.collision_W}) {
+      if (m) placer.taken.push_back({f.X(m->x()) - 7, f.Y(m->y()) - 7, f.X(m->x()) + 7, f.Y(m->y()) + 7});
+    }
+  }
   std::string labels;
   for (std::size_t i = 0; i < trajectories.size(); ++i) {
     const LabelledTrajectory& tr = trajectories[i];
@@ -582,16 +648,15 @@ std::string overlay_svg(const std::vector<geometry::Polytope>& obstacles, double
            "\" width=\"10\" height=\"10\" fill=\"" + color + "\" stroke=\"black\"/>\n";
       char t[64];
       std::snprintf(t, sizeof t, "%s stops %.1f s", tr.label.c_str(), tr.stop_t.value_or(0.0));
-      labels += placer.place(x, y, 8, t, "marker-label");
+      labels += placer.place(x, y, 8, t, "marker-label", 4, color);
     }
     if (tr.collision_W) {
       any_collision = true;
       const double x = f.X(tr.collision_W->x()), y = f.Y(tr.collision_W->y());
-      s += "<path class=\"collision\" d=\"M" + num(x - 6) + "," + num(y - 6) +
-           " l12,12 m-12,0 l12,-12\" stroke=\"" + kCollisionColor + "\" stroke-width=\"3\"/>\n";
+      s += collision_cross(f, *tr.collision_W);
       char t[64];
       std::snprintf(t, sizeof t, "%s hits %.1f s", tr.label.c_str(), tr.collision_t.value_or(0.0));
-      labels += placer.place(x, y, 9, t, "marker-label");
+      labels += placer.place(x, y, 9, t, "marker-label", 4, color);
     }
   }
   s += clip_end();

@@ -331,7 +331,104 @@ TEST(Figures, OverlayMarksStopsCollisionsAndEndsInTheMethodsColours) {
   const std::size_t traj = top.find("<polyline class=\"trajectory\"");
   ASSERT_NE(traj, std::string::npos);
   EXPECT_NE(top.substr(traj, 120).find(method_color("none")), std::string::npos);
+  // ... and marks where it first collided.
+  EXPECT_EQ(check_xml(top).count["path.collision"], 1);
   EXPECT_STRNE(method_color("none"), method_color("guarded"));
+}
+
+/// Points of the first <polygon class="cls">: the x extent [px].
+double polygon_width(const std::string& doc, const std::string& cls) {
+  const std::size_t at = doc.find("<polygon class=\"" + cls + "\"");
+  if (at == std::string::npos) return 0.0;
+  const std::size_t p = doc.find("points=\"", at) + 8;
+  std::istringstream pts(doc.substr(p, doc.find('"', p) - p));
+  double lo = 1e300, hi = -1e300, x = 0.0, y = 0.0;
+  char comma = 0;
+  while (pts >> x >> comma >> y) {
+    lo = std::min(lo, x);
+    hi = std::max(hi, x);
+  }
+  return hi - lo;
+}
+
+// A crowd of runs that stop side by side before a wall and one that hits it and flies on 60 m
+// through it (the simulator has no contact): the scene keeps the wall readable, and every label of
+// a stop or a collision lies inside the plot, off the other labels and markers.
+TEST(Figures, OverlayLabelsStayInThePlotOffEachOtherAndTheSceneIsNotLostToAPassThrough) {
+  const std::vector<geometry::Polytope> wall = {
+      geometry::Polytope::box(Vec3(1.5, -1.0, 0.0), Vec3(1.7, 1.0, 1.0))};
+  std::vector<LabelledTrajectory> runs;
+  LabelledTrajectory through;
+  through.label = "none";
+  for (int i = 0; i <= 600; ++i) through.p_W.emplace_back(0.1 * i, 0.0, 0.5);
+  through.collision_W = Vec3(1.2, 0.0, 0.5);
+  through.collision_t = 1.2;
+  runs.push_back(through);
+  const std::vector<std::string> methods = {"svm", "reach", "terminal", "tube", "guarded"};
+  for (std::size_t k = 0; k < methods.size(); ++k) {
+    LabelledTrajectory r;
+    r.label = methods[k];
+    const double end = 0.9 + 0.03 * static_cast<double>(k);
+    for (int i = 0; i <= 20; ++i) r.p_W.emplace_back(end * i / 20.0, 0.01 * static_cast<double>(k), 0.5);
+    r.stop_W = r.p_W.back();
+    r.stop_t = 3.0 + 0.1 * static_cast<double>(k);
+    runs.push_back(r);
+  }
+  const std::string doc = overlay_svg(wall, 0.4, runs, "crowd");
+  ASSERT_TRUE(check_xml(doc).ok);
+  // The 0.2 m wall is drawn at least 10 px wide (the pass-through's 60 m would make it 2 px).
+  EXPECT_GE(polygon_width(doc, "obstacle"), 10.0);
+  // The plot area: the clip rectangle.
+  const std::size_t clip = doc.find("<clipPath id=");
+  ASSERT_NE(clip, std::string::npos);
+  const std::size_t rect = doc.find("<rect", clip);
+  const double px = attr(doc, rect, "x"), py = attr(doc, rect, "y");
+  const double pw = attr(doc, rect, "width"), ph = attr(doc, rect, "height");
+  struct Box {
+    double x0, y0, x1, y1;
+  };
+  std::vector<Box> labels;
+  const std::string key = "<text class=\"marker-label\"";
+  for (std::size_t at = doc.find(key); at != std::string::npos; at = doc.find(key, at + 1)) {
+    const std::size_t open = doc.find('>', at) + 1;
+    const std::string text = doc.substr(open, doc.find("</text>", open) - open);
+    // 6 px a character: a lower bound of the 12 px sans-serif text width (middle-anchored).
+    const double half = 3.0 * static_cast<double>(text.size());
+    const double x = attr(doc, at, "x"), y = attr(doc, at, "y");
+    labels.push_back({x - half, y - 10.0, x + half, y});
+    EXPECT_GE(x - half, px) << text;
+    EXPECT_LE(x + half, px + pw) << text;
+    EXPECT_GE(y - 10.0, py) << text;
+    EXPECT_LE(y, py + ph) << text;
+  }
+  // Every stop and the collision is labelled (there is room beside the wall).
+  EXPECT_EQ(labels.size(), runs.size());
+  auto overlap = [](const Box& a, const Box& b) {
+    return a.x0 < b.x1 && b.x0 < a.x1 && a.y0 < b.y1 && b.y0 < a.y1;
+  };
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    for (std::size_t j = i + 1; j < labels.size(); ++j) {
+      EXPECT_FALSE(overlap(labels[i], labels[j])) << "labels " << i << " and " << j;
+    }
+  }
+  // Off the stop squares: each <rect class="stop"> against every label.
+  for (std::size_t at = doc.find("<rect class=\"stop\""); at != std::string::npos;
+       at = doc.find("<rect class=\"stop\"", at + 1)) {
+    const Box m{attr(doc, at, "x"), attr(doc, at, "y"), attr(doc, at, "x") + attr(doc, at, "width"),
+                attr(doc, at, "y") + attr(doc, at, "height")};
+    for (const Box& l : labels) EXPECT_FALSE(overlap(m, l)) << "a label covers a stop marker";
+  }
+}
+
+TEST(Figures, CycleTimeSaysWhenTimingWasNotRecorded) {
+  flight::RunOptions o;
+  o.record_timing = false;
+  const flight::RunOutput run = flight::run_scenario(io::parse_scenario(kYaml, "report.yaml"), o);
+  const std::string doc = cycle_histogram_svg(run);
+  ASSERT_TRUE(check_xml(doc).ok);
+  EXPECT_EQ(check_xml(doc).count.count("rect.bar"), 0u);  // no bars of zeros reading as 0 µs
+  EXPECT_EQ(texts_of_class(doc, "no-timing").size(), 1u);
+  EXPECT_EQ(doc.find("median 0"), std::string::npos);
 }
 
 }  // namespace

@@ -4,17 +4,21 @@
 //                       each true polytope at its first offset; moving ones also at the snapshot
 //                       instants), their inflation by R + d_s (dashed: the projection Minkowski-summed
 //                       with a disc, 24-gon), the trajectory (one <polyline class="trajectory">), the
-//                       vehicle disc at the snapshot instants (<circle class="vehicle">).
+//                       vehicle disc at the snapshot instants (<circle class="vehicle">), the first
+//                       collision (<path class="collision">).
 //   commands_svg:       like Fig. 5.5: one panel per axis (x, y, z), each with three polylines
 //                       (class operator, corrective, assisted) against t.
 //   clearance_svg:      clearance (polyline class="clearance") and the zero line.
-//   cycle_histogram_svg: histogram of cycle_us (one <rect class="bar"> per bin, 20 bins).
+//   cycle_histogram_svg: histogram of cycle_us (one <rect class="bar"> per bin, 20 bins); a run
+//                       without timing (every cycle_us 0) says so (<text class="no-timing">), no bars.
 //   overlay_svg:        several trajectories (one polyline class="trajectory" each) over the obstacles.
 // Every element of data carries a class attribute so tests can count them; text is XML-escaped.
 // Every figure: data clipped to its axes (<clipPath>), ticks at 1/2/5·10^k with as many decimals as
 // the step needs, units in the axis labels, a legend (class legend / legend-swatch), and a method
-// drawn in the same colour everywhere (method_color). Snapshot labels never overlap (a label that
-// would is left out). The overlay marks where each run came to rest (<rect class="stop">), ended
+// drawn in the same colour everywhere (method_color). Labels never overlap each other or a marker
+// and stay inside the plot (a label that finds no place is left out). The extent of the top view and
+// the overlay ends each trajectory at its first collision (the simulated vehicle passes through). The overlay
+// marks where each run came to rest (<rect class="stop">), ended
 // (<circle class="end">) and first collided (<path class="collision">, a red cross).
 
 #include <optional>
