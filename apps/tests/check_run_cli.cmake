@@ -9,7 +9,8 @@
 # edges:       issue 17: an unknown command, help with defaults, --duration -1 / 1e7 and --seed -1
 #              refused in one short line, the loader's warnings on stderr, a name that would leave the
 #              output folder and a non-UTF-8 name refused (exit 2, nothing written), "no goal" said
-#              as such, progress lines off a terminal on a long run, the robust note.
+#              as such, progress lines off a terminal on a long run, the robust note; a file name
+#              with a non-UTF-8 byte runs; /dev/zero and a directory are refused (exit 2).
 cmake_minimum_required(VERSION 3.25)
 file(REMOVE_RECURSE ${WORK})
 file(MAKE_DIRECTORY ${WORK})
@@ -127,6 +128,24 @@ elseif(CASE STREQUAL "edges")
   expect_contains("${last_err}" "UTF-8")
   if(EXISTS ${WORK}/latin)
     message(FATAL_ERROR "a refused run wrote ${WORK}/latin")
+  endif()
+  # A file whose own name has a non-UTF-8 byte runs and writes its whole report.
+  file(WRITE "${WORK}/caf${ff}.yaml" "${text}")
+  must_exit(0 run "${WORK}/caf${ff}.yaml" --method none --duration 0.5 --out ${WORK}/latin_path)
+  foreach(f log.csv summary.json top_view.svg cycle_time.svg)
+    if(NOT EXISTS ${WORK}/latin_path/${f})
+      message(FATAL_ERROR "a file name with a non-UTF-8 byte: ${f} not written")
+    endif()
+  endforeach()
+  # A device that never ends and a directory: exit 2 with a one-line reason, nothing written.
+  if(EXISTS /dev/zero)
+    must_exit(2 run /dev/zero --out ${WORK}/zero)
+    expect_contains("${last_err}" "/dev/zero: the file has more bytes than a scenario may")
+  endif()
+  must_exit(2 run ${WORK} --out ${WORK}/dir)
+  expect_contains("${last_err}" "is a directory, not a scenario file")
+  if(EXISTS ${WORK}/zero OR EXISTS ${WORK}/dir)
+    message(FATAL_ERROR "a refused run wrote its output folder")
   endif()
   # Progress off a terminal on a long run (stderr is a pipe here).
   must_exit(0 run ${default} --method none --duration 60 --no-timing --out ${WORK}/long)

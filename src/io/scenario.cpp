@@ -4,6 +4,7 @@
 #include <array>
 #include <charconv>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -961,19 +962,23 @@ Scenario parse_scenario(std::string_view yaml_text, std::string_view source_name
 }
 
 Scenario load_scenario(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    throw InvalidArgument(path + ": is a directory, not a scenario file");
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InvalidArgument(path + ": cannot open the scenario file");
-  in.seekg(0, std::ios::end);
-  const std::streamoff size = in.tellg();
-  in.seekg(0, std::ios::beg);
-  if (size > static_cast<std::streamoff>(kMaxFileBytes)) {
-    throw InvalidArgument(path + ": the file has " + std::to_string(size) +
-                          " bytes, more than a scenario may (" + std::to_string(kMaxFileBytes) + ")");
-  }
-  std::ostringstream text;
-  text << in.rdbuf();
+  // At most kMaxFileBytes + 1 bytes are read, whatever the size the file claims: a device or a pipe
+  // (/dev/zero, a FIFO) has none and never ends.
+  std::string text(kMaxFileBytes + 1, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
   if (in.bad()) throw InvalidArgument(path + ": cannot read the scenario file");
-  return parse_scenario(text.str(), path);
+  text.resize(static_cast<std::size_t>(in.gcount()));
+  if (text.size() > kMaxFileBytes) {
+    throw InvalidArgument(path + ": the file has more bytes than a scenario may (" +
+                          std::to_string(kMaxFileBytes) + ")");
+  }
+  return parse_scenario(text, path);
 }
 
 // ---------------------------------------------------------------------------------------------

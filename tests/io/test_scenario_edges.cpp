@@ -3,6 +3,8 @@
 // bounds on duration / physics rate / assist rate, and the loader's warnings.
 
 #include <chrono>
+#include <cmath>
+#include <iostream>
 #include <string>
 #include <vector>
 
@@ -85,6 +87,52 @@ TEST(ScenarioEdges, AHugeFileIsRefusedBeforeTheYamlParser) {
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_THAT(e, HasSubstr("more than a scenario may"));
   EXPECT_LT(s, 0.5);
+}
+
+TEST(ScenarioEdges, TheLargestScenarioTheLimitsAllowFitsAQuarterOfTheFileBound) {
+  // 64 obstacles at the vertex limit (32: prisms over a 16-gon, 18 faces), written as the writer
+  // writes them (full precision): the file bound leaves room for four times that.
+  Scenario big = parse_scenario(join(base_lines()), "base.yaml");
+  ASSERT_EQ(big.assist.max_obstacles, 64);
+  ASSERT_EQ(big.assist.max_vertices_per_obstacle, 32);
+  big.obstacles.clear();
+  for (int i = 0; i < 64; ++i) {
+    ObstacleSpec o;
+    o.name = "prism_" + std::to_string(i);
+    std::vector<Vec3> v;
+    for (int k = 0; k < 16; ++k) {
+      const double th = 2.0 * 3.141592653589793 * (k + 0.1234567) / 16.0;
+      const Vec3 c(10.0 + 3.0 * (i % 8), -12.0 + 3.0 * (i / 8), 0.0);
+      v.push_back(c + Vec3(std::cos(th) / 3.0, std::sin(th) / 7.0, 0.0));
+      v.push_back(c + Vec3(std::cos(th) / 3.0, std::sin(th) / 7.0, 1.0 / 3.0));
+    }
+    o.kind = GeometryKind::vertices;
+    o.points = v;
+    big.obstacles.push_back(o);
+  }
+  const std::string text = write_scenario(big);
+  EXPECT_LT(text.size(), kMaxFileBytes / 4) << text.size() << " bytes";
+  const Scenario back = parse_scenario(text, "big.yaml");
+  ASSERT_EQ(back.obstacles.size(), 64u);
+  std::cerr << "64 obstacles of 32 vertices: " << text.size() << " bytes\n";
+}
+
+TEST(ScenarioEdges, ADeviceOrAPipeIsReadOnlyUpToTheBoundAndADirectoryIsNamed) {
+  // /dev/zero claims no size and never ends: read whole, it ended in std::bad_alloc (exit 1).
+  try {
+    (void)load_scenario("/dev/zero");
+    ADD_FAILURE() << "/dev/zero loaded";
+  } catch (const InvalidArgument& e) {
+    EXPECT_THAT(std::string(e.what()), HasSubstr("/dev/zero: the file has more bytes than a scenario may"));
+  }
+  const std::string dir = ::testing::TempDir();
+  try {
+    (void)load_scenario(dir);
+    ADD_FAILURE() << dir << " loaded";
+  } catch (const InvalidArgument& e) {
+    EXPECT_THAT(std::string(e.what()), HasSubstr("is a directory, not a scenario file"));
+    EXPECT_EQ(std::string(e.what()).find("9223372036854775807"), std::string::npos);
+  }
 }
 
 TEST(ScenarioEdges, TouchCheckIsNotQuadratic) {

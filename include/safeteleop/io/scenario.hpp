@@ -182,8 +182,10 @@ inline constexpr double kMaxDuration = 3600.0;      ///< s, `duration` and `--du
 inline constexpr double kMaxPhysicsRate = 10000.0;  ///< Hz, `physics.rate`
 inline constexpr double kMaxPhysicsSteps = 3.6e6;   ///< duration · physics.rate (one hour at 1 kHz)
 inline constexpr std::size_t kMaxNameBytes = 128;   ///< `name` (used in output paths)
-inline constexpr std::size_t kMaxFileBytes =
-    4u << 20;  ///< bytes of a scenario file (64 obstacles of 32 vertices: ~60 KB)
+/// Bytes of a scenario file. 64 obstacles at the vertex limit as write_scenario() writes them take
+/// ~0.1 MB; yaml-cpp needs ~130 bytes of memory a byte of text before the loader can count anything,
+/// so 1 MiB keeps a refused file under ~150 MB and a second (4 MiB: 540 MB, 2.8 s).
+inline constexpr std::size_t kMaxFileBytes = 1u << 20;
 
 /// True when `name` can be a directory name: 1..kMaxNameBytes bytes, valid UTF-8, no '/', '\\',
 /// control character, not "." or "..". The loader requires it of `name`.
