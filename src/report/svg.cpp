@@ -454,6 +454,8 @@ std::string top_view_svg(const flight::RunOutput& run) {
                                       {"trajectory (" + method + ")", color, LegendEntry::Kind::line}};
   if (collision_W) entries.push_back({"first collision", kCollisionColor, LegendEntry::Kind::cross});
   if (!run.snapshots.empty()) entries.push_back({"vehicle at t", "black", LegendEntry::Kind::circle});
+  if (run.obstacles_move && !run.snapshots.empty())
+    entries.push_back({"moving obstacle at t", "#444444", LegendEntry::Kind::dashed_box});
   if (any_plane) entries.push_back({"separating planes, step 1", "#2ca02c", LegendEntry::Kind::line});
   if (any_reach) entries.push_back({"reach sets k = N/4 ... N", "#9467bd", LegendEntry::Kind::line});
   if (any_plan) entries.push_back({"plan", "#ff7f0e", LegendEntry::Kind::dashed});

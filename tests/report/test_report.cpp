@@ -274,6 +274,15 @@ TEST(Figures, EveryFigureClipsItsDataHasNiceTicksAndALegend) {
   for (std::size_t i = 0; i < u.size(); ++i) EXPECT_NEAR(u[i], 0.2 * static_cast<double>(i), 1e-12);
 }
 
+TEST(Figures, TheTopViewLegendNamesTheMovedObstacleOutlines) {
+  const flight::RunOutput run = sample_run();  // obstacle d moves
+  ASSERT_TRUE(run.obstacles_move);
+  const std::string doc = top_view_svg(run);
+  ASSERT_GT(check_xml(doc).count["polygon.obstacle-moved"], 0);
+  const std::vector<std::string> legend = texts_of_class(doc, "legend");
+  EXPECT_NE(std::find(legend.begin(), legend.end(), "moving obstacle at t"), legend.end());
+}
+
 TEST(Figures, AxisLabelsCarryUnits) {
   const flight::RunOutput run = sample_run();
   for (const std::string& doc : {top_view_svg(run), commands_svg(run), clearance_svg(run)}) {
