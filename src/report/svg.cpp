@@ -541,22 +541,34 @@ std::string clearance_svg(const flight::RunOutput& run) {
 
 std::string cycle_histogram_svg(const flight::RunOutput& run, int bins) {
   bins = std::max(bins, 1);
-  double hi = 0.0;
-  for (const io::LogRow& r : run.log) hi = std::max(hi, r.cycle_us);
-  const bool recorded = hi > 0.0;
-  if (!recorded) hi = 1.0;
+  std::vector<double> times;
+  times.reserve(run.log.size());
+  for (const io::LogRow& r : run.log) times.push_back(r.cycle_us);
+  const double max_us = times.empty() ? 0.0 : *std::max_element(times.begin(), times.end());
+  const bool recorded = max_us > 0.0;
+  const double median = recorded ? io::percentile(times, 0.5) : 0.0;
+  const double p99 = recorded ? io::percentile(times, 0.99) : 0.0;
+  // The bins cover [0, hi): the whole range, or 2 × p90 when outliers (a cold first cycle) lie beyond
+  // 4 × p90 and would squeeze every other cycle into one bin; those (< 10 %) go to one overflow bar.
+  const double p90 = recorded ? io::percentile(times, 0.9) : 0.0;
+  const double hi = !recorded ? 1.0 : max_us > 4.0 * p90 && p90 > 0.0 ? 2.0 * p90 : max_us;
   std::vector<int> count(static_cast<std::size_t>(bins), 0);
-  for (const io::LogRow& r : run.log) {
-    const int b = std::min(bins - 1, static_cast<int>(r.cycle_us / hi * bins));
+  int overflow = 0;
+  for (const double t : times) {
+    if (t > hi) {
+      ++overflow;
+      continue;
+    }
+    const int b = std::min(bins - 1, static_cast<int>(t / hi * bins));
     ++count[static_cast<std::size_t>(std::max(b, 0))];
   }
   Frame f;
   f.width = 700;
   f.height = 300;
   f.x0 = 0.0;
-  f.x1 = hi;
+  f.x1 = overflow > 0 ? hi * (bins + 1.5) / bins : hi;
   f.y0 = 0.0;
-  f.y1 = std::max(1, *std::max_element(count.begin(), count.end())) * 1.05;
+  f.y1 = std::max({1, overflow, *std::max_element(count.begin(), count.end())}) * 1.05;
   std::string s =
       header(f.width + 90, f.height + 100,
              "Assistant cycle time (" + std::string(assist::to_string(run.scenario.assist.method)) + ")");
@@ -580,20 +592,28 @@ std::string cycle_histogram_svg(const flight::RunOutput& run, int bins) {
          num(f.X(xb) - f.X(xa)) + "\" height=\"" + num(f.Y(0.0) - f.Y(c)) + "\" fill=\"" + kPalette[0] +
          "\" stroke=\"white\"/>\n";
   }
-  std::vector<double> times;
-  times.reserve(run.log.size());
-  for (const io::LogRow& r : run.log) times.push_back(r.cycle_us);
-  const double median = io::percentile(times, 0.5), p99 = io::percentile(times, 0.99);
+  if (overflow > 0) {
+    const double xa = hi * (bins + 0.5) / bins, xb = hi * (bins + 1.5) / bins;
+    s += "<rect class=\"bar-overflow\" x=\"" + num(f.X(xa)) + "\" y=\"" + num(f.Y(overflow)) + "\" width=\"" +
+         num(f.X(xb) - f.X(xa)) + "\" height=\"" + num(f.Y(0.0) - f.Y(overflow)) + "\" fill=\"" +
+         kPalette[4] + "\" stroke=\"white\"/>\n";
+  }
   s += polyline(f, {Point2(median, f.y0), Point2(median, f.y1)}, "median", "#2ca02c", 1.5);
   s += polyline(f, {Point2(p99, f.y0), Point2(p99, f.y1)}, "p99", kCollisionColor, 1.5, "4,3");
   s += clip_end();
   char m[64], q[64];
   std::snprintf(m, sizeof m, "median %.0f µs", median);
   std::snprintf(q, sizeof q, "p99 %.0f µs", p99);
-  s += legend(f.px, f.py + f.height + 52, f.width,
-              {{"cycles per bin", kPalette[0], LegendEntry::Kind::box, kPalette[0]},
-               {m, "#2ca02c", LegendEntry::Kind::line},
-               {q, kCollisionColor, LegendEntry::Kind::dashed}});
+  std::vector<LegendEntry> entries = {{"cycles per bin", kPalette[0], LegendEntry::Kind::box, kPalette[0]},
+                                      {m, "#2ca02c", LegendEntry::Kind::line},
+                                      {q, kCollisionColor, LegendEntry::Kind::dashed}};
+  if (overflow > 0) {
+    char o[96];
+    std::snprintf(o, sizeof o, "%d cycle%s over %.0f µs (max %.0f µs)", overflow, overflow == 1 ? "" : "s",
+                  hi, max_us);
+    entries.push_back({o, kPalette[4], LegendEntry::Kind::box, kPalette[4]});
+  }
+  s += legend(f.px, f.py + f.height + 52, f.width, entries);
   s += "</svg>\n";
   return s;
 }

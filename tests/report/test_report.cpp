@@ -429,6 +429,35 @@ TEST(Figures, OverlayLabelsStayInThePlotOffEachOtherAndTheSceneIsNotLostToAPassT
   }
 }
 
+// One cold first cycle of 4 ms among 20-80 µs ones: the bins still resolve the bulk (before, all but
+// the outlier fell into the first of 20 bins of 200 µs), the outlier is one overflow bar, named.
+TEST(Figures, CycleTimeResolvesTheBulkBesideAnOutlier) {
+  flight::RunOutput run = sample_run();
+  ASSERT_GE(run.log.size(), 50u);
+  for (std::size_t i = 0; i < run.log.size(); ++i) run.log[i].cycle_us = 20.0 + static_cast<double>(i % 61);
+  run.log[0].cycle_us = 4000.0;
+  const std::string doc = cycle_histogram_svg(run, 20);
+  const XmlCheck x = check_xml(doc);
+  ASSERT_TRUE(x.ok) << x.error;
+  int filled = 0;
+  for (std::size_t at = doc.find("<rect class=\"bar\""); at != std::string::npos;
+       at = doc.find("<rect class=\"bar\"", at + 1)) {
+    filled += attr(doc, at, "height") > 0.0 ? 1 : 0;
+  }
+  EXPECT_GE(filled, 5);
+  EXPECT_EQ(x.count.count("rect.bar-overflow") ? x.count.at("rect.bar-overflow") : 0, 1);
+  const std::vector<std::string> legend = texts_of_class(doc, "legend");
+  EXPECT_NE(std::find_if(legend.begin(), legend.end(),
+                         [](const std::string& t) {
+                           return t.find("1 cycle over") != std::string::npos &&
+                                  t.find("max 4000") != std::string::npos;
+                         }),
+            legend.end());
+  // Without an outlier: no overflow bar.
+  run.log[0].cycle_us = 50.0;
+  EXPECT_EQ(check_xml(cycle_histogram_svg(run, 20)).count.count("rect.bar-overflow"), 0u);
+}
+
 TEST(Figures, CycleTimeSaysWhenTimingWasNotRecorded) {
   flight::RunOptions o;
   o.record_timing = false;

@@ -9,7 +9,8 @@
 //   commands_svg:       like Fig. 5.5: one panel per axis (x, y, z), each with three polylines
 //                       (class operator, corrective, assisted) against t.
 //   clearance_svg:      clearance (polyline class="clearance") and the zero line.
-//   cycle_histogram_svg: histogram of cycle_us (one <rect class="bar"> per bin, 20 bins); a run
+//   cycle_histogram_svg: histogram of cycle_us (one <rect class="bar"> per bin, 20 bins; outliers
+//                       beyond 4 × p90 in one <rect class="bar-overflow"> past [0, 2 × p90)); a run
 //                       without timing (every cycle_us 0) says so (<text class="no-timing">), no bars.
 //   overlay_svg:        several trajectories (one polyline class="trajectory" each) over the obstacles.
 // Every element of data carries a class attribute so tests can count them; text is XML-escaped.
