@@ -341,6 +341,13 @@ function setLine(line, points) {
   line.geometry.setDrawRange(0, points.length);
   line.userData.points = points.length;
 }
+// What the GPU is asked to draw of a line (the e2e test reads it): the draw range, the buffer's
+// capacity and the last point drawn.
+function lineBuffer(line) {
+  const attr = line.geometry.getAttribute('position'), n = line.geometry.drawRange.count;
+  return { drawn: n, capacity: attr.count, visible: line.visible,
+    last: n > 0 ? [attr.getX(n - 1), attr.getY(n - 1), attr.getZ(n - 1)] : null };
+}
 const trail = [];
 function drawFrame(f) {
   if (!world.vehicle) return;
@@ -357,6 +364,7 @@ function drawFrame(f) {
   if (trail.length > TRAIL) trail.shift();
   setLine(world.trail, trail);
   S.drawn = { trail: world.trail.userData.points, plan: world.plan.userData.points };
+  S.lineBuffers = () => ({ trail: lineBuffer(world.trail), plan: lineBuffer(world.plan) });
   const planes = pool(world.planes, f.planes.length, () => new THREE.Mesh(planeGeometry, planeMaterial));
   f.planes.forEach((pl, i) => {
     const a = v3(pl.a);

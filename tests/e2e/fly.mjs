@@ -17,7 +17,8 @@
 //   7. a gamepad (navigator.getGamepads replaced in an init script): left stick forward flies the
 //      vehicle, rumble is requested while the assistant corrects;
 //   8. the server goes away: the page says CONNECTION LOST and shows no live values.
-// Also (issue 17): the trail and the plan are drawn (non-empty line buffers); keys fly with the focus
+// Also (issue 17): the trail and the plan are drawn (the line geometries' draw ranges are non-empty,
+// within their buffers, and the trail ends at the vehicle); keys fly with the focus
 // on a dropdown and never change its value (N, P); method `none` needs a confirmation and shows
 // ASSISTANT OFF; the HUD does not read "correcting" while the vehicle rests; the dropdowns stay inside
 // their panel; any console warning or error fails the test.
@@ -126,9 +127,19 @@ try {
   await page.screenshot({ path: path.join(args.out, 'screenshot-centre.png'), clip: { x: 340, y: 200, width: 600, height: 400 } });
   await page.evaluate(() => { document.getElementById('follow').checked = true; });
   const drawn = await page.evaluate(() => window.safeteleop.drawn || { trail: 0, plan: 0 });
+  // What three.js is given to draw, read from the line geometries themselves: a draw range within
+  // the buffer (a range beyond it is what the reused first-frame buffer did), ending at the vehicle.
+  const buffers = await page.evaluate(() => ({ lines: window.safeteleop.lineBuffers ? window.safeteleop.lineBuffers() : null,
+    p: window.safeteleop.frame.p }));
   await page.keyboard.up('KeyW');
   check('the trail and the plan are drawn', drawn.trail > 30 && drawn.plan > 2,
     `trail ${drawn.trail} points, plan ${drawn.plan} points`);
+  const lb = buffers.lines;
+  const near = (a, b) => a && b && Math.hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]) < 0.2;
+  check('the trail and plan buffers hold what is drawn, the trail ends at the vehicle',
+    lb !== null && lb.trail.visible && lb.plan.visible && lb.trail.drawn > 30 && lb.trail.drawn <= lb.trail.capacity &&
+      lb.plan.drawn > 2 && lb.plan.drawn <= lb.plan.capacity && near(lb.trail.last, buffers.p),
+    JSON.stringify(lb));
   check('holding W flies the vehicle down the corridor to the wall', flown.p[0] - p0[0] > 2.5, `x ${p0[0].toFixed(2)} → ${flown.p[0].toFixed(2)} m`);
   check('the assistant\'s status became "correcting" with a corrective command', corrected,
     `max |a_c| ${flown.maxCorrective.toFixed(2)} m/s², statuses ${JSON.stringify(flown.counts)}`);
