@@ -46,6 +46,13 @@ int main(int argc, char** argv) {
       return cli::kExitBadInput;
     }
   }
+  if (argc < 2) {  // no command at all: the same list, not CLI11's bare "A subcommand is required"
+    std::string names;
+    for (const CLI::App* sub : app.get_subcommands({}))
+      names += (names.empty() ? "" : ", ") + sub->get_name();
+    std::cerr << "error: a command is required; the commands are " << names << " (safeteleop --help)\n";
+    return cli::kExitBadInput;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
