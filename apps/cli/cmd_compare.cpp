@@ -68,7 +68,7 @@ int run_compare(const CompareArgs& args) {
   }
   const std::string markdown = "# " + scenario.name + ": " + std::to_string(methods.size()) + " methods, " +
                                std::to_string(args.seeds) + " seed(s)\n\n" +
-                               report::compare_markdown(summaries);
+                               report::compare_markdown(summaries, scenario.goal.has_value());
   io::write_text_file((std::filesystem::path(dir) / "compare.md").string(), markdown);
   io::write_text_file((std::filesystem::path(dir) / "compare.csv").string(), report::compare_csv(summaries));
   io::write_text_file(

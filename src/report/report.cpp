@@ -182,7 +182,11 @@ std::string compare_csv(const std::vector<io::Summary>& runs) {
   return out;
 }
 
-std::string compare_markdown(const std::vector<io::Summary>& runs) {
+std::string compare_markdown(const std::vector<io::Summary>& runs, bool has_goal) {
+  // Not recorded (--no-timing writes cycle_us = 0): a dash, not "0 / 0".
+  auto cycle = [](double median, double p99) {
+    return median == 0.0 && p99 == 0.0 ? std::string("–") : fmt(median) + " / " + fmt(p99);
+  };
   std::string out =
       "| method | seed | collided | min clearance [m] | intervention rms [m/s²] | max corrective [m/s²] "
       "| correcting | fallback | infeasible | reached goal | time to goal [s] | cycle median/p99 [µs] |\n"
@@ -195,9 +199,12 @@ std::string compare_markdown(const std::vector<io::Summary>& runs) {
     out += "| " + s.method + " | " + std::to_string(s.seed) + " | " + (s.collided ? "**yes**" : "no") +
            " | " + fmt(s.min_clearance_m) + " | " + fmt(s.intervention_rms) + " | " + fmt(s.max_corrective) +
            " | " + std::to_string(s.correcting_steps) + " | " + std::to_string(s.fallback_steps) + " | " +
-           std::to_string(s.infeasible_steps) + " | " + (s.reached_goal ? "yes" : "no") + " | " +
-           (s.time_to_goal_s ? fmt(*s.time_to_goal_s) : "–") + " | " + fmt(s.cycle_us.median) + " / " +
-           fmt(s.cycle_us.p99) + " |\n";
+           std::to_string(s.infeasible_steps) + " | " +
+           (!has_goal        ? "– (no goal)"
+            : s.reached_goal ? "yes"
+                             : "no") +
+           " | " + (s.time_to_goal_s ? fmt(*s.time_to_goal_s) : "–") + " | " +
+           cycle(s.cycle_us.median, s.cycle_us.p99) + " |\n";
   }
   for (const std::string& m : order) {
     const auto& list = by_method[m];
@@ -220,8 +227,8 @@ std::string compare_markdown(const std::vector<io::Summary>& runs) {
     const std::string k = std::to_string(list.size());
     out += "| " + m + " | mean of " + k + " | " + std::to_string(collided) + "/" + k + " | " +
            fmt(min_c / n) + " | " + fmt(rms / n) + " | " + fmt(maxc / n) + " | " + fmt(corr / n) + " | " +
-           fmt(fb / n) + " | " + fmt(inf / n) + " | " + std::to_string(reached) + "/" + k + " | – | " +
-           fmt(med / n) + " / " + fmt(p99 / n) + " |\n";
+           fmt(fb / n) + " | " + fmt(inf / n) + " | " + (has_goal ? std::to_string(reached) + "/" + k : "–") +
+           " | – | " + cycle(med / n, p99 / n) + " |\n";
   }
   return out;
 }

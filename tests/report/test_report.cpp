@@ -196,6 +196,62 @@ TEST(Report, CompareTablesHaveOneRowPerRunAndMeans) {
   EXPECT_NE(md.find("| 1/3 |"), std::string::npos);  // one of three seeds collided
 }
 
+/// The cells of a markdown table row ("| a | b |" -> {"a", "b"}).
+std::vector<std::string> cells(const std::string& row) {
+  std::vector<std::string> out;
+  std::size_t at = row.find('|');
+  while (at != std::string::npos) {
+    const std::size_t next = row.find('|', at + 1);
+    if (next == std::string::npos) break;
+    std::string c = row.substr(at + 1, next - at - 1);
+    c.erase(0, c.find_first_not_of(' '));
+    c.erase(c.find_last_not_of(' ') + 1);
+    out.push_back(c);
+    at = next;
+  }
+  return out;
+}
+
+// Issue 17: "reached goal: no" when the scenario has no goal, and "0 / 0" µs when no time was
+// recorded, said what is not there; compare.md says "– (no goal)" and "–".
+TEST(Report, CompareMarkdownSaysNoGoalAndNoTimingAsSuch) {
+  std::vector<io::Summary> runs(3);
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    runs[i].method = i == 2 ? "reach" : "none";
+    runs[i].seed = i;
+  }
+  runs[2].cycle_us.median = 47.0;
+  runs[2].cycle_us.p99 = 150.0;
+  const std::vector<std::string> header =
+      cells(compare_markdown(runs).substr(0, compare_markdown(runs).find('\n')));
+  const auto col = [&](const std::string& name) {
+    return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) - header.begin());
+  };
+  const std::size_t goal = col("reached goal"), cycle = col("cycle median/p99 [µs]");
+  ASSERT_LT(goal, header.size());
+  ASSERT_LT(cycle, header.size());
+  for (const bool has_goal : {false, true}) {
+    std::istringstream md(compare_markdown(runs, has_goal));
+    std::string line;
+    int rows = 0;
+    while (std::getline(md, line)) {
+      const std::vector<std::string> c = cells(line);
+      if (c.empty() || (c[0] != "none" && c[0] != "reach")) continue;
+      ++rows;
+      ASSERT_EQ(c.size(), header.size()) << line;
+      EXPECT_EQ(c[goal], has_goal ? (c[1] == "mean of 2" ? "0/2" : "no")
+                                  : "–" + std::string(c[1] == "mean of 2" ? "" : " (no goal)"))
+          << line;
+      if (c[0] == "none") {
+        EXPECT_EQ(c[cycle], "–") << line;
+      } else {
+        EXPECT_EQ(c[cycle], "47 / 150") << line;
+      }
+    }
+    EXPECT_EQ(rows, 3 + 1);  // three runs and the mean of the two "none" runs
+  }
+}
+
 // ---- issue 17: figures a user would put in a paper ----------------------------------------------
 
 std::vector<std::string> texts_of_class(const std::string& doc, const std::string& cls) {

@@ -30,6 +30,7 @@ namespace safeteleop::report {
 /// Column names of compare_csv (first line).
 [[nodiscard]] std::vector<std::string> compare_columns();
 [[nodiscard]] std::string compare_csv(const std::vector<io::Summary>& runs);
-[[nodiscard]] std::string compare_markdown(const std::vector<io::Summary>& runs);
+/// has_goal = false: "reached goal" reads "– (no goal)"; cycle times not recorded (all 0) read "–".
+[[nodiscard]] std::string compare_markdown(const std::vector<io::Summary>& runs, bool has_goal = true);
 
 }  // namespace safeteleop::report
