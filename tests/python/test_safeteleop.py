@@ -19,8 +19,10 @@ SCENARIOS = sorted(os.path.join(SRC, "scenarios", f) for f in os.listdir(os.path
 
 
 def cli_log(path, method, duration, out):
+    # The CLI carries its own sanitizer runtime: the interpreter's preloaded one (sanitizer builds) must not reach it.
+    env = {k: v for k, v in os.environ.items() if k != "LD_PRELOAD"}
     subprocess.run([CLI, "run", path, "--method", method, "--duration", str(duration), "--no-timing", "--out", out],
-                   check=True, capture_output=True)
+                   check=True, capture_output=True, env=env)
     with open(os.path.join(out, "log.csv"), newline="") as f:
         return list(csv.DictReader(f))
 
