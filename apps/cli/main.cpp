@@ -39,24 +39,25 @@ int main(int argc, char** argv) {
   cli::add_serve_command(app, exit_code);
   cli::add_bridge_command(app, exit_code);
   cli::add_sim_vehicle_command(app, exit_code);
+  const auto command_names = [&app] {
+    std::string names;
+    for (const CLI::App* sub : app.get_subcommands({}))
+      names += (names.empty() ? "" : ", ") + sub->get_name();
+    return names;
+  };
   if (argc > 1 && argv[1][0] != '-') {
     const std::string_view first = argv[1];
     bool known = false;
     for (const CLI::App* sub : app.get_subcommands({})) known = known || sub->check_name(std::string(first));
     if (!known) {
-      std::string names;
-      for (const CLI::App* sub : app.get_subcommands({}))
-        names += (names.empty() ? "" : ", ") + sub->get_name();
-      std::cerr << "error: unknown command '" << first << "'; the commands are " << names
+      std::cerr << "error: unknown command '" << first << "'; the commands are " << command_names()
                 << " (safeteleop --help)\n";
       return cli::kExitBadInput;
     }
   }
   if (argc < 2) {  // no command at all: the same list, not CLI11's bare "A subcommand is required"
-    std::string names;
-    for (const CLI::App* sub : app.get_subcommands({}))
-      names += (names.empty() ? "" : ", ") + sub->get_name();
-    std::cerr << "error: a command is required; the commands are " << names << " (safeteleop --help)\n";
+    std::cerr << "error: a command is required; the commands are " << command_names()
+              << " (safeteleop --help)\n";
     return cli::kExitBadInput;
   }
   try {

@@ -1,10 +1,9 @@
 #include "safeteleop/bridge/config.hpp"
 
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 
 #include "safeteleop/io/detail/yaml_field.hpp"
+#include "safeteleop/io/files.hpp"
 
 namespace safeteleop::bridge {
 
@@ -158,6 +157,9 @@ void parse_vehicle(const Field& field, MavlinkVehicleOptions& v) {
 }
 
 BridgeConfig parse_root(const Context& ctx, const YAML::Node& root, const std::string& base_dir) {
+  if (!root.IsMap())
+    io::yaml::fail_text(ctx, root.Mark(),
+                        "the configuration must be a map of keys (scenario, method, bridge, pilot, vehicle)");
   const Field top{&ctx, root, ""};
   const MapField m(top, {"scenario", "method", "bridge", "pilot", "vehicle"});
   BridgeConfig c;
@@ -206,12 +208,9 @@ BridgeConfig parse_bridge_config(std::string_view yaml_text, std::string_view so
 }
 
 BridgeConfig load_bridge_config(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InvalidArgument(path + ": cannot open the bridge configuration");
-  std::ostringstream text;
-  text << in.rdbuf();
+  const std::string text = io::read_input_file(path, io::kMaxFileBytes, "bridge configuration");
   const std::filesystem::path p(path);
-  return parse_bridge_config(text.str(), path, p.has_parent_path() ? p.parent_path().string() : ".");
+  return parse_bridge_config(text, path, p.has_parent_path() ? p.parent_path().string() : ".");
 }
 
 }  // namespace safeteleop::bridge

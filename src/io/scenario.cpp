@@ -17,6 +17,7 @@
 #include "safeteleop/geometry/distance.hpp"
 #include "safeteleop/geometry/ellipsoid.hpp"
 #include "safeteleop/io/detail/yaml_field.hpp"
+#include "safeteleop/io/files.hpp"
 
 namespace safeteleop::io {
 
@@ -679,23 +680,7 @@ Scenario parse_scenario(std::string_view yaml_text, std::string_view source_name
 }
 
 Scenario load_scenario(const std::string& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) {
-    throw InvalidArgument(path + ": is a directory, not a scenario file");
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InvalidArgument(path + ": cannot open the scenario file");
-  // At most kMaxFileBytes + 1 bytes are read, whatever the size the file claims: a device or a pipe
-  // (/dev/zero, a FIFO) has none and never ends.
-  std::string text(kMaxFileBytes + 1, '\0');
-  in.read(text.data(), static_cast<std::streamsize>(text.size()));
-  if (in.bad()) throw InvalidArgument(path + ": cannot read the scenario file");
-  text.resize(static_cast<std::size_t>(in.gcount()));
-  if (text.size() > kMaxFileBytes) {
-    throw InvalidArgument(path + ": the file has more bytes than a scenario may (" +
-                          std::to_string(kMaxFileBytes) + ")");
-  }
-  return parse_scenario(text, path);
+  return parse_scenario(read_input_file(path, kMaxFileBytes, "scenario"), path);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -71,6 +71,8 @@ TEST(BridgeConfig, BadValuesNameTheKey) {
       {"scenario: wall.yaml\nmethod: fancy\npilot: { link: mavlink }\n" + vehicle, "method"},
       {"scenario: wall.yaml\n" + vehicle, "pilot: missing required key"},
       {"scenario: [\n", "malformed YAML"},
+      {"", "must be a map of keys"},
+      {"- a\n- b\n", "must be a map of keys"},
   };
   for (const Case& c : cases)
     EXPECT_NE(error_of(c.yaml).find(c.expected), std::string::npos) << c.yaml << "\n-> " << error_of(c.yaml);
