@@ -19,8 +19,8 @@ fi
 deps="$build/web-deps"
 mkdir -p "$deps"
 if ! cmp -s "$root/web/package-lock.json" "$deps/package-lock.json" || [[ ! -d "$deps/node_modules/three" ]] ||
-  [[ ! -d "$deps/node_modules/playwright-core" ]] || [[ ! -d "$deps/node_modules/node-mavlink" ]] || [[ ! -d "$deps/node_modules/@mcap/core" ]]; then
+  [[ ! -d "$deps/node_modules/playwright-core" ]] || [[ ! -d "$deps/node_modules/node-mavlink" ]] || [[ ! -d "$deps/node_modules/@mcap/core" ]] || [[ ! -d "$deps/node_modules/@foxglove/ws-protocol" ]]; then
   cp "$root/web/package.json" "$root/web/package-lock.json" "$deps/"
   (cd "$deps" && npm ci --no-audit --no-fund --loglevel=error)
 fi
-echo "web-deps: $(cd "$deps" && node -e 'const fs = require("fs"); for (const p of ["three", "playwright-core", "node-mavlink", "@mcap/core"]) process.stdout.write(p + "@" + JSON.parse(fs.readFileSync("node_modules/" + p + "/package.json")).version + " ")')in $deps/node_modules"
+echo "web-deps: $(cd "$deps" && node -e 'const fs = require("fs"); for (const p of ["three", "playwright-core", "node-mavlink", "@mcap/core", "@foxglove/ws-protocol"]) process.stdout.write(p + "@" + JSON.parse(fs.readFileSync("node_modules/" + p + "/package.json")).version + " ")')in $deps/node_modules"

@@ -46,6 +46,11 @@ if(SAFETELEOP_BUILD_TESTS)
                      --deps ${SAFETELEOP_WEB_DEPS} --scenario ${PROJECT_SOURCE_DIR}/scenarios/default.yaml
                      --out ${CMAKE_BINARY_DIR}/e2e)
     set_tests_properties(e2e.fly_in_browser PROPERTIES LABELS "e2e" TIMEOUT 240 RUN_SERIAL TRUE COST 900)
+    # --foxglove: Foxglove's own client library (@foxglove/ws-protocol) as the viewer (tests/foxglove_view.mjs).
+    add_test(NAME serve.foxglove_view
+             COMMAND ${SAFETELEOP_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/tests/foxglove_view.mjs --deps ${SAFETELEOP_WEB_DEPS}
+                     --cli $<TARGET_FILE:safeteleop_cli> --scenario ${PROJECT_SOURCE_DIR}/scenarios/default.yaml)
+    set_tests_properties(serve.foxglove_view PROPERTIES LABELS "cli;serve" TIMEOUT 120)
   else()
     message(WARNING "node not found: the e2e test is not registered (scripts/web-deps.sh installs it)")
   endif()

@@ -34,6 +34,7 @@ struct ServeArgs {
   std::string web_root;
   std::string out = "runs/serve";
   bool log_requests = false;
+  bool foxglove = false;
   std::vector<std::string> allow_hosts;
 };
 
@@ -58,6 +59,7 @@ int run_serve(const ServeArgs& args) {
   options.web_root = args.web_root.empty() ? default_web_root() : fs::path(args.web_root);
   options.handle_signals = true;
   options.log_requests = args.log_requests;
+  options.foxglove = args.foxglove;
   options.allowed_hosts = args.allow_hosts;
   if (!fs::exists(options.web_root / "vendor" / "three" / "three.module.js", ec)) {
     throw InvalidArgument("--web-root: " + options.web_root.string() +
@@ -80,6 +82,10 @@ int run_serve(const ServeArgs& args) {
   }
   std::cout << "serving http://" << host << ":" << server.port() << "/  (scenario " << args.scenario
             << "; web root " << options.web_root.string() << "; Ctrl-C stops)" << std::endl;
+  if (options.foxglove) {
+    std::cout << "Foxglove / Lichtblick (read-only): open a connection to ws://" << host << ":"
+              << server.port() << "/foxglove" << std::endl;
+  }
   server.run();
   return kExitOk;
 }
@@ -105,6 +111,9 @@ void add_serve_command(CLI::App& app, int& exit_code) {
   serve->add_option("--web-root", args->web_root, "directory of the page (default: the build tree's web/)");
   serve->add_option("--out", args->out, "where the page's \"save\" writes runs (default runs/serve)");
   serve->add_flag("--log-requests", args->log_requests, "one stderr line per HTTP request");
+  serve->add_flag(
+      "--foxglove", args->foxglove,
+      "also serve the live flight to Foxglove / Lichtblick at ws://HOST:PORT/foxglove (read-only)");
   serve->callback([args, &exit_code] { exit_code = run_serve(*args); });
 }
 

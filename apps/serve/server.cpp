@@ -34,6 +34,7 @@
 #include <set>
 
 #include "safeteleop/core/error.hpp"
+#include "safeteleop/report/mcap_log.hpp"
 #include "web_root.hpp"
 
 namespace safeteleop::serve {
@@ -191,6 +192,7 @@ std::int64_t now_ns() {
 }  // namespace
 
 class WsSession;
+constexpr const char* kFoxgloveSubprotocol = "foxglove.websocket.v1";
 
 struct Server::Impl {
   ServerOptions options;
@@ -227,15 +229,17 @@ struct Server::Impl {
 // ---------------------------------------------------------------------------------------------
 class WsSession : public std::enable_shared_from_this<WsSession> {
  public:
-  WsSession(tcp::socket&& socket, Server::Impl& server, std::uint64_t id)
+  WsSession(tcp::socket&& socket, Server::Impl& server, std::uint64_t id, bool foxglove = false)
       : ws_(std::move(socket)),
         server_(server),
         id_(id),
         peer_(peer_name(beast::get_lowest_layer(ws_).socket())),
-        last_received_ns_(now_ns()) {}
+        last_received_ns_(now_ns()),
+        foxglove_(foxglove) {}
 
   /// Seconds since this page last sent a message (or connected).
   [[nodiscard]] double silent_s(std::int64_t now) const {
+    if (foxglove_) return 0.0;  // a viewer sends nothing after subscribing: never idle, never evicted
     return static_cast<double>(now - last_received_ns_.load()) * 1e-9;
   }
   [[nodiscard]] std::uint64_t id() const noexcept { return id_; }
@@ -256,16 +260,24 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     timeouts.idle_timeout = std::chrono::seconds(30);
     timeouts.keep_alive_pings = true;
     ws_.set_option(timeouts);
-    ws_.set_option(websocket::stream_base::decorator(
-        [](websocket::response_type& res) { res.set(http::field::server, "safeteleop"); }));
+    ws_.set_option(websocket::stream_base::decorator([foxglove = foxglove_](websocket::response_type& res) {
+      res.set(http::field::server, "safeteleop");
+      if (foxglove) res.set(http::field::sec_websocket_protocol, kFoxgloveSubprotocol);
+    }));
     ws_.read_message_max(0);  // the limit is ours (on_read), so that the close carries a reason
     ws_.async_accept(request_, beast::bind_front_handler(&WsSession::on_accept, shared_from_this()));
   }
 
   /// Thread-safe: queue `message` for this page.
   void deliver(std::shared_ptr<const std::string> message, bool droppable) {
-    net::post(ws_.get_executor(), [self = shared_from_this(), message = std::move(message),
-                                   droppable]() mutable { self->enqueue(std::move(message), droppable); });
+    net::post(ws_.get_executor(),
+              [self = shared_from_this(), message = std::move(message), droppable]() mutable {
+                if (self->foxglove_) {
+                  self->foxglove_deliver(*message, droppable);
+                } else {
+                  self->enqueue(std::move(message), droppable);
+                }
+              });
   }
 
  private:
@@ -273,7 +285,128 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     std::shared_ptr<const std::string> message;
     bool droppable = false;
     bool error = false;
+    bool binary = false;  // Foxglove message frames
   };
+
+  // ---- the Foxglove WebSocket protocol (foxglove.websocket.v1), read-only ----
+  static constexpr std::uint32_t kFoxgloveStateChannel = 1, kFoxgloveSceneChannel = 2;
+
+  void foxglove_start() {
+    const nlohmann::json info = {{"op", "serverInfo"},
+                                 {"name", "safeteleop serve"},
+                                 {"capabilities", nlohmann::json::array()},
+                                 {"supportedEncodings", nlohmann::json::array()},
+                                 {"metadata", nlohmann::json::object()},
+                                 {"sessionId", std::to_string(id_)}};
+    enqueue(std::make_shared<const std::string>(info.dump()), false);
+    const nlohmann::json state_schema = {{"title", "safeteleop.Frame"},
+                                         {"type", "object"},
+                                         {"description", "the page's state frame (docs/serve.md)"}};
+    const nlohmann::json advertise = {
+        {"op", "advertise"},
+        {"channels", nlohmann::json::array({{{"id", kFoxgloveStateChannel},
+                                             {"topic", "/safeteleop/state"},
+                                             {"encoding", "json"},
+                                             {"schemaName", "safeteleop.Frame"},
+                                             {"schema", state_schema.dump()},
+                                             {"schemaEncoding", "jsonschema"}},
+                                            {{"id", kFoxgloveSceneChannel},
+                                             {"topic", "/safeteleop/scene"},
+                                             {"encoding", "json"},
+                                             {"schemaName", "foxglove.SceneUpdate"},
+                                             {"schema", report::FoxgloveScene::schema()},
+                                             {"schemaEncoding", "jsonschema"}}})}};
+    enqueue(std::make_shared<const std::string>(advertise.dump()), false);
+    foxglove_scene_from(*server_.live->hello());
+  }
+
+  /// The obstacles of a hello message, for the scene channel (rebuilt when the page loads another scenario).
+  void foxglove_scene_from(const std::string& hello) {
+    const nlohmann::json j = nlohmann::json::parse(hello, nullptr, false);
+    if (!j.is_object() || j.value("type", "") != "hello") return;
+    std::vector<geometry::Polytope> obstacles;
+    std::vector<std::string> names;
+    for (const auto& o : j.value("obstacles", nlohmann::json::array())) {
+      std::vector<Vec3> vertices;
+      for (const auto& v : o["vertices"])
+        vertices.emplace_back(v[0].get<double>(), v[1].get<double>(), v[2].get<double>());
+      try {
+        obstacles.push_back(geometry::Polytope::from_vertices(std::span<const Vec3>(vertices)));
+        names.push_back(o.value("name", "obstacle"));
+      } catch (const std::exception&) {  // the live flight built it from the same vertices: not expected
+      }
+    }
+    foxglove_scene_.emplace(obstacles, names, j.value("radius", 0.3));
+  }
+
+  void foxglove_deliver(const std::string& message, bool droppable) {
+    if (!droppable) {  // control messages of pages; a new hello means another scenario
+      foxglove_scene_from(message);
+      return;
+    }
+    if (foxglove_subscriptions_.empty()) return;
+    const nlohmann::json frame = nlohmann::json::parse(message, nullptr, false);
+    if (!frame.is_object() || frame.value("type", "") != "state") return;
+    const auto timestamp = static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                                          std::chrono::system_clock::now().time_since_epoch())
+                                                          .count());
+    std::string scene;
+    for (const auto& [subscription, channel] : foxglove_subscriptions_) {
+      std::string payload;
+      if (channel == kFoxgloveStateChannel) {
+        payload = message;
+      } else {
+        if (scene.empty() && foxglove_scene_) {
+          const auto vec = [](const nlohmann::json& v) {
+            return Vec3(v[0].get<double>(), v[1].get<double>(), v[2].get<double>());
+          };
+          std::vector<Vec3> offsets;
+          for (const auto& o : frame.value("obstacle_offsets", nlohmann::json::array()))
+            offsets.push_back(vec(o));
+          const std::string status = frame.value("status", "inactive");
+          const bool acting = status != "inactive" && status != "limited" && status != "monitoring" &&
+                              status != "invalid_input";
+          scene = foxglove_scene_->update(frame.value("t", 0.0), vec(frame["p"]), acting, offsets);
+        }
+        payload = scene;
+      }
+      std::string data;  // opcode 0x01 | u32 subscription id | u64 timestamp ns | payload (little endian)
+      data.reserve(13 + payload.size());
+      data.push_back('\x01');
+      for (int k = 0; k < 4; ++k) data.push_back(static_cast<char>((subscription >> (8 * k)) & 0xFF));
+      for (int k = 0; k < 8; ++k) data.push_back(static_cast<char>((timestamp >> (8 * k)) & 0xFF));
+      data += payload;
+      enqueue(std::make_shared<const std::string>(std::move(data)), true, false, true);
+    }
+  }
+
+  /// {"op":"subscribe","subscriptions":[{"id","channelId"}]} / {"op":"unsubscribe","subscriptionIds":[...]}.
+  void foxglove_read(const std::string& text) {
+    const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+    const std::string op = j.is_object() ? j.value("op", "") : "";
+    if (op == "subscribe" && j.contains("subscriptions") && j["subscriptions"].is_array()) {
+      for (const auto& sub : j["subscriptions"]) {
+        if (!sub.is_object() || !sub.contains("id") || !sub.contains("channelId") ||
+            !sub["id"].is_number_unsigned() || !sub["channelId"].is_number_unsigned()) {
+          reject("foxglove subscribe: each subscription needs an unsigned id and channelId");
+          continue;
+        }
+        const auto channel = sub["channelId"].get<std::uint32_t>();
+        if (channel != kFoxgloveStateChannel && channel != kFoxgloveSceneChannel) {
+          reject("foxglove subscribe: no channel " + std::to_string(channel));
+          continue;
+        }
+        if (foxglove_subscriptions_.size() < 16)
+          foxglove_subscriptions_[sub["id"].get<std::uint32_t>()] = channel;
+      }
+    } else if (op == "unsubscribe" && j.contains("subscriptionIds") && j["subscriptionIds"].is_array()) {
+      for (const auto& id : j["subscriptionIds"]) {
+        if (id.is_number_unsigned()) foxglove_subscriptions_.erase(id.get<std::uint32_t>());
+      }
+    } else {
+      reject("foxglove: this server is read-only (subscribe / unsubscribe only)");
+    }
+  }
 
   void on_accept(error_code ec) {
     if (ec) {
@@ -282,7 +415,13 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     }
     ++server_.ws_accepted;
     server_.add(id_, shared_from_this());
-    log_line("client " + std::to_string(id_) + " connected from " + peer_);
+    log_line("client " + std::to_string(id_) + (foxglove_ ? " (Foxglove viewer)" : "") + " connected from " +
+             peer_);
+    if (foxglove_) {
+      foxglove_start();
+      do_read();
+      return;
+    }
     enqueue(
         std::make_shared<const std::string>(nlohmann::json{
             {"type", "welcome"}, {"client", id_}, {"max_message_bytes", server_.options.max_message_bytes}}
@@ -306,8 +445,11 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     if (queued_errors_ >= kMaxQueuedErrors)
       return;  // a page that floods and never reads gets no more replies
     ++queued_errors_;
-    enqueue(std::make_shared<const std::string>(nlohmann::json{{"type", "error"}, {"reason", reason}}.dump(
-                -1, ' ', false, nlohmann::json::error_handler_t::replace)),
+    const nlohmann::json error = foxglove_
+                                     ? nlohmann::json{{"op", "status"}, {"level", 2}, {"message", reason}}
+                                     : nlohmann::json{{"type", "error"}, {"reason", reason}};
+    enqueue(std::make_shared<const std::string>(
+                error.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)),
             false, true);
   }
 
@@ -364,6 +506,11 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     }
     const std::string text = beast::buffers_to_string(buffer_.data());
     buffer_.consume(buffer_.size());
+    if (foxglove_) {
+      foxglove_read(text);
+      do_read();
+      return;
+    }
     ClientMessage message;
     std::string error;
     if (!parse_client_message(text, message, error)) {
@@ -376,7 +523,8 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     do_read();
   }
 
-  void enqueue(std::shared_ptr<const std::string> message, bool droppable, bool error = false) {
+  void enqueue(std::shared_ptr<const std::string> message, bool droppable, bool error = false,
+               bool binary = false) {
     if (closed_ || !message) {
       if (error) --queued_errors_;
       return;
@@ -396,13 +544,13 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
         }
       }
     }
-    queue_.push_back({std::move(message), droppable, error});
+    queue_.push_back({std::move(message), droppable, error, binary});
     if (!writing_) do_write();
   }
 
   void do_write() {
     writing_ = true;
-    ws_.text(true);
+    ws_.text(!queue_.front().binary);
     ws_.async_write(net::buffer(*queue_.front().message),
                     beast::bind_front_handler(&WsSession::on_write, shared_from_this()));
   }
@@ -434,6 +582,9 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   bool closing_ = false;  // close_with() started the close handshake
   std::size_t queued_errors_ = 0;
   std::atomic<std::int64_t> last_received_ns_;
+  bool foxglove_ = false;
+  std::map<std::uint32_t, std::uint32_t> foxglove_subscriptions_;  // subscription id -> channel
+  std::optional<report::FoxgloveScene> foxglove_scene_;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -481,6 +632,23 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       reject(req, http::status::forbidden,
              "Host '" + std::string(req[http::field::host]).substr(0, 64) +
                  "' not allowed (--allow-host adds a name)");
+      return;
+    }
+    if (websocket::is_upgrade(req) && target == "/foxglove" && server_.options.foxglove) {
+      // Read-only viewer (Foxglove, Lichtblick): any Origin, its subprotocol required.
+      const std::string protocols(req[http::field::sec_websocket_protocol]);
+      if (protocols.find(kFoxgloveSubprotocol) == std::string::npos) {
+        reject(req, http::status::bad_request,
+               std::string("/foxglove needs the subprotocol ") + kFoxgloveSubprotocol);
+        return;
+      }
+      if (server_.open_sessions() >= server_.options.max_clients && !server_.evict_for_new_client()) {
+        reject(req, http::status::service_unavailable, "too many clients");
+        return;
+      }
+      stream_.expires_never();
+      std::make_shared<WsSession>(stream_.release_socket(), server_, server_.next_client++, true)
+          ->start(std::move(req));
       return;
     }
     if (websocket::is_upgrade(req)) {

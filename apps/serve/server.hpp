@@ -50,6 +50,11 @@ struct ServerOptions {
   double evict_after_s = 10.0;    ///< when full, a page silent this long gives its slot to a new one [s]
   double log_rate_per_s = 5.0;    ///< rejection log lines per second on average
   double log_burst = 20.0;        ///< rejection log lines at once
+  /// --foxglove: the live Foxglove view at ws://HOST:PORT/foxglove (docs/serve.md): Foxglove's WebSocket
+  /// protocol (subprotocol foxglove.websocket.v1), read-only: channels /safeteleop/state (the page's state
+  /// frame, JSON) and /safeteleop/scene (foxglove.SceneUpdate); no message of such a client can change the
+  /// flight, so its Origin (Foxglove's app) is not checked; the Host check applies as for pages.
+  bool foxglove = false;
 };
 
 struct ServerStats {

@@ -260,6 +260,40 @@ void add_sets(json& entities, double t, const Vec3& p_W, const json& step) {
 
 }  // namespace
 
+FoxgloveScene::FoxgloveScene(const std::vector<geometry::Polytope>& obstacles, std::vector<std::string> names,
+                             double vehicle_radius)
+    : names_(std::move(names)), radius_(vehicle_radius) {
+  for (const geometry::Polytope& P : obstacles) hulls_.push_back(hull_triangles(P));
+  for (std::size_t i = names_.size(); i < hulls_.size(); ++i)
+    names_.push_back("obstacle" + std::to_string(i));
+}
+
+std::string FoxgloveScene::schema() { return scene_update_schema().dump(); }
+
+std::string FoxgloveScene::update(double t, const Vec3& p_W, bool acting, std::span<const Vec3> offsets,
+                                  const nlohmann::json* sets) const {
+  json entities = json::array();
+  json vehicle = entity(t, "vehicle");
+  vehicle["spheres"].push_back({{"pose", identity_pose(p_W)},
+                                {"size", v3(Vec3::Constant(2.0 * radius_))},
+                                {"color", acting ? rgba(0.95, 0.45, 0.2, 0.9) : rgba(0.2, 0.6, 0.2, 0.9)}});
+  entities.push_back(vehicle);
+  for (std::size_t i = 0; i < hulls_.size(); ++i) {
+    const Vec3 offset = i < offsets.size() ? offsets[i] : Vec3::Zero();
+    json points = json::array();
+    for (const Vec3& p : hulls_[i]) points.push_back(v3(p + offset));
+    json e = entity(t, names_[i]);
+    e["triangles"].push_back({{"pose", identity_pose(Vec3::Zero())},
+                              {"points", points},
+                              {"color", rgba(0.55, 0.55, 0.6, 0.8)},
+                              {"colors", json::array()},
+                              {"indices", json::array()}});
+    entities.push_back(e);
+  }
+  if (sets != nullptr) add_sets(entities, t, p_W, *sets);
+  return json{{"deletions", json::array()}, {"entities", entities}}.dump();
+}
+
 std::string cdr_accel_stamped(double t, const std::string& frame_id, const Vec3& linear) {
   Cdr c;
   c.header(t, frame_id);
@@ -307,7 +341,7 @@ std::uint64_t write_mcap(const flight::RunOutput& run, const std::string& path,
                                                        {"active_obstacles", {{"type", "integer"}}},
                                                        {"cycle_us", {{"type", "number"}}}})
                        .dump());
-  const auto s_scene = w.add_schema("foxglove.SceneUpdate", "jsonschema", scene_update_schema().dump());
+  const auto s_scene = w.add_schema("foxglove.SceneUpdate", "jsonschema", FoxgloveScene::schema());
   const auto s_odom = w.add_schema("nav_msgs/msg/Odometry", "ros2msg", odometry_schema());
   const auto s_accel = w.add_schema("geometry_msgs/msg/AccelStamped", "ros2msg", accel_stamped_schema());
   const auto c_state = w.add_channel("/safeteleop/state", "json", s_state);
@@ -319,11 +353,9 @@ std::uint64_t write_mcap(const flight::RunOutput& run, const std::string& path,
   const auto c_accel = w.add_channel("/safeteleop/accel_assisted", "cdr", s_accel, qos);
   const auto c_accel_op = w.add_channel("/safeteleop/accel_operator", "cdr", s_accel, qos);
 
-  std::vector<std::vector<Vec3>> hulls;
-  for (const geometry::Polytope& P : run.obstacles) hulls.push_back(hull_triangles(P));
+  const FoxgloveScene scene(run.obstacles, run.obstacle_names, run.scenario.vehicle.radius);
   std::size_t obstacle_row = 0;
   std::vector<Vec3> offsets(run.obstacles.size(), Vec3::Zero());
-  const double radius = run.scenario.vehicle.radius;
   for (const io::LogRow& row : run.log) {
     const auto t_ns = static_cast<std::uint64_t>(std::llround(std::max(row.t, 0.0) * 1e9));
     w.write(c_state, t_ns,
@@ -346,46 +378,15 @@ std::uint64_t write_mcap(const flight::RunOutput& run, const std::string& path,
       if (o.obstacle >= 0 && static_cast<std::size_t>(o.obstacle) < offsets.size())
         offsets[static_cast<std::size_t>(o.obstacle)] = o.offset_W;
     }
-    const bool moving_status = assist::is_obstacle_status(row.status);
-    json entities = json::array();
-    entities.push_back({{"timestamp", stamp(row.t)},
-                        {"frame_id", "world"},
-                        {"id", "vehicle"},
-                        {"lifetime", {{"sec", 0}, {"nsec", 0}}},
-                        {"frame_locked", false},
-                        {"spheres", json::array({{{"pose", identity_pose(row.state.p_W)},
-                                                  {"size", v3(Vec3::Constant(2.0 * radius))},
-                                                  {"color",
-                                                   {{"r", moving_status ? 0.95 : 0.2},
-                                                    {"g", moving_status ? 0.45 : 0.6},
-                                                    {"b", 0.2},
-                                                    {"a", 0.9}}}}})},
-                        {"lines", json::array()},
-                        {"triangles", json::array()}});
-    for (std::size_t i = 0; i < hulls.size(); ++i) {
-      json points = json::array();
-      for (const Vec3& p : hulls[i]) points.push_back(v3(p + offsets[i]));
-      entities.push_back(
-          {{"timestamp", stamp(row.t)},
-           {"frame_id", "world"},
-           {"id", run.obstacle_names.size() > i ? run.obstacle_names[i] : "obstacle" + std::to_string(i)},
-           {"lifetime", {{"sec", 0}, {"nsec", 0}}},
-           {"frame_locked", false},
-           {"spheres", json::array()},
-           {"lines", json::array()},
-           {"triangles", json::array({{{"pose", identity_pose(Vec3::Zero())},
-                                       {"points", points},
-                                       {"color", {{"r", 0.55}, {"g", 0.55}, {"b", 0.6}, {"a", 0.8}}},
-                                       {"colors", json::array()},
-                                       {"indices", json::array()}}})}});
-    }
     const std::size_t cycle = static_cast<std::size_t>(&row - run.log.data());
+    json step;
     if (cycle < run.steps_jsonl.size()) {
-      const json step = json::parse(run.steps_jsonl[cycle], nullptr, false);
-      if (!step.is_discarded() && std::abs(step.value("t", -1.0) - row.t) < 1e-9)
-        add_sets(entities, row.t, row.state.p_W, step);
+      step = json::parse(run.steps_jsonl[cycle], nullptr, false);
+      if (step.is_discarded() || std::abs(step.value("t", -1.0) - row.t) >= 1e-9) step = json();
     }
-    w.write(c_scene, t_ns, json{{"deletions", json::array()}, {"entities", entities}}.dump());
+    w.write(c_scene, t_ns,
+            scene.update(row.t, row.state.p_W, assist::is_obstacle_status(row.status), offsets,
+                         step.is_object() ? &step : nullptr));
     w.write(c_odom, t_ns, cdr_odometry(row.t, "world", "base_link", row.state));
     w.write(c_accel, t_ns, cdr_accel_stamped(row.t, "world", row.a_assisted));
     w.write(c_accel_op, t_ns, cdr_accel_stamped(row.t, "world", row.a_operator));

@@ -15,12 +15,35 @@
 //                         cdr   geometry_msgs/msg/AccelStamped   the commands, for ROS 2 tools
 // Frame "world" = W. Throws InvalidArgument naming the path when the file cannot be written.
 
+#include <span>
 #include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "safeteleop/flight/runner.hpp"
 #include "safeteleop/io/mcap.hpp"
 
 namespace safeteleop::report {
+
+/// The foxglove.SceneUpdate of one cycle as JSON text (flight.mcap's /safeteleop/scene and serve's live
+/// Foxglove view): the vehicle (a sphere of its radius, orange while `acting`: an obstacle decides the
+/// command), each obstacle's hull as triangles at its offset, and with `sets` (a steps.jsonl line of the
+/// cycle) the plan, step-1 half-spaces and reach ellipsoids. Frame "world".
+class FoxgloveScene {
+ public:
+  FoxgloveScene(const std::vector<geometry::Polytope>& obstacles, std::vector<std::string> names,
+                double vehicle_radius);
+  [[nodiscard]] std::string update(double t, const Vec3& p_W, bool acting, std::span<const Vec3> offsets,
+                                   const nlohmann::json* sets = nullptr) const;
+  /// The JSON schema (jsonschema encoding) of the messages update() writes.
+  [[nodiscard]] static std::string schema();
+
+ private:
+  std::vector<std::vector<Vec3>> hulls_;
+  std::vector<std::string> names_;
+  double radius_;
+};
 
 /// Writes `run` to `path` (see above); returns the number of messages.
 std::uint64_t write_mcap(const flight::RunOutput& run, const std::string& path,
