@@ -13,6 +13,7 @@
 #include "commands.hpp"
 #include "safeteleop/bridge/loop.hpp"
 #include "safeteleop/bridge/sim_vehicle.hpp"
+#include "safeteleop/flight/runner.hpp"
 #include "safeteleop/io/scenario.hpp"
 #include "safeteleop/report/report.hpp"
 
@@ -78,19 +79,7 @@ int run_sim(const SimArgs& args) {
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
 
-  const flight::Flight& f = sim.flight();
-  flight::RunOutput run;
-  run.scenario = f.scenario();
-  run.seed = f.seed();
-  run.obstacles = f.obstacles();
-  run.obstacle_names = f.obstacle_names();
-  run.obstacles_move = f.obstacles_move();
-  run.log = f.log();
-  run.obstacle_log = f.obstacle_log();
-  run.physics_positions_W = f.physics_positions();
-  run.physics_positions_W.push_back(f.true_state().p_W);
-  run.vehicle_failures = f.vehicle_failures();
-  run.summary = f.summary();
+  const flight::RunOutput run = flight::output_of(sim.flight());
   const bridge::SimVehicleCounters& c = sim.counters();
   std::cout << "sim-vehicle: " << c.cycles << " cycles (" << loop.overruns
             << " overruns), setpoints: acceleration " << c.acceleration_setpoints << ", velocity "

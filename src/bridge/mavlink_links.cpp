@@ -210,31 +210,25 @@ void MavlinkVehicleLink::send(double now, const Setpoint& setpoint) noexcept {
   sp.coordinate_frame = mavlink::kMavFrameLocalNed;
   sp.x = sp.y = sp.z = sp.vx = sp.vy = sp.vz = sp.afx = sp.afy = sp.afz = 0.0F;
   sp.yaw = sp.yaw_rate = 0.0F;
+  const auto put = [](const Vec3& v_W, float& x, float& y, float& z) {  // ENU in, NED on the wire
+    const Vec3 v = ned_from_enu(v_W);
+    x = static_cast<float>(v.x());
+    y = static_cast<float>(v.y());
+    z = static_cast<float>(v.z());
+  };
   switch (setpoint.kind) {
-    case Setpoint::Kind::acceleration: {
-      const Vec3 a = ned_from_enu(setpoint.a_W);
-      sp.afx = static_cast<float>(a.x());
-      sp.afy = static_cast<float>(a.y());
-      sp.afz = static_cast<float>(a.z());
+    case Setpoint::Kind::acceleration:
+      put(setpoint.a_W, sp.afx, sp.afy, sp.afz);
       sp.type_mask = mavlink::kTypeMaskAccelerationOnly;
       break;
-    }
-    case Setpoint::Kind::velocity: {
-      const Vec3 v = ned_from_enu(setpoint.v_W);
-      sp.vx = static_cast<float>(v.x());
-      sp.vy = static_cast<float>(v.y());
-      sp.vz = static_cast<float>(v.z());
+    case Setpoint::Kind::velocity:
+      put(setpoint.v_W, sp.vx, sp.vy, sp.vz);
       sp.type_mask = mavlink::kTypeMaskVelocityOnly;
       break;
-    }
-    case Setpoint::Kind::position: {
-      const Vec3 p = ned_from_enu(setpoint.p_W);
-      sp.x = static_cast<float>(p.x());
-      sp.y = static_cast<float>(p.y());
-      sp.z = static_cast<float>(p.z());
+    case Setpoint::Kind::position:
+      put(setpoint.p_W, sp.x, sp.y, sp.z);
       sp.type_mask = mavlink::kTypeMaskPositionOnly;
       break;
-    }
     case Setpoint::Kind::none:
       break;
   }

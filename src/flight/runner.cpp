@@ -27,14 +27,8 @@ RunOutput run_scenario(const io::Scenario& scenario_in, const RunOptions& option
   flight_options.progress = options.progress;
   Flight flight(scenario_in, flight_options);
 
-  RunOutput out;
-  out.scenario = flight.scenario();
-  out.seed = flight.seed();
-  out.obstacles = flight.obstacles();
-  out.obstacle_names = flight.obstacle_names();
-  out.obstacles_move = flight.obstacles_move();
-
-  const double duration = out.scenario.duration;
+  RunOutput out;  // snapshots and steps; the rest is output_of(flight) at the end
+  const double duration = flight.scenario().duration;
   const auto cycles = static_cast<std::size_t>(std::ceil(duration / flight.Ts() - 1e-9));
   std::vector<std::size_t> snapshot_cycles;
   for (int s = 0; s < options.snapshots; ++s) {
@@ -56,6 +50,19 @@ RunOutput run_scenario(const io::Scenario& scenario_in, const RunOptions& option
       out.snapshots.push_back(std::move(snap));
     }
   }
+  RunOutput result = output_of(flight);
+  result.snapshots = std::move(out.snapshots);
+  result.steps_jsonl = std::move(out.steps_jsonl);
+  return result;
+}
+
+RunOutput output_of(const Flight& flight) {
+  RunOutput out;
+  out.scenario = flight.scenario();
+  out.seed = flight.seed();
+  out.obstacles = flight.obstacles();
+  out.obstacle_names = flight.obstacle_names();
+  out.obstacles_move = flight.obstacles_move();
   out.log = flight.log();
   out.obstacle_log = flight.obstacle_log();
   out.physics_positions_W = flight.physics_positions();
