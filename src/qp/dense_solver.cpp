@@ -4,6 +4,9 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "dual_active_set.hpp"
 #include "safeteleop/core/clock.hpp"
@@ -30,14 +33,13 @@ using Idx = Eigen::Matrix<std::int64_t, Eigen::Dynamic, 1>;
 class DenseOracle final : public detail::RowOracle {
  public:
   DenseOracle(int n_cap, int rows_cap)
-      : hc_(MatX::Zero(n_cap, n_cap)),
+      : hbuf_(VecX::Zero(static_cast<Eigen::Index>(n_cap) * n_cap)),
         hdiag_(VecX::Zero(n_cap)),
         chol_(RowMat::Zero(n_cap, n_cap)),
         hinv_diag_(VecX::Zero(n_cap)),
         tmp_(VecX::Zero(n_cap)),
         a_(RowMat::Zero(std::max(rows_cap, 1), n_cap)),
         norms_(VecX::Ones(std::max(rows_cap, 1))),
-        norm_ready_(Eigen::Matrix<std::uint32_t, Eigen::Dynamic, 1>::Zero(std::max(rows_cap, 1))),
         first_(Eigen::VectorXi::Zero(std::max(rows_cap, 1))),
         len_(Eigen::VectorXi::Zero(std::max(rows_cap, 1))),
         ready_(Eigen::Matrix<std::uint32_t, Eigen::Dynamic, 1>::Zero(std::max(rows_cap, 1))),
@@ -69,13 +71,12 @@ class DenseOracle final : public detail::RowOracle {
     me_ = static_cast<int>(p.A_eq.rows());
     m_ = static_cast<int>(p.A.rows());
     rows_same_ = false;
-    if (!analyse_rows(p.A_eq, 0) || !analyse_rows(p.A, n_)) {
+    if (!analyse_rows(p.A_eq, 0, norms_.data()) || !analyse_rows(p.A, n_, norms_.data() + me_)) {
       factor_valid_ = false;
       return false;
     }
-    if (++epoch_ == 0) {  // gathered rows and norms are stale after a load
+    if (++epoch_ == 0) {  // gathered rows are stale after a load
       ready_.setZero();
-      norm_ready_.setZero();
       epoch_ = 1;
     }
     if (!hessian_same_ && !factorise()) {
@@ -127,22 +128,12 @@ class DenseOracle final : public detail::RowOracle {
 
   void values(const double* x, double* v) noexcept override {
     const int rows = me_ + m_;
-    for (int r = 0; r < rows; ++r) v[r] = 0.0;
     block_values(aeq_, me_, 0, x, v);
     block_values(ag_, m_, n_, x, v + me_);
     for (int i = 0; i < n_; ++i) v[rows + i] = x[i];
   }
 
-  double row_norm(int r) noexcept override {
-    if (r >= me_ + m_) return 1.0;
-    if (norm_ready_[r] != epoch_) {  // first use after a load: over the row's span
-      const double* ar = row(r);
-      const int f0 = first_[r], len = len_[r];
-      norms_[r] = Eigen::Map<const VecX>(ar + f0, len).norm();
-      norm_ready_[r] = epoch_;
-    }
-    return norms_[r];
-  }
+  double row_norm(int r) noexcept override { return r < me_ + m_ ? norms_[r] : 1.0; }
 
   bool row_unchanged(int r) noexcept override { return hessian_same_ && (rows_same_ || r >= me_ + m_); }
 
@@ -229,8 +220,10 @@ class DenseOracle final : public detail::RowOracle {
       for (int i = 0; i < n_; ++i) obj += x[i] * (0.5 * hdiag_[i] * x[i] + f_[i]);
       return obj;
     }
+    const double* hc = hbuf_.data();
     for (int j = 0; j < n_; ++j) {
-      const double hx = Eigen::Map<const VecX>(hc_.col(j).data(), n_).dot(Eigen::Map<const VecX>(x, n_));
+      const double hx = Eigen::Map<const VecX>(hc + static_cast<std::ptrdiff_t>(j) * n_, n_)
+                            .dot(Eigen::Map<const VecX>(x, n_));
       obj += x[j] * (0.5 * hx + f_[j]);
     }
     return obj;
@@ -270,11 +263,18 @@ class DenseOracle final : public detail::RowOracle {
     return Eigen::Map<const VecX>(ar + f0, len).dot(Eigen::Map<const VecX>(w + f0, len));
   }
 
-  // v += S x (S column-major, rs rows), in chunks of 8 columns over the union of their nonzero row
+  // v = S x (S column-major, rs rows), in chunks of 8 columns over the union of their nonzero row
   // ranges (cfirst_/clast_ at c0 + j): Eigen's gemv kernel on each chunk, so v is loaded and stored
-  // once per chunk, not once per column, and the zero rows above / below a chunk are skipped.
+  // once per chunk, not once per column, and the zero rows above / below a chunk are skipped. When the
+  // chunks' ranges cover most of S (whole_, set by analyse_rows) one gemv over all of S is faster.
   void block_values(const double* S, int rs, int c0, const double* x, double* v) const noexcept {
     if (rs == 0) return;
+    if (whole_[c0 == 0 ? 0 : 1]) {
+      const Eigen::Map<const MatX> all(S, rs, n_);
+      Eigen::Map<VecX>(v, rs).noalias() = all * Eigen::Map<const VecX>(x, n_);
+      return;
+    }
+    for (int r = 0; r < rs; ++r) v[r] = 0.0;
     constexpr int kChunk = 8;
     for (int j0 = 0; j0 < n_; j0 += kChunk) {
       const int w = std::min(kChunk, n_ - j0);
@@ -291,36 +291,45 @@ class DenseOracle final : public detail::RowOracle {
     }
   }
 
-  // Read-only over H: finiteness (Eigen's vectorised sum of 0·H: NaN after any ±∞ or NaN), the exact
-  // diagonal test (vectorised max |off-diagonal| per column), comparison with the kept H.
+  // One read of H at most. A general H bitwise equal to the kept copy (validated when it was kept) is the
+  // same H: one memcmp. Otherwise the diagonal test first, as a bit test of the off-diagonal entries
+  // (±0 only; a NaN or ±∞ is not zero), stopping at the first nonzero one; a diagonal H then needs only
+  // its diagonal checked, a general one is copied with a branch-free finiteness test on the way.
   bool load_hessian(const MatX& H, int n) noexcept {
-    const bool finite = (H.array() * 0.0).sum() == 0.0;
-    double scale = 0.0, off = 0.0;
-    for (int j = 0; j < n && finite; ++j) {
-      if (j > 0) off = std::max(off, H.col(j).head(j).cwiseAbs().maxCoeff());
-      if (j + 1 < n) off = std::max(off, H.col(j).tail(n - j - 1).cwiseAbs().maxCoeff());
-      scale = std::max(scale, std::abs(H(j, j)));
+    const double* h = H.data();
+    const std::size_t nn = static_cast<std::size_t>(n) * static_cast<std::size_t>(n);
+    if (hessian_same_ && !diagonal_ && std::memcmp(h, hbuf_.data(), nn * sizeof(double)) == 0) {
+      diagonal_next_ = false;  // hessian_same_ stays true; h_scale_ is that of this H
+      return true;
     }
-    const double nonzeros = off, diagonal_nonzeros = 0.0;
-    if (!finite) return false;
-    const bool diagonal = !(nonzeros > diagonal_nonzeros);  // every off-diagonal entry exactly 0
+    bool diagonal = true;
+    for (int j = 0; j < n && diagonal; ++j) {
+      const double* col = h + static_cast<std::ptrdiff_t>(j) * n;
+      diagonal = all_zero(col, j) && all_zero(col + j + 1, n - j - 1);
+    }
+    double scale = 0.0;
     bool same = hessian_same_ && diagonal == diagonal_;
     if (diagonal) {  // keep the diagonal: O(n)
+      unsigned ok = 1;
       for (int i = 0; i < n; ++i) {
-        same = same && hdiag_[i] == H(i, i);
-        hdiag_[i] = H(i, i);
+        const double d = h[static_cast<std::ptrdiff_t>(i) * (n + 1)];
+        ok &= static_cast<unsigned>(d - d == 0.0);
+        same = same && hdiag_[i] == d;
+        hdiag_[i] = d;
+        scale = std::max(scale, std::abs(d));
       }
-    } else {  // keep a copy (the Cholesky factor, O(n³), is only recomputed when H changed)
-      for (int j = 0; j < n; ++j) {
-        const double* src = H.col(j).data();
-        double* dst = hc_.col(j).data();
-        double diff = 0.0;
-        for (int i = 0; i < n; ++i) {
-          diff += dst[i] != src[i] ? 1.0 : 0.0;
-          dst[i] = src[i];
-        }
-        same = same && diff == 0.0;
+      if (ok == 0) return false;
+    } else {  // keep a copy (the Cholesky factor, O(n³), is recomputed: this H differs from the kept one)
+      double* dst = hbuf_.data();
+      unsigned ok = 1;  // h − h == 0 fails for ±∞ and NaN
+      for (std::size_t k = 0; k < nn; ++k) {
+        dst[k] = h[k];
+        ok &= static_cast<unsigned>(h[k] - h[k] == 0.0);
       }
+      if (ok == 0) return false;
+      for (int i = 0; i < n; ++i)
+        scale = std::max(scale, std::abs(h[static_cast<std::ptrdiff_t>(i) * (n + 1)]));
+      same = false;
     }
     hessian_same_ = same;
     diagonal_next_ = diagonal;
@@ -338,16 +347,17 @@ class DenseOracle final : public detail::RowOracle {
       return true;
     }
     // Cholesky H = G Gᵀ (lower G, row-major: the inner products run along rows); symmetric part of H.
+    const Eigen::Map<const MatX> hc(hbuf_.data(), n_, n_);
     for (int j = 0; j < n_; ++j) {
       double* Gj = chol_.row(j).data();
-      double d = hc_(j, j);
+      double d = hc(j, j);
       for (int k = 0; k < j; ++k) d -= Gj[k] * Gj[k];
       if (!(d > 1e-300)) return false;
       const double g = std::sqrt(d);
       Gj[j] = g;
       for (int i = j + 1; i < n_; ++i) {
         double* Gi = chol_.row(i).data();
-        double s = 0.5 * (hc_(i, j) + hc_(j, i));
+        double s = 0.5 * (hc(i, j) + hc(j, i));
         for (int k = 0; k < j; ++k) s -= Gi[k] * Gj[k];
         Gi[j] = s / g;
       }
@@ -355,50 +365,118 @@ class DenseOracle final : public detail::RowOracle {
     return true;
   }
 
-  // Finiteness of S (vectorised sum of 0·S: NaN after any ±∞ or NaN) and, per column, the range of
-  // its nonzero rows (block-local): contiguous scans from both ends that skip 8 zeros at a time, so
-  // the cost is about the zeros at the column ends / 8 (condensed MPC columns are zero above their
-  // stage). Row spans and norms are found when a row is first used (row()).
-  bool analyse_rows(const MatX& S, int c0) noexcept {
+  // One read of S: per column, the range of its nonzero rows (block-local; contiguous scans from both
+  // ends that test 8 entries at a time for ±0, so the zeros at the column ends, most of a condensed MPC
+  // column above its stage, cost about one OR each), then over each chunk of 4 columns' ranges the
+  // row norms into nsq (the squares summed negated, then square roots). A ±∞ or NaN
+  // entry lies inside its column's range and makes its row's sum non-finite, so the sums are also the
+  // finiteness test; only when one is not finite is S tested entry by entry (a finite row whose squares
+  // overflow gets its norm by Eigen's stableNorm).
+  bool analyse_rows(const MatX& S, int c0, double* nsq) noexcept {
     const int rs = static_cast<int>(S.rows());
     if (rs == 0) return true;
-    if (!((S.array() * 0.0).sum() == 0.0)) return false;
     for (int j = 0; j < n_; ++j) {
       const double* col = S.data() + static_cast<std::ptrdiff_t>(j) * rs;
       int lo = 0;
-      while (lo + 8 <= rs && zero8(col + lo)) lo += 8;
+      while (lo + 8 <= rs && all_zero8(col + lo)) lo += 8;
       while (lo < rs && col[lo] == 0.0) ++lo;
       int hi = rs - 1;
       if (lo < rs) {
-        while (hi - 7 > lo && zero8(col + hi - 7)) hi -= 8;
+        while (hi - 7 > lo && all_zero8(col + hi - 7)) hi -= 8;
         while (col[hi] == 0.0) --hi;
       }
       cfirst_[c0 + j] = lo;
       clast_[c0 + j] = lo < rs ? hi : -1;
     }
+    for (int r = 0; r < rs; ++r) nsq[r] = 0.0;
+    constexpr int kChunk = 8;  // as block_values
+    std::int64_t covered = 0;  // entries inside the chunks' row ranges
+    for (int j0 = 0; j0 < n_; j0 += kChunk) {
+      const int w = std::min(kChunk, n_ - j0);
+      int lo = rs, hi = -1;
+      for (int j = j0; j < j0 + w; ++j) {
+        if (clast_[c0 + j] < cfirst_[c0 + j]) continue;
+        lo = std::min(lo, cfirst_[c0 + j]);
+        hi = std::max(hi, clast_[c0 + j]);
+      }
+      if (hi < lo) continue;
+      covered += static_cast<std::int64_t>(hi - lo + 1) * w;
+      const double* col = S.data() + static_cast<std::ptrdiff_t>(j0) * rs;
+      if (w == kChunk) {
+        const std::ptrdiff_t st = rs;
+        const double* __restrict a = col;
+        double* __restrict q = nsq;
+        for (int r = lo; r <= hi; ++r) {
+          const double s0 = a[r] * a[r] + a[r + st] * a[r + st];
+          const double s1 = a[r + 2 * st] * a[r + 2 * st] + a[r + 3 * st] * a[r + 3 * st];
+          const double s2 = a[r + 4 * st] * a[r + 4 * st] + a[r + 5 * st] * a[r + 5 * st];
+          const double s3 = a[r + 6 * st] * a[r + 6 * st] + a[r + 7 * st] * a[r + 7 * st];
+          q[r] -= (s0 + s1) + (s2 + s3);
+        }
+      } else {
+        for (int j = 0; j < w; ++j) {
+          const double* a = col + static_cast<std::ptrdiff_t>(j) * rs;
+          for (int r = lo; r <= hi; ++r) nsq[r] -= a[r] * a[r];
+        }
+      }
+    }
+    // Chunked products cost about 4/3 of one gemv per entry (measured on dense random rows).
+    whole_[c0 == 0 ? 0 : 1] = 4 * covered > 3 * static_cast<std::int64_t>(rs) * n_;
+    unsigned ok = 1;  // every sum finite
+    for (int r = 0; r < rs; ++r) ok &= static_cast<unsigned>(nsq[r] - nsq[r] == 0.0);
+    if (ok != 0) {
+      Eigen::Map<VecX> norms(nsq, rs);
+      norms = (-norms).cwiseSqrt();  // vectorised
+      return true;
+    }
+    for (int j = 0; j < n_; ++j) {  // outside the ranges every entry is ±0
+      const double* col = S.data() + static_cast<std::ptrdiff_t>(j) * rs;
+      for (int r = cfirst_[c0 + j]; r <= clast_[c0 + j]; ++r)
+        if (!std::isfinite(col[r])) return false;
+    }
+    for (int r = 0; r < rs; ++r) nsq[r] = std::isfinite(nsq[r]) ? std::sqrt(-nsq[r]) : S.row(r).stableNorm();
     return true;
   }
 
-  static bool zero8(const double* p) noexcept {  // all of p[0..7] are ±0
-    std::uint64_t bits = 0;
-    for (int k = 0; k < 8; ++k) {
-      std::uint64_t b;
-      std::memcpy(&b, p + k, sizeof b);
-      bits |= b << 1;  // drop the sign: −0 counts as 0
-    }
-    return bits == 0;
+  static std::uint64_t bits(const double* p) noexcept {
+    std::uint64_t b;
+    std::memcpy(&b, p, sizeof b);
+    return b;
   }
 
-  MatX hc_;      // copy of a general H
+  static bool all_zero8(const double* p) noexcept {  // all of p[0..7] are ±0 (the shift drops the sign)
+#if defined(__SSE2__)
+    const auto* q = reinterpret_cast<const __m128i*>(p);
+    const __m128i o = _mm_or_si128(_mm_or_si128(_mm_loadu_si128(q), _mm_loadu_si128(q + 1)),
+                                   _mm_or_si128(_mm_loadu_si128(q + 2), _mm_loadu_si128(q + 3)));
+    return _mm_movemask_epi8(_mm_cmpeq_epi32(_mm_slli_epi64(o, 1), _mm_setzero_si128())) == 0xffff;
+#else
+    return (((bits(p) | bits(p + 1)) | (bits(p + 2) | bits(p + 3))) |
+            ((bits(p + 4) | bits(p + 5)) | (bits(p + 6) | bits(p + 7))))
+               << 1 ==
+           0;
+#endif
+  }
+
+  static bool all_zero(const double* p, int len) noexcept {  // all of p[0..len) are ±0
+    int k = 0;
+    for (; k + 8 <= len; k += 8)
+      if (!all_zero8(p + k)) return false;
+    std::uint64_t b = 0;
+    for (; k < len; ++k) b |= bits(p + k);
+    return b << 1 == 0;
+  }
+
+  VecX hbuf_;    // copy of a general H, n × n column-major (stride n)
   VecX hdiag_;   // diagonal of H
   RowMat chol_;  // lower Cholesky factor of a general H
   VecX hinv_diag_, tmp_;
-  RowMat a_;  // rows of [A_eq; A] gathered row-major (valid where ready_ == epoch_)
-  VecX norms_;
-  Eigen::Matrix<std::uint32_t, Eigen::Dynamic, 1> norm_ready_;  // norms_[r] valid where == epoch_
-  Eigen::VectorXi first_, len_;                                 // nonzero span of each row
+  RowMat a_;                     // rows of [A_eq; A] gathered row-major (valid where ready_ == epoch_)
+  VecX norms_;                   // ‖a_r‖ of [A_eq; A]
+  Eigen::VectorXi first_, len_;  // nonzero span of each row
   Eigen::Matrix<std::uint32_t, Eigen::Dynamic, 1> ready_;
   Eigen::VectorXi cfirst_, clast_;  // nonzero row range of each column (A_eq block, then A), block-local
+  bool whole_[2] = {true, true};    // A_eq, A: values by one gemv over the block (not by chunks)
   const double* f_ = nullptr;
   const double* aeq_ = nullptr;
   const double* ag_ = nullptr;
