@@ -20,16 +20,17 @@ using Idx = Eigen::Matrix<std::int64_t, Eigen::Dynamic, 1>;
 
 // Rows: [0, m_eq) equalities, [m_eq, m_eq + m) general rows, [m_eq + m, m_eq + m + n) bounds.
 //
-// load() is the only pass over the caller's matrices (DenseChanges::all / no_hessian): one read-only
-// pass over [A_eq; A] gives every row's norm, nonzero span [first, last] and finiteness (the matrix
-// itself is not copied: the caller passes it to every solve and promises, with `vectors`, that it did
-// not change); one pass over H gives finiteness, the diagonal test and the comparison with the
-// previous H (kept: its diagonal, or a copy of a general H, whose Cholesky factor is only recomputed
-// when it changed). The method's two kinds of access use two layouts: the values of all rows, A x,
-// column by column from the caller's column-major matrix over each column's row range (the rows whose
-// span covers it), and the rows the method works with (a column of M, Σ cᵢaᵢ over the working set)
-// row-major, gathered over their span the first time they are used after a load. Condensed MPC rows
-// are zero beyond their stage, so every product touches about half of the entries.
+// load() is the only read of the caller's matrices (DenseChanges::all / no_hessian): one read of
+// [A_eq; A] gives each column's nonzero row range and every row's norm, whose sums of squares are also
+// the finiteness test (the matrix itself is not copied: the caller passes it to every solve and
+// promises, with `vectors`, that it did not change); at most one read of H gives finiteness, the
+// diagonal test and the comparison with the previous H (kept: its diagonal, or a copy of a general H,
+// whose Cholesky factor is only recomputed when it changed). The method's two kinds of access use two
+// layouts: the values of all rows, A x, from the caller's column-major matrix, by chunks of 8 columns
+// over their row ranges or, when the ranges cover most of the block, by one product; and the rows the
+// method works with (a column of M, Σ cᵢaᵢ over the working set) row-major, gathered with their nonzero
+// span [first, last] the first time they are used after a load. Condensed MPC rows are zero beyond
+// their stage, so every product touches about half of the entries.
 class DenseOracle final : public detail::RowOracle {
  public:
   DenseOracle(int n_cap, int rows_cap)

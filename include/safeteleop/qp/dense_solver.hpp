@@ -22,10 +22,11 @@
 // Setup (constructor) allocates for the capacities; solve() is noexcept and allocation-free for any
 // problem with n ≤ n_capacity, m_eq ≤ m_eq_capacity, m ≤ m_capacity.
 //
-// Cost per call: a solve with DenseChanges::all makes one read-only pass over each matrix (finiteness,
-// diagonal test, each column's nonzero row range; H refactorised only if it changed); a row's span and
-// norm are found when the method first uses it. What the caller
-// changed since the previous solve is declared with DenseChanges (the contract below); with
+// Cost per call: a solve with DenseChanges::all reads each matrix once: [A_eq; A] for each column's
+// nonzero row range and every row's norm (whose sums of squares are the finiteness test), H for
+// finiteness and the diagonal test (a general H bitwise equal to the previous one: one memcmp; H
+// refactorised only if it changed); a row's nonzero span is found when the method first uses it. What the
+// caller changed since the previous solve is declared with DenseChanges (the contract below); with
 // DenseChanges::vectors a solve validates only f, b_eq, l, u, lb, ub (O(n + m)) and its cost is the
 // method's work: x_u, the row values over the spans, the scan, the working-set updates.
 
@@ -49,7 +50,8 @@ namespace safeteleop::qp {
 /// caller's H, A_eq, A (those passed to this solve) in the products.
 enum class DenseChanges : std::uint8_t {
   /// Anything may have changed: H, A_eq, A are analysed once each (finiteness, diagonal test, column
-  /// ranges, O(n² + (m_eq + m)·n) at most); H is refactorised only if it differs from the previous one.
+  /// ranges, row norms, O(n² + (m_eq + m)·n) at most); H is refactorised only if it differs from the
+  /// previous one.
   all,
   /// H is identical to the previous solve's (A_eq, A and the vectors may change): H is not read.
   no_hessian,
