@@ -68,8 +68,8 @@ struct RunOutput {
 };
 
 /// What a flight has flown so far as a RunOutput (scenario, seed, obstacles, logs, physics positions with the
-/// current one appended, failures, summary); no snapshots, no steps (run_scenario adds its own). For loops that
-/// step a Flight themselves (`sim-vehicle`).
+/// current one appended, failures, summary); no snapshots, no steps (run_scenario adds its own). For loops
+/// that step a Flight themselves (`sim-vehicle`).
 [[nodiscard]] RunOutput output_of(const Flight& flight);
 
 /// Flies `scenario` (see the header comment). Throws InvalidArgument for bad options or a
