@@ -52,6 +52,7 @@ if(SAFETELEOP_BUILD_TESTS)
     add_test(NAME report.mcap_reader
              COMMAND ${SAFETELEOP_NODE} ${PROJECT_SOURCE_DIR}/tests/report/mcap_check.mjs --deps ${SAFETELEOP_WEB_DEPS}
                      --cli $<TARGET_FILE:safeteleop_cli> --scenario ${PROJECT_SOURCE_DIR}/scenarios/default.yaml
+                     --tube-scenario ${PROJECT_SOURCE_DIR}/scenarios/ch7-fig7.6-tube-two-pairs.yaml --compare
                      --out ${CMAKE_CURRENT_BINARY_DIR}/report_mcap)
     set_tests_properties(report.mcap_reader PROPERTIES LABELS "cli;report" TIMEOUT 120)
   endif()

@@ -15,6 +15,7 @@
 #include "safeteleop/flight/runner.hpp"
 #include "safeteleop/io/files.hpp"
 #include "safeteleop/io/scenario.hpp"
+#include "safeteleop/report/mcap_log.hpp"
 #include "safeteleop/report/report.hpp"
 #include "safeteleop/report/svg.hpp"
 
@@ -29,6 +30,7 @@ struct CompareArgs {
   std::string out;
   double duration = 0.0;
   bool no_timing = false;
+  bool mcap = false;
 };
 
 int run_compare(const CompareArgs& args) {
@@ -53,10 +55,17 @@ int run_compare(const CompareArgs& args) {
       options.seed = scenario.seed + static_cast<std::uint64_t>(k);
       options.record_timing = !args.no_timing;
       if (args.duration != 0.0) options.duration = args.duration;
-      const flight::RunOutput run = flight::run_scenario(scenario, options);
-      (void)report::write_run(run, (std::filesystem::path(dir) / (std::string(assist::to_string(method)) +
-                                                                  "-s" + std::to_string(run.seed)))
-                                       .string());
+      options.dump_steps = args.mcap;  // the scene's sets
+      flight::RunOutput run = flight::run_scenario(scenario, options);
+      const std::string run_dir = (std::filesystem::path(dir) /
+                                   (std::string(assist::to_string(method)) + "-s" + std::to_string(run.seed)))
+                                      .string();
+      if (args.mcap) {
+        std::filesystem::create_directories(run_dir);
+        (void)report::write_mcap(run, run_dir + "/flight.mcap");
+        run.steps_jsonl.clear();
+      }
+      (void)report::write_run(run, run_dir);
       summaries.push_back(run.summary);
       if (k == 0) {
         trajectories.push_back(report::labelled_trajectory(run, assist::to_string(method)));
@@ -94,6 +103,7 @@ void add_compare_command(CLI::App& app, int& exit_code) {
       ->check(duration_check)
       ->default_str("");
   cmd->add_flag("--no-timing", args->no_timing, "write cycle_us = 0");
+  cmd->add_flag("--mcap", args->mcap, "also write flight.mcap per run (Foxglove / Lichtblick; docs/mcap.md)");
   cmd->callback([args, &exit_code] { exit_code = run_compare(*args); });
 }
 

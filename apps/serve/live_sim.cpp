@@ -19,6 +19,7 @@
 #include "safeteleop/flight/runner.hpp"
 #include "safeteleop/io/log.hpp"
 #include "safeteleop/operator/hmi.hpp"
+#include "safeteleop/report/mcap_log.hpp"
 #include "safeteleop/report/report.hpp"
 
 namespace safeteleop::serve {
@@ -298,18 +299,7 @@ void LiveSim::apply(const Command& command) {
       restart_mapping();
       break;
     case ClientMessage::Type::save: {
-      auto run = std::make_shared<flight::RunOutput>();
-      run->scenario = flight_->scenario();
-      run->seed = flight_->seed();
-      run->obstacles = flight_->obstacles();
-      run->obstacle_names = flight_->obstacle_names();
-      run->obstacles_move = flight_->obstacles_move();
-      run->log = flight_->log();
-      run->obstacle_log = flight_->obstacle_log();
-      run->physics_positions_W = flight_->physics_positions();
-      run->physics_positions_W.push_back(flight_->true_state().p_W);
-      run->vehicle_failures = flight_->vehicle_failures();
-      run->summary = flight_->summary();
+      auto run = std::make_shared<flight::RunOutput>(flight::output_of(*flight_));
       const std::time_t now = std::time(nullptr);
       std::tm utc{};
       gmtime_r(&now, &utc);
@@ -320,7 +310,9 @@ void LiveSim::apply(const Command& command) {
       const std::uint64_t client = command.client;
       writers_.emplace_back([this, run, dir, client] {
         try {
-          const std::vector<std::string> files = report::write_run(*run, dir);
+          std::vector<std::string> files = report::write_run(*run, dir);
+          (void)report::write_mcap(*run, dir + "/flight.mcap");  // Foxglove / Lichtblick (docs/mcap.md)
+          files.push_back(dir + "/flight.mcap");
           std::cerr << "[serve] saved " << run->log.size() << " cycles to " << dir << '\n';
           reply_(client, shared(dump(json{{"type", "saved"}, {"dir", dir}, {"files", files}})));
         } catch (const std::exception& e) {

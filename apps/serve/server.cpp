@@ -366,7 +366,20 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
           const std::string status = frame.value("status", "inactive");
           const bool acting = status != "inactive" && status != "limited" && status != "monitoring" &&
                               status != "invalid_input";
-          scene = foxglove_scene_->update(frame.value("t", 0.0), vec(frame["p"]), acting, offsets);
+          report::SceneSets sets;  // the frame's sets (live_sim.cpp): plan, planes {a, b}, reach / rpi {c, L}
+          for (const auto& q : frame.value("plan", nlohmann::json::array())) sets.plan.push_back(vec(q));
+          for (const auto& pl : frame.value("planes", nlohmann::json::array()))
+            sets.planes.emplace_back(vec(pl["a"]).normalized(), pl["b"].get<double>());
+          const auto ellipsoids = [&](const char* key, std::vector<std::pair<Vec3, Mat3>>& into) {
+            for (const auto& e : frame.value(key, nlohmann::json::array())) {
+              Mat3 L;
+              for (int i = 0; i < 9; ++i) L(i / 3, i % 3) = e["L"][static_cast<std::size_t>(i)].get<double>();
+              into.emplace_back(vec(e["c"]), L * L.transpose());  // E(c, Q), Q = L Lᵀ
+            }
+          };
+          ellipsoids("reach", sets.reach);
+          ellipsoids("rpi", sets.tube);
+          scene = foxglove_scene_->update(frame.value("t", 0.0), vec(frame["p"]), acting, offsets, &sets);
         }
         payload = scene;
       }

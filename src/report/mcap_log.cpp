@@ -193,17 +193,28 @@ json entity(double t, const std::string& id) {
 
 Vec3 vec_of(const json& j) { return {j.at(0).get<double>(), j.at(1).get<double>(), j.at(2).get<double>()}; }
 
-/// The assistant's sets of one cycle (a steps.jsonl line): the plan (a line strip), the step-1 half-spaces
-/// (1.5 m squares on their planes, nearest the vehicle) and the reach ellipsoids at k = N/4, N/2, 3N/4, N
-/// (spheres scaled and turned to the ellipsoid's axes). Always the same three entities, empty when the cycle
-/// had none, so that Foxglove replaces the previous cycle's.
-void add_sets(json& entities, double t, const Vec3& p_W, const json& step) {
+json ellipsoid_sphere(const Vec3& c, const Mat3& Q, const json& color) {
+  const Eigen::SelfAdjointEigenSolver<Mat3> eig(0.5 * (Q + Q.transpose()));
+  Mat3 R = eig.eigenvectors();
+  if (R.determinant() < 0) R.col(2) = -R.col(2);
+  const Eigen::Quaterniond q(R);
+  return {{"pose",
+           {{"position", v3(c)}, {"orientation", {{"x", q.x()}, {"y", q.y()}, {"z", q.z()}, {"w", q.w()}}}}},
+          {"size", v3(2.0 * eig.eigenvalues().cwiseMax(0.0).cwiseSqrt())},
+          {"color", color}};
+}
+
+/// The sets' entities: the plan (a line strip), the step-1 half-spaces (1.5 m squares on their planes,
+/// nearest the vehicle), the reach ellipsoids and the tube sets (spheres scaled and turned to each
+/// ellipsoid's axes).
+void add_sets(json& entities, double t, const Vec3& p_W, const SceneSets* sets) {
   json plan = entity(t, "plan");
   json planes = entity(t, "halfspaces");
   json reach = entity(t, "reach");
-  if (step.contains("planned_p") && step["planned_p"].size() >= 2) {
+  json tube = entity(t, "tube");
+  if (sets != nullptr && sets->plan.size() >= 2) {
     json points = json::array();
-    for (const json& q : step["planned_p"]) points.push_back(v3(vec_of(q)));
+    for (const Vec3& q : sets->plan) points.push_back(v3(q));
     plan["lines"].push_back({{"type", 0},
                              {"pose", identity_pose(Vec3::Zero())},
                              {"thickness", 0.03},
@@ -213,11 +224,9 @@ void add_sets(json& entities, double t, const Vec3& p_W, const json& step) {
                              {"colors", json::array()},
                              {"indices", json::array()}});
   }
-  if (step.contains("halfspaces") && !step["halfspaces"].empty()) {
+  if (sets != nullptr && !sets->planes.empty()) {
     json points = json::array();
-    for (const json& h : step["halfspaces"][0]["halfspaces"]) {
-      const Vec3 a = vec_of(h["a"]).normalized();
-      const double b = h["b"].get<double>() - h["margin"].get<double>();
+    for (const auto& [a, b] : sets->planes) {
       const Vec3 centre = p_W - (a.dot(p_W) - b) * a;  // the plane's point nearest the vehicle
       const Vec3 u =
           (std::abs(a.z()) < 0.9 ? a.cross(Vec3::UnitZ()) : a.cross(Vec3::UnitX())).normalized() * 0.75;
@@ -225,40 +234,56 @@ void add_sets(json& entities, double t, const Vec3& p_W, const json& step) {
       const Vec3 c00 = centre - u - w, c10 = centre + u - w, c11 = centre + u + w, c01 = centre - u + w;
       for (const Vec3& q : {c00, c10, c11, c00, c11, c01}) points.push_back(v3(q));
     }
-    if (!points.empty())
-      planes["triangles"].push_back({{"pose", identity_pose(Vec3::Zero())},
-                                     {"points", points},
-                                     {"color", rgba(0.9, 0.2, 0.2, 0.35)},
-                                     {"colors", json::array()},
-                                     {"indices", json::array()}});
+    planes["triangles"].push_back({{"pose", identity_pose(Vec3::Zero())},
+                                   {"points", points},
+                                   {"color", rgba(0.9, 0.2, 0.2, 0.35)},
+                                   {"colors", json::array()},
+                                   {"indices", json::array()}});
   }
-  if (step.contains("reach") && step["reach"].size() >= 2) {
-    const std::size_t N = step["reach"].size() - 1;
-    for (const std::size_t k : {N / 4, N / 2, 3 * N / 4, N}) {
-      const json& e = step["reach"][k];
-      Mat3 Q;
-      for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j)
-          Q(i, j) = e["shape"][static_cast<std::size_t>(i)][static_cast<std::size_t>(j)].get<double>();
-      const Eigen::SelfAdjointEigenSolver<Mat3> eig(0.5 * (Q + Q.transpose()));
-      Mat3 R = eig.eigenvectors();
-      if (R.determinant() < 0) R.col(2) = -R.col(2);
-      const Eigen::Quaterniond q(R);
-      const Vec3 size = 2.0 * eig.eigenvalues().cwiseMax(0.0).cwiseSqrt();
-      reach["spheres"].push_back(
-          {{"pose",
-            {{"position", v3(vec_of(e["center"]))},
-             {"orientation", {{"x", q.x()}, {"y", q.y()}, {"z", q.z()}, {"w", q.w()}}}}},
-           {"size", v3(size)},
-           {"color", rgba(0.3, 0.8, 0.4, 0.2)}});
-    }
+  if (sets != nullptr) {
+    for (const auto& [c, Q] : sets->reach)
+      reach["spheres"].push_back(ellipsoid_sphere(c, Q, rgba(0.3, 0.8, 0.4, 0.2)));
+    for (const auto& [c, Q] : sets->tube)
+      tube["spheres"].push_back(ellipsoid_sphere(c, Q, rgba(0.25, 0.8, 0.8, 0.25)));
   }
   entities.push_back(plan);
   entities.push_back(planes);
   entities.push_back(reach);
+  entities.push_back(tube);
+}
+
+Mat3 mat3_of(const json& rows) {
+  Mat3 Q;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      Q(i, j) = rows.at(static_cast<std::size_t>(i)).at(static_cast<std::size_t>(j)).get<double>();
+  return Q;
 }
 
 }  // namespace
+
+SceneSets SceneSets::from_step(const json& step) {
+  SceneSets out;
+  if (!step.is_object()) return out;
+  for (const json& q : step.value("planned_p", json::array())) out.plan.push_back(vec_of(q));
+  const json halfspaces = step.value("halfspaces", json::array());
+  if (!halfspaces.empty()) {
+    for (const json& h : halfspaces[0].value("halfspaces", json::array())) {
+      const Vec3 a = vec_of(h["a"]);
+      const double n = a.norm();
+      if (n > 0.0) out.planes.emplace_back(a / n, (h["b"].get<double>() - h["margin"].get<double>()) / n);
+    }
+  }
+  const auto pick = [](const json& list, std::vector<std::pair<Vec3, Mat3>>& into) {
+    if (list.size() < 2) return;
+    const std::size_t N = list.size() - 1;
+    for (const std::size_t k : {N / 4, N / 2, 3 * N / 4, N})
+      into.emplace_back(vec_of(list[k]["center"]), mat3_of(list[k]["shape"]));
+  };
+  pick(step.value("reach", json::array()), out.reach);
+  pick(step.value("rpi", json::array()), out.tube);
+  return out;
+}
 
 FoxgloveScene::FoxgloveScene(const std::vector<geometry::Polytope>& obstacles, std::vector<std::string> names,
                              double vehicle_radius)
@@ -271,7 +296,7 @@ FoxgloveScene::FoxgloveScene(const std::vector<geometry::Polytope>& obstacles, s
 std::string FoxgloveScene::schema() { return scene_update_schema().dump(); }
 
 std::string FoxgloveScene::update(double t, const Vec3& p_W, bool acting, std::span<const Vec3> offsets,
-                                  const nlohmann::json* sets) const {
+                                  const SceneSets* sets) const {
   json entities = json::array();
   json vehicle = entity(t, "vehicle");
   vehicle["spheres"].push_back({{"pose", identity_pose(p_W)},
@@ -290,7 +315,7 @@ std::string FoxgloveScene::update(double t, const Vec3& p_W, bool acting, std::s
                               {"indices", json::array()}});
     entities.push_back(e);
   }
-  if (sets != nullptr) add_sets(entities, t, p_W, *sets);
+  add_sets(entities, t, p_W, sets);
   return json{{"deletions", json::array()}, {"entities", entities}}.dump();
 }
 
@@ -379,14 +404,14 @@ std::uint64_t write_mcap(const flight::RunOutput& run, const std::string& path,
         offsets[static_cast<std::size_t>(o.obstacle)] = o.offset_W;
     }
     const std::size_t cycle = static_cast<std::size_t>(&row - run.log.data());
-    json step;
+    SceneSets sets;
     if (cycle < run.steps_jsonl.size()) {
-      step = json::parse(run.steps_jsonl[cycle], nullptr, false);
-      if (step.is_discarded() || std::abs(step.value("t", -1.0) - row.t) >= 1e-9) step = json();
+      const json step = json::parse(run.steps_jsonl[cycle], nullptr, false);
+      if (step.is_object() && std::abs(step.value("t", -1.0) - row.t) < 1e-9)
+        sets = SceneSets::from_step(step);
     }
     w.write(c_scene, t_ns,
-            scene.update(row.t, row.state.p_W, assist::is_obstacle_status(row.status), offsets,
-                         step.is_object() ? &step : nullptr));
+            scene.update(row.t, row.state.p_W, assist::is_obstacle_status(row.status), offsets, &sets));
     w.write(c_odom, t_ns, cdr_odometry(row.t, "world", "base_link", row.state));
     w.write(c_accel, t_ns, cdr_accel_stamped(row.t, "world", row.a_assisted));
     w.write(c_accel_op, t_ns, cdr_accel_stamped(row.t, "world", row.a_operator));

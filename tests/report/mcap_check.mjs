@@ -114,13 +114,31 @@ const status = byTopic('/safeteleop/status').map((m) => JSON.parse(text.decode(m
 check(status.every((s, i) => s.status === rows[i].status), 'status messages equal log.csv');
 const scene = byTopic('/safeteleop/scene').map((m) => JSON.parse(text.decode(m.data)));
 check(scene.every((s) => s.entities.length >= 1 && s.entities[0].spheres.length === 1 &&
-  s.entities.filter((e) => !['vehicle', 'plan', 'halfspaces', 'reach'].includes(e.id)).length === 3 &&
-  s.entities.filter((e) => !['vehicle', 'plan', 'halfspaces', 'reach'].includes(e.id))
+  s.entities.filter((e) => !['vehicle', 'plan', 'halfspaces', 'reach', 'tube'].includes(e.id)).length === 3 &&
+  s.entities.filter((e) => !['vehicle', 'plan', 'halfspaces', 'reach', 'tube'].includes(e.id))
     .every((e) => e.triangles[0].points.length % 3 === 0 && e.triangles[0].points.length >= 12)),
   'scene updates: the vehicle sphere and each obstacle as a closed triangle list');
 const entity = (s, id) => s.entities.find((e) => e.id === id);
-check(scene.every((s) => entity(s, 'plan') && entity(s, 'halfspaces') && entity(s, 'reach')),
-  'every scene update carries the plan, half-space and reach entities');
+check(scene.every((s) => entity(s, 'plan') && entity(s, 'halfspaces') && entity(s, 'reach') && entity(s, 'tube')),
+  'every scene update carries the plan, half-space, reach and tube entities');
+if (args.includes('--tube-scenario')) {
+  // A scenario with a disturbance set: its tube method has mRPI sets, drawn at k = N/4, N/2, 3N/4, N.
+  const tubeOut = path.join(out, 'tube');
+  const tubeRun = spawnSync(opt('--cli'), ['run', opt('--tube-scenario'), '--method', 'tube', '--duration', '2', '--mcap',
+    '--no-timing', '--out', tubeOut], { encoding: 'utf8' });
+  check(tubeRun.status === 0, 'the tube scenario flew');
+  const tubeFile = readFileSync(path.join(tubeOut, 'flight.mcap'));
+  const tubeReader = await McapIndexedReader.Initialize({
+    readable: { size: async () => BigInt(tubeFile.length), read: async (o, l) => tubeFile.subarray(Number(o), Number(o + l)) },
+    decompressHandlers });
+  const sceneChannel = [...tubeReader.channelsById.values()].find((c) => c.topic === '/safeteleop/scene');
+  let tubes = 0;
+  for await (const m of tubeReader.readMessages({ topics: ['/safeteleop/scene'] })) {
+    const e = JSON.parse(text.decode(m.data)).entities.find((x) => x.id === 'tube');
+    if (m.channelId === sceneChannel.id && e.spheres.length === 4 && e.spheres.every((x) => x.size.x > 0)) tubes += 1;
+  }
+  check(tubes > 0, `tube sets (k = N/4 ... N) drawn in ${tubes} scene updates of the tube method`);
+}
 const withPlan = scene.filter((s) => entity(s, 'plan')?.lines.length === 1);
 const withPlanes = scene.filter((s) => entity(s, 'halfspaces')?.triangles.length === 1);
 console.log(`scene: ${withPlan.length} cycles with a plan, ${withPlanes.length} with half-spaces`);
@@ -148,6 +166,26 @@ for (const [topic, field] of [['/safeteleop/accel_assisted', 'a'], ['/safeteleop
   check(decoded.every((d, i) => close(d.pose.pose.position.y, rows[i].py) && close(d.twist.twist.linear.x, rows[i].vx) &&
     d.child_frame_id === 'base_link' && d.pose.pose.orientation.w === 1 && d.pose.covariance.length === 36),
     '/safeteleop/odometry: CDR decodes to log.csv\'s state');
+}
+if (args.includes('--compare')) {
+  // `compare --mcap`: one flight.mcap per run, each complete (CRCs) with 7 messages per log row.
+  const compareOut = path.join(out, 'compare');
+  const cmp = spawnSync(opt('--cli'), ['compare', opt('--scenario'), '--methods', 'none,guarded', '--duration', '2',
+    '--mcap', '--no-timing', '--out', compareOut], { encoding: 'utf8' });
+  check(cmp.status === 0, 'compare --mcap exited 0');
+  for (const run of ['none-s1', 'guarded-s1']) {
+    const f = readFileSync(path.join(compareOut, run, 'flight.mcap'));
+    const n = readFileSync(path.join(compareOut, run, 'log.csv'), 'utf8').trim().split('\n').length - 1;
+    const r = new McapStreamReader({ decompressHandlers, validateCrcs: true });
+    r.append(f);
+    let messages = 0;
+    let rec;
+    let error = null;
+    try {
+      while ((rec = r.nextRecord()) !== undefined) if (rec.type === 'Message') messages += 1;
+    } catch (e) { error = e; }
+    check(error === null && r.done() && messages === 7 * n, `compare ${run}: ${messages} messages = 7 x ${n} rows, CRCs valid`);
+  }
 }
 console.log(failures === 0 ? 'mcap: all checks passed' : `mcap: ${failures} checks FAILED`);
 process.exit(failures === 0 ? 0 : 1);

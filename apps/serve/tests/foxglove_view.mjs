@@ -82,9 +82,15 @@ const last = received.state[received.state.length - 1]?.json;
 check(first?.type === 'state' && last.p[0] > first.p[0] + 0.2, `the state follows the page's stick (x ${first?.p[0].toFixed(2)} -> ${last?.p[0].toFixed(2)})`);
 const scene = received.scene[received.scene.length - 1]?.json;
 const vehicle = scene?.entities.find((e) => e.id === 'vehicle');
-const obstacles = scene?.entities.filter((e) => e.id !== 'vehicle') ?? [];
+const sets = ['plan', 'halfspaces', 'reach', 'tube'];
+const obstacles = scene?.entities.filter((e) => e.id !== 'vehicle' && !sets.includes(e.id)) ?? [];
 check(vehicle && vehicle.spheres.length === 1 && vehicle.frame_id === 'world', 'the scene has the vehicle sphere');
 check(obstacles.length === 3 && obstacles.every((o) => o.triangles[0].points.length >= 36), 'and the three walls as closed hulls');
+check(received.scene.every((m) => sets.every((id) => m.json.entities.some((e) => e.id === id))), 'every update has the set entities');
+const withPlan = received.scene.filter((m) => m.json.entities.find((e) => e.id === 'plan').lines.length === 1).length;
+const withReach = received.scene.filter((m) => m.json.entities.find((e) => e.id === 'reach').spheres.length > 0).length;
+console.log(`live scene: ${withPlan} updates with a plan, ${withReach} with reach sets`);
+check(withPlan > 0 && withReach > 0, 'the assistant\'s plan and reach sets appear in the live scene');
 const nearest = received.state.reduce((best, s) => (Math.abs(Number(s.timestamp - received.scene[received.scene.length - 1].timestamp)) <
   Math.abs(Number(best.timestamp - received.scene[received.scene.length - 1].timestamp)) ? s : best));
 check(Math.abs(vehicle.spheres[0].pose.position.x - nearest.json.p[0]) < 1e-9, 'the sphere is at the state\'s position');

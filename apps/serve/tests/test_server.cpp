@@ -329,6 +329,8 @@ TEST_F(ServerTest, CommandsSwitchMethodPauseLoadAndSave) {
   const fs::path dir = saved["dir"].get<std::string>();
   EXPECT_TRUE(fs::exists(dir / "log.csv"));
   EXPECT_TRUE(fs::exists(dir / "summary.json"));
+  EXPECT_TRUE(fs::exists(dir / "flight.mcap"));
+  EXPECT_GT(fs::file_size(dir / "flight.mcap"), 100U);
   c.send(R"({"type":"load","scenario":"ch4-fig4.4-side-obstacles"})");
   EXPECT_EQ(c.next("hello")["scenario"]["file"], "ch4-fig4.4-side-obstacles");
   c.send(R"({"type":"reset"})");

@@ -17,6 +17,7 @@
 
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -25,6 +26,16 @@
 #include "safeteleop/io/mcap.hpp"
 
 namespace safeteleop::report {
+
+/// The assistant's sets of one cycle, as a scene draws them.
+struct SceneSets {
+  std::vector<Vec3> plan;                       ///< p[0..N] of the plan applied
+  std::vector<std::pair<Vec3, double>> planes;  ///< step-1 half-spaces a·p <= b (margins applied), |a| = 1
+  std::vector<std::pair<Vec3, Mat3>> reach;     ///< position reach ellipsoids E(c, Q) (k = N/4, N/2, 3N/4, N)
+  std::vector<std::pair<Vec3, Mat3>> tube;      ///< deviation / mRPI (tube) sets E(c, Q), same steps
+  /// From a steps.jsonl line (flight::step_json); empty parts for what the cycle did not have.
+  [[nodiscard]] static SceneSets from_step(const nlohmann::json& step);
+};
 
 /// The foxglove.SceneUpdate of one cycle as JSON text (flight.mcap's /safeteleop/scene and serve's live
 /// Foxglove view): the vehicle (a sphere of its radius, orange while `acting`: an obstacle decides the
@@ -35,7 +46,7 @@ class FoxgloveScene {
   FoxgloveScene(const std::vector<geometry::Polytope>& obstacles, std::vector<std::string> names,
                 double vehicle_radius);
   [[nodiscard]] std::string update(double t, const Vec3& p_W, bool acting, std::span<const Vec3> offsets,
-                                   const nlohmann::json* sets = nullptr) const;
+                                   const SceneSets* sets = nullptr) const;
   /// The JSON schema (jsonschema encoding) of the messages update() writes.
   [[nodiscard]] static std::string schema();
 
