@@ -64,22 +64,17 @@ MavlinkVehicleLink::MavlinkVehicleLink(const MavlinkVehicleOptions& options)
       encoder_(options.system_id, options.component_id) {}
 
 void MavlinkVehicleLink::poll(double now, VehicleSample& newest) noexcept {
-  Endpoint from;
-  for (;;) {
-    const std::size_t n = socket_.receive(in_, from);
-    if (n == 0) break;
-    ++counters_.datagrams;
-    const mavlink::ParserCounters before = parser_.counters();
-    parser_.parse_datagram(std::span<const std::uint8_t>(in_.data(), n), [&](const mavlink::Frame& frame) {
-      if (frame.header.sysid != options_.target_system) {
-        ++counters_.wrong_target;
-        return;
-      }
-      if (!remote_.valid()) remote_ = from;  // learn where the autopilot listens
-      handle(now, frame, newest);
-    });
-    count_parser_drops(before, parser_.counters(), counters_);
-  }
+  const mavlink::ParserCounters before = parser_.counters();
+  counters_.datagrams +=
+      receive_frames(socket_, in_, parser_, [&](const mavlink::Frame& frame, const Endpoint& from) {
+        if (frame.header.sysid != options_.target_system) {
+          ++counters_.wrong_target;
+          return;
+        }
+        if (!remote_.valid()) remote_ = from;  // learn where the autopilot listens
+        handle(now, frame, newest);
+      });
+  count_parser_drops(before, parser_.counters(), counters_);
 }
 
 void MavlinkVehicleLink::handle(double now, const mavlink::Frame& frame, VehicleSample& newest) noexcept {
@@ -295,48 +290,43 @@ Vec3 MavlinkPilotLink::stick_of(const mavlink::ManualControl& m, const MavlinkPi
 }
 
 void MavlinkPilotLink::poll(double now, PilotSample& newest) noexcept {
-  Endpoint from;
-  for (;;) {
-    const std::size_t n = socket_.receive(in_, from);
-    if (n == 0) break;
-    ++counters_.datagrams;
-    const mavlink::ParserCounters before = parser_.counters();
-    parser_.parse_datagram(std::span<const std::uint8_t>(in_.data(), n), [&](const mavlink::Frame& frame) {
-      mavlink::ManualControl mc;
-      if (!mavlink::decode(frame, mc)) {
-        if (frame.info->id != mavlink::MessageId::heartbeat) ++counters_.unknown;
+  const mavlink::ParserCounters before = parser_.counters();
+  counters_.datagrams +=
+      receive_frames(socket_, in_, parser_, [&](const mavlink::Frame& frame, const Endpoint& from) {
+        mavlink::ManualControl mc;
+        if (!mavlink::decode(frame, mc)) {
+          if (frame.info->id != mavlink::MessageId::heartbeat) ++counters_.unknown;
+          if (!remote_.valid()) remote_ = from;
+          return;
+        }
+        if (mc.target != options_.system_id && mc.target != 0) {
+          ++counters_.wrong_target;
+          return;
+        }
         if (!remote_.valid()) remote_ = from;
-        return;
-      }
-      if (mc.target != options_.system_id && mc.target != 0) {
-        ++counters_.wrong_target;
-        return;
-      }
-      if (!remote_.valid()) remote_ = from;
-      if (last_seq_ >= 0) {
-        const int d = (static_cast<int>(frame.header.seq) - last_seq_ + 256) % 256;
-        const bool silent = now - newest.t_received > 0.5;
-        if (d == 0 && !silent) {
-          ++counters_.duplicates;
-          return;
+        if (last_seq_ >= 0) {
+          const int d = (static_cast<int>(frame.header.seq) - last_seq_ + 256) % 256;
+          const bool silent = now - newest.t_received > 0.5;
+          if (d == 0 && !silent) {
+            ++counters_.duplicates;
+            return;
+          }
+          if (d >= 128 && !silent) {
+            ++counters_.out_of_order;
+            return;
+          }
+          if (d >= 128 || (d == 0 && silent)) ++counters_.restarts;
+          if (d > 1 && d < 128) counters_.sequence_gaps += static_cast<std::uint64_t>(d - 1);
         }
-        if (d >= 128 && !silent) {
-          ++counters_.out_of_order;
-          return;
-        }
-        if (d >= 128 || (d == 0 && silent)) ++counters_.restarts;
-        if (d > 1 && d < 128) counters_.sequence_gaps += static_cast<std::uint64_t>(d - 1);
-      }
-      last_seq_ = frame.header.seq;
-      newest.stick = stick_of(mc, options_);
-      const auto buttons = static_cast<std::uint32_t>(mc.buttons);
-      newest.hold = options_.hold_button >= 0 && ((buttons >> options_.hold_button) & 1U) != 0;
-      newest.t_received = now;
-      ++newest.samples;
-      ++counters_.accepted;
-    });
-    count_parser_drops(before, parser_.counters(), counters_);
-  }
+        last_seq_ = frame.header.seq;
+        newest.stick = stick_of(mc, options_);
+        const auto buttons = static_cast<std::uint32_t>(mc.buttons);
+        newest.hold = options_.hold_button >= 0 && ((buttons >> options_.hold_button) & 1U) != 0;
+        newest.t_received = now;
+        ++newest.samples;
+        ++counters_.accepted;
+      });
+  count_parser_drops(before, parser_.counters(), counters_);
   if (remote_.valid() && now >= next_heartbeat_) {
     mavlink::Heartbeat hb;  // we look like a vehicle to the ground station
     hb.type = mavlink::kMavTypeQuadrotor;

@@ -43,42 +43,37 @@ void SimVehicle::transmit(std::size_t bytes) noexcept {
 }
 
 void SimVehicle::read(double now) {
-  Endpoint from;
-  for (;;) {
-    const std::size_t n = socket_.receive(in_, from);
-    if (n == 0) break;
-    const std::uint64_t dropped_before = parser_.counters().dropped();
-    parser_.parse_datagram(std::span<const std::uint8_t>(in_.data(), n), [&](const mavlink::Frame& frame) {
-      mavlink::SetPositionTargetLocalNed sp;
-      mavlink::CommandLong cmd;
-      if (mavlink::decode(frame, sp)) {
-        if (sp.target_system != options_.system_id && sp.target_system != 0) return;
-        if (sp.coordinate_frame != mavlink::kMavFrameLocalNed) return;  // the only frame this autopilot flies
-        setpoint_ = sp;
-        setpoint_at_ = now;
-        if (uses(sp.type_mask, mavlink::kIgnoreAcceleration)) {
-          ++counters_.acceleration_setpoints;
-        } else if (uses(sp.type_mask, mavlink::kIgnoreVelocity)) {
-          ++counters_.velocity_setpoints;
-        } else if (uses(sp.type_mask, mavlink::kIgnorePosition)) {
-          ++counters_.position_setpoints;
-        }
-      } else if (mavlink::decode(frame, cmd)) {
-        if (cmd.target_system != options_.system_id) return;
-        ++counters_.commands;
-        mavlink::CommandAck ack{cmd.command, 0};  // MAV_RESULT_ACCEPTED
-        if (cmd.command == mavlink::kMavCmdComponentArmDisarm) {
-          counters_.armed = cmd.param[0] == 1.0F;
-        } else if (cmd.command == mavlink::kMavCmdDoSetMode) {
-          counters_.custom_mode = static_cast<std::uint32_t>(cmd.param[1]);
-        } else {
-          ack.result = 3;  // MAV_RESULT_UNSUPPORTED
-        }
-        transmit(encoder_.encode(ack, out_));
+  const std::uint64_t dropped_before = parser_.counters().dropped();
+  (void)receive_frames(socket_, in_, parser_, [&](const mavlink::Frame& frame, const Endpoint&) {
+    mavlink::SetPositionTargetLocalNed sp;
+    mavlink::CommandLong cmd;
+    if (mavlink::decode(frame, sp)) {
+      if (sp.target_system != options_.system_id && sp.target_system != 0) return;
+      if (sp.coordinate_frame != mavlink::kMavFrameLocalNed) return;  // the only frame this autopilot flies
+      setpoint_ = sp;
+      setpoint_at_ = now;
+      if (uses(sp.type_mask, mavlink::kIgnoreAcceleration)) {
+        ++counters_.acceleration_setpoints;
+      } else if (uses(sp.type_mask, mavlink::kIgnoreVelocity)) {
+        ++counters_.velocity_setpoints;
+      } else if (uses(sp.type_mask, mavlink::kIgnorePosition)) {
+        ++counters_.position_setpoints;
       }
-    });
-    counters_.malformed += parser_.counters().dropped() - dropped_before;
-  }
+    } else if (mavlink::decode(frame, cmd)) {
+      if (cmd.target_system != options_.system_id) return;
+      ++counters_.commands;
+      mavlink::CommandAck ack{cmd.command, 0};  // MAV_RESULT_ACCEPTED
+      if (cmd.command == mavlink::kMavCmdComponentArmDisarm) {
+        counters_.armed = cmd.param[0] == 1.0F;
+      } else if (cmd.command == mavlink::kMavCmdDoSetMode) {
+        counters_.custom_mode = static_cast<std::uint32_t>(cmd.param[1]);
+      } else {
+        ack.result = 3;  // MAV_RESULT_UNSUPPORTED
+      }
+      transmit(encoder_.encode(ack, out_));
+    }
+  });
+  counters_.malformed += parser_.counters().dropped() - dropped_before;
 }
 
 void SimVehicle::cycle(double now) {

@@ -25,6 +25,21 @@ namespace safeteleop::bridge {
 
 inline constexpr std::uint32_t kLoopback = 0x7F000001;
 
+/// Reads every datagram waiting on `socket` (never blocks) into `buffer` and parses each with `parser`,
+/// calling on_frame(frame, sender) for every valid frame; returns the number of datagrams read. The one
+/// receive loop of the MAVLink links and of sim-vehicle; allocation-free.
+template <typename OnFrame>
+std::size_t receive_frames(UdpSocket& socket, std::span<std::uint8_t> buffer, mavlink::Parser& parser,
+                           OnFrame&& on_frame) noexcept {
+  std::size_t datagrams = 0;
+  Endpoint from;
+  for (std::size_t n = socket.receive(buffer, from); n > 0; n = socket.receive(buffer, from)) {
+    ++datagrams;
+    parser.parse_datagram(buffer.first(n), [&](const mavlink::Frame& frame) { on_frame(frame, from); });
+  }
+  return datagrams;
+}
+
 enum class StateMessage : std::uint8_t { local_position_ned, odometry };
 [[nodiscard]] const char* to_string(StateMessage message) noexcept;
 /// The mode switch the vehicle link may request (MAV_CMD_DO_SET_MODE), only when configured.
