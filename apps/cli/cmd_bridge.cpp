@@ -1,5 +1,6 @@
 // `safeteleop bridge CONFIG.yaml [--duration T] [--out DIR] [--status-period S]`: the assistant between a
-// real pilot and a real vehicle (bridge::Bridge at the scenario's assist.rate; docs/bridges.md). Prints what
+// real pilot and a real vehicle over MAVLink, ROS 2 or PX4's DDS topics (bridge::Bridge at the scenario's
+// assist.rate; docs/bridges.md). Prints what
 // it does: the links at start, every link event at once (state lost / recovered, pilot lost / recovered,
 // commands sent and their acknowledgements), a status line per period, and the totals at the end (SIGINT /
 // SIGTERM or --duration). With --out, DIR/bridge_log.csv has one row per cycle.
@@ -19,6 +20,8 @@
 #include "safeteleop/bridge/joystick.hpp"
 #include "safeteleop/bridge/loop.hpp"
 #include "safeteleop/bridge/mavlink_links.hpp"
+#include "safeteleop/bridge/px4_links.hpp"
+#include "safeteleop/bridge/ros2_links.hpp"
 #include "safeteleop/io/log.hpp"
 
 namespace safeteleop::cli {
@@ -39,8 +42,9 @@ std::string faults(const bridge::LinkCounters& c) {
   return "malformed " + std::to_string(c.malformed) + ", out of order " + std::to_string(c.out_of_order) +
          ", duplicates " + std::to_string(c.duplicates) + ", sequence gaps " +
          std::to_string(c.sequence_gaps) + ", invalid " + std::to_string(c.invalid_values) +
-         ", other target " + std::to_string(c.wrong_target) + ", restarts " + std::to_string(c.restarts) +
-         ", send failures " + std::to_string(c.send_failures);
+         ", other target " + std::to_string(c.wrong_target) + ", wrong frame " +
+         std::to_string(c.wrong_frame) + ", restarts " + std::to_string(c.restarts) + ", send failures " +
+         std::to_string(c.send_failures);
 }
 
 const char* ack_text(std::uint8_t result) {
@@ -69,35 +73,54 @@ int run_bridge(const BridgeArgs& args) {
   std::vector<geometry::Polytope> map;
   for (const io::ObstacleSpec& o : config.scenario.obstacles) map.push_back(io::make_polytope(o));
 
-  std::unique_ptr<bridge::PilotLink> pilot;
+  bridge::BridgeLinks links = bridge::make_links(config);
+  const auto* joystick = dynamic_cast<const bridge::JoystickPilotLink*>(links.pilot.get());
+  const auto* mavlink_vehicle = dynamic_cast<const bridge::MavlinkVehicleLink*>(links.vehicle.get());
+  const auto* px4_vehicle = dynamic_cast<const bridge::Px4VehicleLink*>(links.vehicle.get());
   std::string pilot_text;
-  const bridge::JoystickPilotLink* joystick = nullptr;
-  if (config.pilot == bridge::PilotKind::mavlink) {
-    auto link = std::make_unique<bridge::MavlinkPilotLink>(config.mavlink_pilot);
-    pilot_text = "MANUAL_CONTROL on " + link->local().to_string();
-    pilot = std::move(link);
+  if (const auto* p = dynamic_cast<const bridge::MavlinkPilotLink*>(links.pilot.get())) {
+    pilot_text = "MANUAL_CONTROL on " + p->local().to_string();
+  } else if (const auto* r = dynamic_cast<const bridge::Ros2PilotLink*>(links.pilot.get())) {
+    pilot_text = std::string("ROS 2 ") +
+                 (config.ros2_pilot.input == bridge::Ros2PilotInput::joy ? "sensor_msgs/Joy"
+                                                                         : "geometry_msgs/AccelStamped") +
+                 " on DDS topic " + r->topic() + " (" + bridge::to_string(config.ros2_pilot.qos) + ")";
   } else {
-    auto link = std::make_unique<bridge::JoystickPilotLink>(config.joystick);
-    joystick = link.get();
     pilot_text = "game controller (SDL2), hold button '" + config.joystick.hold_button + "'";
-    pilot = std::move(link);
   }
-  auto vehicle_link = std::make_unique<bridge::MavlinkVehicleLink>(config.vehicle);
-  const bridge::MavlinkVehicleLink& vehicle = *vehicle_link;
-  bridge::Bridge b(config.scenario.assist, std::move(map), config.bridge, std::move(pilot),
-                   std::move(vehicle_link));
+  std::string vehicle_text;
+  if (mavlink_vehicle != nullptr) {
+    vehicle_text =
+        "MAVLink system " + std::to_string(int(config.vehicle.target_system)) + " on " +
+        mavlink_vehicle->local().to_string() + ", sending to " +
+        (config.vehicle.remote.valid() ? config.vehicle.remote.to_string() : std::string("its address")) +
+        "; state from " + bridge::to_string(config.vehicle.state) +
+        "; mode request: " + bridge::to_string(config.vehicle.mode) +
+        ", arm: " + (config.vehicle.arm ? "yes" : "never");
+  } else if (px4_vehicle != nullptr) {
+    vehicle_text = "PX4 offboard over DDS (px4_msgs " + config.px4.version + ", domain " +
+                   std::to_string(config.dds.domain_id) +
+                   (config.dds.ros_namespace.empty() ? "" : ", namespace ") + config.dds.ros_namespace +
+                   "); offboard request: " + (config.px4.offboard ? "yes" : "never") +
+                   ", arm: " + (config.px4.arm ? "yes" : "never");
+  } else {
+    vehicle_text = "ROS 2 over DDS (domain " + std::to_string(config.dds.domain_id) +
+                   "): nav_msgs/Odometry on " + config.ros2_vehicle.odom_topic +
+                   ", geometry_msgs/AccelStamped to " + config.ros2_vehicle.accel_topic + " (frame " +
+                   config.ros2_vehicle.world_frame + ")";
+  }
+  bridge::Bridge b(config.scenario.assist, std::move(map), config.bridge, std::move(links));
+  const bridge::VehicleLink& vehicle = b.vehicle();
 
   std::cout << "bridge: " << assist::to_string(config.scenario.assist.method) << " at "
             << config.scenario.assist.rate << " Hz, map " << config.scenario.obstacles.size()
             << " obstacles of " << config.scenario_path << "\n  pilot: " << pilot_text
-            << "\n  vehicle: MAVLink system " << int(config.vehicle.target_system) << " on "
-            << vehicle.local().to_string() << ", sending to "
-            << (config.vehicle.remote.valid() ? config.vehicle.remote.to_string()
-                                              : std::string("its address"))
-            << "; state from " << bridge::to_string(config.vehicle.state) << "; stale state (> "
-            << config.bridge.state_timeout << " s): " << bridge::to_string(config.bridge.on_stale_state)
-            << "; mode request: " << bridge::to_string(config.vehicle.mode)
-            << ", arm: " << (config.vehicle.arm ? "yes" : "never") << std::endl;
+            << "\n  vehicle: " << vehicle_text << "; stale state (> " << config.bridge.state_timeout
+            << " s): " << bridge::to_string(config.bridge.on_stale_state)
+            << (config.status
+                    ? "\n  status: diagnostic_msgs/DiagnosticArray on " + config.status_options.topic
+                    : std::string())
+            << std::endl;
 
   std::FILE* log = nullptr;
   if (!args.out.empty()) {
@@ -139,21 +162,30 @@ int run_bridge(const BridgeArgs& args) {
                 << " s): braking to hover through the assistant" << std::endl;
     if (r.events & bridge::kEventPilotRecovered)
       std::cout << "t " << now << " s: pilot input back" << std::endl;
-    const bridge::VehicleStatus& vs = vehicle.status();
-    if (static_cast<std::uint64_t>(vs.commands_sent) != commands_seen) {
-      commands_seen = static_cast<std::uint64_t>(vs.commands_sent);
-      std::cout << "t " << now << " s: sent COMMAND_LONG "
-                << (vs.last_command == 176
-                        ? "DO_SET_MODE (" + std::string(bridge::to_string(config.vehicle.mode)) + ")"
-                        : std::string("COMPONENT_ARM_DISARM (arm)"))
+    if (px4_vehicle != nullptr && static_cast<std::uint64_t>(px4_vehicle->commands_sent()) != commands_seen) {
+      commands_seen = static_cast<std::uint64_t>(px4_vehicle->commands_sent());
+      std::cout << "t " << now << " s: sent VehicleCommand "
+                << (commands_seen == 1 && config.px4.offboard ? "DO_SET_MODE (offboard)"
+                                                              : "COMPONENT_ARM_DISARM (arm)")
                 << std::endl;
     }
-    if (vs.last_command != last_command || vs.last_ack_result != last_ack) {
-      if (vs.last_ack_result != 255)
-        std::cout << "t " << now << " s: COMMAND_ACK " << vs.last_command << ": "
-                  << ack_text(vs.last_ack_result) << std::endl;
-      last_command = vs.last_command;
-      last_ack = vs.last_ack_result;
+    if (mavlink_vehicle != nullptr) {
+      const bridge::VehicleStatus& vs = mavlink_vehicle->status();
+      if (static_cast<std::uint64_t>(vs.commands_sent) != commands_seen) {
+        commands_seen = static_cast<std::uint64_t>(vs.commands_sent);
+        std::cout << "t " << now << " s: sent COMMAND_LONG "
+                  << (vs.last_command == 176
+                          ? "DO_SET_MODE (" + std::string(bridge::to_string(config.vehicle.mode)) + ")"
+                          : std::string("COMPONENT_ARM_DISARM (arm)"))
+                  << std::endl;
+      }
+      if (vs.last_command != last_command || vs.last_ack_result != last_ack) {
+        if (vs.last_ack_result != 255)
+          std::cout << "t " << now << " s: COMMAND_ACK " << vs.last_command << ": "
+                    << ack_text(vs.last_ack_result) << std::endl;
+        last_command = vs.last_command;
+        last_ack = vs.last_ack_result;
+      }
     }
     if (now >= next_status) {
       next_status += args.status_period;
@@ -201,6 +233,9 @@ int run_bridge(const BridgeArgs& args) {
   if (joystick != nullptr)
     std::cout << "  game controller: " << joystick->connects() << " connections, "
               << joystick->rumble_commands() << " rumble commands\n";
+  if (const bridge::StatusLink* status = b.status_link())
+    std::cout << "  status (" << status->name() << "): " << status->counters().sent << " messages sent, "
+              << status->counters().send_failures << " refused\n";
   if (!args.out.empty()) std::cout << "log: " << args.out << "/bridge_log.csv\n";
   return kExitOk;
 }
@@ -209,8 +244,8 @@ int run_bridge(const BridgeArgs& args) {
 
 void add_bridge_command(CLI::App& app, int& exit_code) {
   auto args = std::make_shared<BridgeArgs>();
-  CLI::App* cmd =
-      app.add_subcommand("bridge", "put the assistant between a real pilot and a real vehicle (MAVLink)");
+  CLI::App* cmd = app.add_subcommand(
+      "bridge", "put the assistant between a real pilot and a real vehicle (MAVLink, ROS 2, PX4 DDS)");
   cmd->add_option("config", args->config, "bridge configuration (YAML, docs/bridges.md)")->required();
   cmd->add_option("--duration", args->duration, "stop after T seconds (0 = until Ctrl-C)");
   cmd->add_option("--out", args->out, "folder for bridge_log.csv (one row per cycle)");

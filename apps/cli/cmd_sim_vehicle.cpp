@@ -1,16 +1,21 @@
-// `safeteleop sim-vehicle SCENARIO --mavlink LISTEN [--remote ADDR] [--rate HZ] [--odometry] [--duration T]
-// [--seed S] [--out DIR]`: our simulator behind MAVLink, as an autopilot in SITL (bridge::SimVehicle;
-// docs/bridges.md). It runs in real time until the scenario's duration (or --duration) or SIGINT / SIGTERM,
-// then writes the same report as `safeteleop run` (log.csv, summary.json, figures) for the time flown.
+// `safeteleop sim-vehicle SCENARIO [--mavlink LISTEN [--remote ADDR] [--odometry] | --ros2 | --px4-dds]
+// [--domain D] [--namespace NS] [--loopback] [--rate HZ] [--duration T] [--seed S] [--out DIR]`: our
+// simulator behind MAVLink (default), ROS 2 topics or PX4's uXRCE-DDS topics, as an autopilot in SITL
+// (bridge::SimVehicle; docs/bridges.md). It runs in real time until the scenario's duration (or --duration)
+// or SIGINT / SIGTERM, then writes the same report as `safeteleop run` (log.csv, summary.json, figures) for
+// the time flown.
 
 #include <atomic>
+#include <cmath>
 #include <csignal>
 #include <iostream>
 #include <memory>
+#include <numbers>
 #include <string>
 
 #include "cli_method.hpp"
 #include "commands.hpp"
+#include "safeteleop/bridge/dds.hpp"
 #include "safeteleop/bridge/loop.hpp"
 #include "safeteleop/bridge/sim_vehicle.hpp"
 #include "safeteleop/flight/runner.hpp"
@@ -30,6 +35,11 @@ struct SimArgs {
   std::string remote = "127.0.0.1:14540";
   double rate = 50.0;
   bool odometry = false;
+  bool ros2 = false;
+  bool px4_dds = false;
+  double yaw_deg = 0.0;
+  bool body_velocity = false;
+  bridge::DdsOptions dds;
   double duration = 0.0;
   std::uint64_t seed = 0;
   bool seed_set = false;
@@ -51,11 +61,29 @@ int run_sim(const SimArgs& args) {
   }
   if (args.seed_set) flight_options.seed = args.seed;
   flight_options.record_timing = false;
-  bridge::SimVehicle sim(scenario, options, flight_options);
+  require(!(args.ros2 && args.px4_dds), "--ros2", "cannot be used together with --px4-dds");
+  std::unique_ptr<bridge::SimTransport> transport;
+  if (args.ros2 || args.px4_dds) {
+    auto participant = std::make_shared<bridge::DdsParticipant>(args.dds);
+    require(std::isfinite(args.yaw_deg), "--yaw", "must be finite", args.yaw_deg);
+    const double yaw = args.yaw_deg * std::numbers::pi / 180.0;
+    if (args.ros2) {
+      bridge::Ros2SimOptions ros2;
+      ros2.yaw = yaw;
+      transport = bridge::make_ros2_sim_transport(participant, ros2);
+    } else {
+      bridge::Px4SimOptions px4;
+      px4.system_id = options.system_id;
+      px4.yaw = yaw;
+      px4.body_velocity = args.body_velocity;
+      transport = bridge::make_px4_sim_transport(participant, px4);
+    }
+  } else {
+    transport = bridge::make_mavlink_sim_transport(options);
+  }
+  bridge::SimVehicle sim(scenario, options, flight_options, std::move(transport));
   std::cout << "sim-vehicle: " << scenario.name << " (" << io::vehicle_model_name(scenario.vehicle.model)
-            << "), MAVLink system " << int(options.system_id) << " on " << sim.local().to_string()
-            << ", state (LOCAL_POSITION_NED" << (options.odometry ? " + ODOMETRY" : "") << ") at "
-            << options.rate << " Hz to " << options.remote.to_string() << ", "
+            << "), " << sim.transport().describe() << ", state at " << options.rate << " Hz, "
             << sim.flight().scenario().duration << " s" << std::endl;
 
   g_stop.store(false);
@@ -98,13 +126,26 @@ int run_sim(const SimArgs& args) {
 
 void add_sim_vehicle_command(CLI::App& app, int& exit_code) {
   auto args = std::make_shared<SimArgs>();
-  CLI::App* cmd =
-      app.add_subcommand("sim-vehicle", "our simulator behind MAVLink, like an autopilot in SITL");
+  CLI::App* cmd = app.add_subcommand(
+      "sim-vehicle", "our simulator behind MAVLink, ROS 2 or PX4 DDS, like an autopilot in SITL");
   cmd->add_option("scenario", args->scenario, "scenario file (world, vehicle model, limits)")->required();
   cmd->add_option("--mavlink", args->listen, "address to listen on for setpoints (HOST:PORT)");
   cmd->add_option("--remote", args->remote, "address the state is sent to (the bridge's vehicle.listen)");
   cmd->add_option("--rate", args->rate, "autopilot loop and state rate [Hz]");
   cmd->add_flag("--odometry", args->odometry, "send ODOMETRY as well as LOCAL_POSITION_NED");
+  cmd->add_flag("--ros2", args->ros2,
+                "ROS 2 topics instead of MAVLink: nav_msgs/Odometry on odom, geometry_msgs/AccelStamped from "
+                "cmd_accel (frame odom)");
+  cmd->add_flag("--px4-dds", args->px4_dds,
+                "PX4 uXRCE-DDS topics instead of MAVLink: fmu/out/vehicle_odometry, fmu/in/{offboard_control_"
+                "mode, trajectory_setpoint, vehicle_command} (px4_msgs 1.14 / 1.15)");
+  cmd->add_option(
+      "--yaw", args->yaw_deg,
+      "DDS: the vehicle's constant heading [deg, ENU from east] in the odometry (body-frame twist)");
+  cmd->add_flag("--body-velocity", args->body_velocity, "--px4-dds: VehicleOdometry velocity in BODY_FRD");
+  cmd->add_option("--domain", args->dds.domain_id, "DDS domain id (ROS_DOMAIN_ID)");
+  cmd->add_option("--namespace", args->dds.ros_namespace, "ROS namespace of the topics (e.g. /uav1)");
+  cmd->add_flag("--loopback", args->dds.loopback_only, "DDS on 127.0.0.1 only (unicast discovery)");
   cmd->add_option("--duration", args->duration, "seconds to fly (default: the scenario's duration)");
   cmd->add_option("--seed", args->seed, "run seed (default: the scenario's)")
       ->each([args](const std::string&) { args->seed_set = true; });

@@ -47,12 +47,13 @@ void BridgeOptions::validate() const {
 }
 
 Bridge::Bridge(const assist::Options& assist_options, std::vector<geometry::Polytope> map,
-               const BridgeOptions& options, std::unique_ptr<PilotLink> pilot,
-               std::unique_ptr<VehicleLink> vehicle)
+               const BridgeOptions& options, BridgeLinks links)
     : assistant_(assist_options),
       options_(options),
-      pilot_(std::move(pilot)),
-      vehicle_(std::move(vehicle)),
+      pilot_(std::move(links.pilot)),
+      vehicle_(std::move(links.vehicle)),
+      obstacle_link_(std::move(links.obstacles)),
+      status_(std::move(links.status)),
       map_(std::move(map)),
       hmi_([&] {
         operators::HmiOptions hmi = options.hmi;
@@ -65,7 +66,8 @@ Bridge::Bridge(const assist::Options& assist_options, std::vector<geometry::Poly
   options_.hmi.sample_time = 1.0 / assist_options.rate;
   require(static_cast<int>(map_.size()) <= assist_options.max_obstacles, "obstacles",
           "more obstacles than assist.max_obstacles", map_.size());
-  obstacles_.reserve(map_.size());
+  // The sensor link's obstacles take the slots after the map's: capacity for all of them, never more.
+  obstacles_.reserve(static_cast<std::size_t>(assist_options.max_obstacles));
   for (std::size_t i = 0; i < map_.size(); ++i) {
     assist::Obstacle o;
     o.shape = &map_[i];
@@ -73,6 +75,7 @@ Bridge::Bridge(const assist::Options& assist_options, std::vector<geometry::Poly
     obstacles_.push_back(o);
   }
   assistant_.prepare(obstacles_);
+  map_count_ = obstacles_.size();
   // Full deflection = the edge of the acceleration box on that side (the larger magnitude per axis).
   const assist::Box3& box = assist_options.acceleration;
   full_scale_ = box.upper.cwiseAbs().cwiseMax(box.lower.cwiseAbs());
@@ -85,11 +88,12 @@ Vec3 Bridge::braking_command(const State& state) const noexcept {
   return (-state.v_W / options_.brake_time_constant).cwiseMax(box.lower).cwiseMin(box.upper);
 }
 
-double Bridge::map_clearance(const Vec3& p_W) const noexcept {
+double Bridge::clearance(const Vec3& p_W) const noexcept {
   double clearance = std::numeric_limits<double>::infinity();
-  for (const geometry::Polytope& P : map_)
-    clearance = std::min(
-        clearance, geometry::sphere_signed_distance(P, p_W, assistant_.options().vehicle_radius).distance);
+  for (const assist::Obstacle& o : obstacles_)
+    clearance = std::min(clearance, geometry::sphere_signed_distance(*o.shape, p_W - o.offset_W,
+                                                                     assistant_.options().vehicle_radius)
+                                        .distance);
   return clearance;
 }
 
@@ -109,6 +113,15 @@ const CycleReport& Bridge::cycle(double now) noexcept {
   pilot_->poll(now, pilot_sample_);
   vehicle_->poll(now, vehicle_sample_);
   if (state_samples == 0 && vehicle_sample_.samples > 0) r.events |= kEventFirstState;
+  obstacles_.resize(map_count_);  // within capacity: no allocation
+  r.sensor_obstacles = 0;
+  if (obstacle_link_ != nullptr) {
+    const std::span<const assist::Obstacle> seen = obstacle_link_->poll(now, vehicle_sample_.state);
+    const std::size_t room = obstacles_.capacity() - map_count_;
+    const std::size_t n = std::min(seen.size(), room);  // the link's capacity is checked at construction
+    obstacles_.insert(obstacles_.end(), seen.begin(), seen.begin() + static_cast<std::ptrdiff_t>(n));
+    r.sensor_obstacles = static_cast<int>(n);
+  }
   r.state_age = vehicle_sample_.samples == 0 ? std::numeric_limits<double>::infinity()
                                              : now - vehicle_sample_.t_received;
   r.pilot_age =
@@ -159,8 +172,12 @@ const CycleReport& Bridge::cycle(double now) noexcept {
       r.a_operator = braking_command(r.state);
     } else {
       r.mode = Mode::assisting;
-      const Vec3 shaped = options_.stick.apply(pilot_sample_.stick);
-      r.a_operator = hmi_.map(shaped.cwiseProduct(full_scale_));
+      if (pilot_sample_.acceleration) {
+        r.a_operator = pilot_sample_.a_W;
+      } else {
+        const Vec3 shaped = options_.stick.apply(pilot_sample_.stick);
+        r.a_operator = hmi_.map(shaped.cwiseProduct(full_scale_));
+      }
     }
     // 4. the assistant
     r.result = assistant_.step(now, r.state, r.a_operator, obstacles_);
@@ -178,9 +195,10 @@ const CycleReport& Bridge::cycle(double now) noexcept {
   }
   pilot_->cue(cue);
   r.clearance =
-      vehicle_sample_.samples == 0 ? std::numeric_limits<double>::infinity() : map_clearance(r.state.p_W);
+      vehicle_sample_.samples == 0 ? std::numeric_limits<double>::infinity() : clearance(r.state.p_W);
   ++counters_.cycles_by_mode[static_cast<int>(r.mode)];
   r.cycle_us = static_cast<double>(monotonic_ns() - started_ns) * 1e-3;
+  if (status_ != nullptr) status_->publish(r);
   return r;
 }
 

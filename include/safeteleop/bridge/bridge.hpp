@@ -3,7 +3,7 @@
 //
 // One Bridge::cycle(now), at the assistant's rate, in this order:
 //   1. poll every link (never blocks): the newest pilot sample and the newest vehicle state replace the held
-//   ones;
+//      ones; the sensor link (if any) gives this frame's obstacles, listed after the static map's;
 //   2. the vehicle state: none yet → nothing is sent (Mode::waiting_for_state); older than
 //      BridgeOptions::state_timeout → never acted on: the vehicle is told to brake to hover (a zero-velocity
 //      setpoint, flown by the autopilot's own estimator) or to hold the last known position
@@ -14,13 +14,14 @@
 //      braking to hover, −v / brake_time_constant clipped to the box, still through the assistant;
 //   4. a_assisted = Assistant::step(now, state, a_operator, map obstacles);
 //   5. the vehicle link sends a_assisted (an acceleration-only setpoint), the pilot link gets the cue (the
-//      correction's size, for rumble / haptics), and the cycle's CycleReport is filled.
+//      correction's size, for rumble / haptics), the cycle's CycleReport is filled and handed to the status
+//      link (if any).
 // A link fault is counted, never thrown: malformed frames, out-of-order or duplicate samples, sequence gaps,
 // a vehicle that stops sending state (Event::state_lost after state_timeout, Event::state_recovered when
 // fresh state comes back) and a pilot that stops sending (Event::pilot_lost / pilot_recovered). Real-time
 // contract: construction allocates and validates (throws InvalidArgument naming the field); cycle() is
 // noexcept and allocation-free (tests/bridge counts), its cost the assistant's step plus the parse of what
-// arrived. Units: SI; frames: world W = ENU, z up (NED only inside the MAVLink links).
+// arrived. Units: SI; frames: world W = ENU, z up (NED / FRD only inside the MAVLink and PX4 links).
 
 #include <cstdint>
 #include <limits>
@@ -42,6 +43,10 @@ inline constexpr double kNever = -std::numeric_limits<double>::infinity();
 /// z up), each in [-1, 1], before shaping.
 struct PilotSample {
   Vec3 stick = Vec3::Zero();
+  /// A pilot link that receives accelerations (ROS 2 geometry_msgs/AccelStamped) sets `acceleration` and
+  /// a_W [m/s², W]: a_operator = a_W, no shaping or mapping (the assistant still enforces the limits).
+  bool acceleration = false;
+  Vec3 a_W = Vec3::Zero();
   bool hold = false;           ///< the stop / hold button
   double t_received = kNever;  ///< bridge clock [s]
   std::uint64_t samples = 0;   ///< accepted since start
@@ -79,9 +84,10 @@ struct LinkCounters {
   std::uint64_t sequence_gaps = 0;  ///< frames missing by the sender's sequence numbers
   std::uint64_t invalid_values = 0;  ///< NaN / out-of-range fields, unsupported frames (dropped)
   std::uint64_t wrong_target = 0;    ///< addressed to another system
-  std::uint64_t sent = 0;            ///< datagrams sent
-  std::uint64_t send_failures = 0;   ///< refused by the kernel
-  std::uint64_t restarts = 0;        ///< the peer's clock went back (a reboot / restart): accepted
+  std::uint64_t wrong_frame = 0;    ///< a frame_id / coordinate frame other than the configured one (dropped)
+  std::uint64_t sent = 0;           ///< datagrams sent
+  std::uint64_t send_failures = 0;  ///< refused by the kernel
+  std::uint64_t restarts = 0;       ///< the peer's clock went back (a reboot / restart): accepted
 };
 
 /// A source of the pilot's stick (game controller, MAVLink MANUAL_CONTROL, ...).
@@ -106,6 +112,37 @@ class VehicleLink {
   virtual void send(double now, const Setpoint& setpoint) noexcept = 0;
   [[nodiscard]] virtual const LinkCounters& counters() const noexcept = 0;
   [[nodiscard]] virtual const char* name() const noexcept = 0;
+};
+
+/// Obstacles the vehicle's sensors see (a point cloud each frame), in addition to the static map.
+class ObstacleLink {
+ public:
+  virtual ~ObstacleLink() = default;
+  /// Reads what waits (never blocks, throws or allocates); `state` is the newest vehicle state (the sensor's
+  /// points near the vehicle are the vehicle itself). Returns the obstacles of the newest frame, valid until
+  /// the next poll (ids unique and disjoint from the map's: the link numbers them from kSensorIdBase).
+  virtual std::span<const assist::Obstacle> poll(double now, const State& state) noexcept = 0;
+  [[nodiscard]] virtual const LinkCounters& counters() const noexcept = 0;
+  [[nodiscard]] virtual const char* name() const noexcept = 0;
+  static constexpr int kSensorIdBase = 1 << 20;
+};
+
+struct CycleReport;
+/// Where the cycle's report goes (a ROS 2 status topic, ...): called at the end of every cycle.
+class StatusLink {
+ public:
+  virtual ~StatusLink() = default;
+  virtual void publish(const CycleReport& report) noexcept = 0;
+  [[nodiscard]] virtual const LinkCounters& counters() const noexcept = 0;
+  [[nodiscard]] virtual const char* name() const noexcept = 0;
+};
+
+/// The links of one bridge: a pilot and a vehicle are required, sensor obstacles and a status sink optional.
+struct BridgeLinks {
+  std::unique_ptr<PilotLink> pilot;
+  std::unique_ptr<VehicleLink> vehicle;
+  std::unique_ptr<ObstacleLink> obstacles;  ///< may be null
+  std::unique_ptr<StatusLink> status;       ///< may be null
 };
 
 enum class StaleAction : std::uint8_t {
@@ -157,8 +194,10 @@ struct CycleReport {
   assist::Result result{};         ///< the assistant's answer (default when it did not run)
   bool assistant_ran = false;
   Setpoint setpoint{};
-  double clearance = 0.0;  ///< [m] to the map (sphere of the vehicle radius), +inf with no obstacle
-  double cycle_us = 0.0;   ///< the whole cycle [µs]
+  int sensor_obstacles = 0;  ///< obstacles of the sensor link this cycle
+  double clearance =
+      0.0;  ///< [m] to the map and the sensor obstacles (sphere of the vehicle radius), +inf with none
+  double cycle_us = 0.0;  ///< the whole cycle [µs]
 };
 
 struct BridgeCounters {
@@ -171,10 +210,13 @@ struct BridgeCounters {
 class Bridge {
  public:
   /// `map`: the static obstacles (W, offset 0), registered with the assistant here. Throws InvalidArgument
-  /// naming the field for bad options; the links must be non-null.
+  /// naming the field for bad options; the pilot and vehicle links must be non-null.
   Bridge(const assist::Options& assist_options, std::vector<geometry::Polytope> map,
-         const BridgeOptions& options, std::unique_ptr<PilotLink> pilot,
-         std::unique_ptr<VehicleLink> vehicle);
+         const BridgeOptions& options, BridgeLinks links);
+  Bridge(const assist::Options& assist_options, std::vector<geometry::Polytope> map,
+         const BridgeOptions& options, std::unique_ptr<PilotLink> pilot, std::unique_ptr<VehicleLink> vehicle)
+      : Bridge(assist_options, std::move(map), options,
+               BridgeLinks{std::move(pilot), std::move(vehicle), {}, {}}) {}
   ~Bridge();
   Bridge(const Bridge&) = delete;
   Bridge& operator=(const Bridge&) = delete;
@@ -186,20 +228,26 @@ class Bridge {
   [[nodiscard]] const BridgeCounters& counters() const noexcept { return counters_; }
   [[nodiscard]] const PilotLink& pilot() const noexcept { return *pilot_; }
   [[nodiscard]] const VehicleLink& vehicle() const noexcept { return *vehicle_; }
+  [[nodiscard]] const ObstacleLink* obstacle_link() const noexcept { return obstacle_link_.get(); }
+  [[nodiscard]] const StatusLink* status_link() const noexcept { return status_.get(); }
   [[nodiscard]] const assist::Assistant& assistant() const noexcept { return assistant_; }
   [[nodiscard]] const BridgeOptions& options() const noexcept { return options_; }
   [[nodiscard]] double period() const noexcept { return 1.0 / assistant_.options().rate; }
 
  private:
   Vec3 braking_command(const State& state) const noexcept;
-  double map_clearance(const Vec3& p_W) const noexcept;
+  double clearance(const Vec3& p_W) const noexcept;
 
   assist::Assistant assistant_;
   BridgeOptions options_;
   std::unique_ptr<PilotLink> pilot_;
   std::unique_ptr<VehicleLink> vehicle_;
+  std::unique_ptr<ObstacleLink> obstacle_link_;
+  std::unique_ptr<StatusLink> status_;
   std::vector<geometry::Polytope> map_;
-  std::vector<assist::Obstacle> obstacles_;
+  std::vector<assist::Obstacle>
+      obstacles_;  ///< the map's, then this cycle's sensor obstacles (capacity fixed)
+  std::size_t map_count_ = 0;
   operators::HmiMapping hmi_;
   Vec3 full_scale_ = Vec3::Ones();
   PilotSample pilot_sample_;

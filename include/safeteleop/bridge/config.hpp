@@ -9,13 +9,19 @@
 #include <string_view>
 
 #include "safeteleop/bridge/bridge.hpp"
+#include "safeteleop/bridge/dds.hpp"
 #include "safeteleop/bridge/joystick.hpp"
 #include "safeteleop/bridge/mavlink_links.hpp"
+#include "safeteleop/bridge/px4_links.hpp"
+#include "safeteleop/bridge/ros2_links.hpp"
 #include "safeteleop/io/scenario.hpp"
 
 namespace safeteleop::bridge {
 
-enum class PilotKind : std::uint8_t { mavlink, joystick };
+enum class PilotKind : std::uint8_t { mavlink, joystick, ros2 };
+enum class VehicleKind : std::uint8_t { mavlink, ros2, px4_dds };
+[[nodiscard]] const char* to_string(PilotKind kind) noexcept;
+[[nodiscard]] const char* to_string(VehicleKind kind) noexcept;
 
 struct BridgeConfig {
   std::string scenario_path;  ///< as written, resolved against the config file's folder
@@ -24,8 +30,22 @@ struct BridgeConfig {
   PilotKind pilot = PilotKind::mavlink;
   MavlinkPilotOptions mavlink_pilot;
   JoystickOptions joystick;
+  Ros2PilotOptions ros2_pilot;
+  VehicleKind vehicle_kind = VehicleKind::mavlink;
   MavlinkVehicleOptions vehicle;
+  Ros2VehicleOptions ros2_vehicle;
+  Px4Options px4;
+  DdsOptions dds;       ///< the `dds:` section: domain, namespace, loopback (used by the ROS 2 and PX4 links)
+  bool status = false;  ///< a `status:` section: the ROS 2 status topic
+  Ros2StatusOptions status_options;
+  [[nodiscard]] bool uses_dds() const noexcept {
+    return pilot == PilotKind::ros2 || vehicle_kind != VehicleKind::mavlink || status;
+  }
 };
+
+/// The links `config` names, the DDS ones sharing one participant. Throws InvalidArgument naming the field
+/// (a port in use, a DDS topic that cannot be created, ...).
+[[nodiscard]] BridgeLinks make_links(const BridgeConfig& config);
 
 /// `source_name` names the text in errors; `base_dir` resolves a relative `scenario:` path.
 [[nodiscard]] BridgeConfig parse_bridge_config(std::string_view yaml_text, std::string_view source_name,

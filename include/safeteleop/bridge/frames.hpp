@@ -30,4 +30,23 @@ namespace safeteleop::bridge {
   return quat.toRotationMatrix();
 }
 
+/// The orientation of the body in the world between the two conventions: R_NED_FRD = S R_ENU_FLU D, with S
+/// the ENU ↔ NED map above and D = diag(1, −1, −1) the FLU ↔ FRD map (both their own inverse, so the same
+/// function converts back). A body vector then maps as v_FRD = D v_FLU, and R_NED_FRD v_FRD = S R_ENU_FLU
+/// v_FLU.
+[[nodiscard]] inline Mat3 ned_frd_from_enu_flu(const Mat3& R) noexcept {
+  Mat3 S;
+  S << 0, 1, 0, 1, 0, 0, 0, 0, -1;
+  const Mat3 D = Vec3(1.0, -1.0, -1.0).asDiagonal();
+  return S * R * D;
+}
+[[nodiscard]] inline Mat3 enu_flu_from_ned_frd(const Mat3& R) noexcept { return ned_frd_from_enu_flu(R); }
+/// A body-frame vector FLU ↔ FRD.
+[[nodiscard]] inline Vec3 frd_from_flu(const Vec3& v) noexcept { return {v.x(), -v.y(), -v.z()}; }
+[[nodiscard]] inline Vec3 flu_from_frd(const Vec3& v) noexcept { return frd_from_flu(v); }
+/// The body orientation of a level vehicle heading `yaw_enu` [rad] (from east, counter-clockwise, REP 103).
+[[nodiscard]] inline Mat3 enu_flu_from_yaw(double yaw_enu) noexcept {
+  return Eigen::AngleAxisd(yaw_enu, Vec3::UnitZ()).toRotationMatrix();
+}
+
 }  // namespace safeteleop::bridge

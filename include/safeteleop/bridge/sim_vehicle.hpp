@@ -1,11 +1,13 @@
 #pragma once
-// `safeteleop sim-vehicle`: our simulator behind MAVLink, acting as an autopilot does in SITL
-// (docs/bridges.md).
+// `safeteleop sim-vehicle`: our simulator behind MAVLink, ROS 2 or PX4's DDS topics, acting as an autopilot
+// does in SITL (docs/bridges.md).
 //
 // One SimVehicle::cycle(now), at SimVehicleOptions::rate (the autopilot's loop; 50 Hz default):
-//   1. read what arrived: SET_POSITION_TARGET_LOCAL_NED (acceleration, velocity or position, by its
-//   type_mask,
-//      NED → ENU), COMMAND_LONG (mode / arm: acknowledged with COMMAND_ACK, accepted, recorded);
+//   1. read what arrived through the transport (SimTransport): MAVLink SET_POSITION_TARGET_LOCAL_NED
+//      (acceleration, velocity or position, by its type_mask, NED → ENU) and COMMAND_LONG (mode / arm:
+//      acknowledged with COMMAND_ACK, accepted, recorded); ROS 2 geometry_msgs/AccelStamped (ros2_links.hpp);
+//      PX4 OffboardControlMode + TrajectorySetpoint (finite fields = controlled) and VehicleCommand
+//      (px4_links.hpp);
 //   2. the acceleration the autopilot flies: the setpoint's acceleration; a velocity or position setpoint
 //      through its own controller a = k_v (v_sp − v) [+ k_p (p_sp − p)]; no setpoint for longer than
 //      setpoint_timeout (or none yet): its failsafe, braking to hover a = −k_v v;
@@ -13,12 +15,15 @@
 //      scenario's acceleration box, the vehicle model, disturbance and sensor noise of the file) — so the log
 //      is the same log.csv / summary.json as `safeteleop run` writes, its a_operator column the command
 //      flown;
-//   4. send HEARTBEAT (1 Hz) and the state (LOCAL_POSITION_NED, and ODOMETRY when asked) to the remote.
+//   4. publish the state: MAVLink HEARTBEAT (1 Hz) and LOCAL_POSITION_NED (+ ODOMETRY when asked); ROS 2
+//      nav_msgs/Odometry; PX4 VehicleOdometry (NED, velocity in NED).
 // The simulated time advances by 1 / rate per cycle: call cycle() at that rate of wall-clock time.
 // Setup throws InvalidArgument naming the field; cycle() does not throw (it allocates only the log row).
 
 #include <array>
 #include <cstdint>
+#include <memory>
+#include <string>
 
 #include "safeteleop/bridge/mavlink.hpp"
 #include "safeteleop/bridge/mavlink_links.hpp"
@@ -41,13 +46,33 @@ struct SimVehicleOptions {
   void validate() const;          ///< throws InvalidArgument naming "sim.<field>"
 };
 
+/// The setpoint the simulated autopilot flies (W, ENU), whichever transport brought it.
+struct AutopilotSetpoint {
+  bool acceleration = false, velocity = false, position = false;  ///< which parts are controlled
+  Vec3 a_W = Vec3::Zero();
+  Vec3 v_W = Vec3::Zero();
+  Vec3 p_W = Vec3::Zero();
+};
+
+struct SimVehicleCounters;
+/// The simulated autopilot's side of one transport. read(): the newest setpoint (and its arrival time) and
+/// the commands that arrived (counted, arm / mode recorded); publish(): the state after the cycle.
+class SimTransport {
+ public:
+  virtual ~SimTransport() = default;
+  virtual void read(double now, AutopilotSetpoint& setpoint, double& received_at,
+                    SimVehicleCounters& counters) = 0;
+  virtual void publish(double now, double t_sim, const State& state, SimVehicleCounters& counters) = 0;
+  [[nodiscard]] virtual std::string describe() const = 0;  ///< for the start line ("MAVLink system 1 on ...")
+};
+
 struct SimVehicleCounters {
   std::uint64_t cycles = 0;
   std::uint64_t acceleration_setpoints = 0;
   std::uint64_t velocity_setpoints = 0;
   std::uint64_t position_setpoints = 0;
   std::uint64_t failsafe_cycles = 0;  ///< cycles flown on the failsafe (no fresh setpoint)
-  std::uint64_t commands = 0;         ///< COMMAND_LONG received (acknowledged)
+  std::uint64_t commands = 0;         ///< COMMAND_LONG / VehicleCommand received (acknowledged on MAVLink)
   bool armed = false;                 ///< after an accepted arm request
   std::uint32_t custom_mode = 0;      ///< after an accepted mode request (its param2)
   std::uint64_t malformed = 0;        ///< frames the parser dropped
@@ -60,6 +85,9 @@ class SimVehicle {
   /// `none` (the assistance is the bridge's, not ours). `flight_options` as for flight::Flight (duration,
   /// seed, endless).
   SimVehicle(const io::Scenario& scenario, const SimVehicleOptions& options,
+             flight::FlightOptions flight_options, std::unique_ptr<SimTransport> transport);
+  /// Behind MAVLink (options.listen / remote / system_id / odometry).
+  SimVehicle(const io::Scenario& scenario, const SimVehicleOptions& options,
              flight::FlightOptions flight_options);
   /// One autopilot cycle at wall time `now` [s]. Precondition: !finished().
   void cycle(double now);
@@ -68,26 +96,44 @@ class SimVehicle {
   [[nodiscard]] const flight::Flight& flight() const noexcept { return flight_; }
   [[nodiscard]] const SimVehicleCounters& counters() const noexcept { return counters_; }
   [[nodiscard]] const SimVehicleOptions& options() const noexcept { return options_; }
-  [[nodiscard]] Endpoint local() const noexcept { return socket_.local(); }
+  [[nodiscard]] const SimTransport& transport() const noexcept { return *transport_; }
   /// The acceleration flown in the last cycle (before the box clip) [m/s², W].
   [[nodiscard]] const Vec3& last_command() const noexcept { return command_W_; }
 
  private:
-  void read(double now);
-  void transmit(std::size_t bytes) noexcept;
-
   SimVehicleOptions options_;
   flight::Flight flight_;
-  UdpSocket socket_;
-  mavlink::Parser parser_;
-  mavlink::Encoder encoder_;
-  mavlink::FrameBuffer out_{};
-  std::array<std::uint8_t, 2048> in_{};
+  std::unique_ptr<SimTransport> transport_;
   SimVehicleCounters counters_;
-  mavlink::SetPositionTargetLocalNed setpoint_{};
+  AutopilotSetpoint setpoint_{};
   double setpoint_at_ = -1e300;
-  double next_heartbeat_ = -1e300;
   Vec3 command_W_ = Vec3::Zero();
 };
+
+/// MAVLink (UDP) transport: SimVehicleOptions::listen, remote, system_id, component_id, odometry.
+[[nodiscard]] std::unique_ptr<SimTransport> make_mavlink_sim_transport(const SimVehicleOptions& options);
+
+class DdsParticipant;
+struct Ros2SimOptions {
+  std::string odom_topic = "odom";
+  std::string accel_topic = "cmd_accel";
+  std::string world_frame = "odom";
+  std::string body_frame = "base_link";
+  double yaw =
+      0.0;  ///< [rad] the vehicle's constant heading (ENU, from east): the twist is in the body frame
+};
+/// ROS 2 transport: reads geometry_msgs/AccelStamped (frame world_frame), publishes nav_msgs/Odometry (pose
+/// in world_frame, twist in body_frame, REP 105).
+[[nodiscard]] std::unique_ptr<SimTransport> make_ros2_sim_transport(
+    std::shared_ptr<DdsParticipant> participant, const Ros2SimOptions& options);
+struct Px4SimOptions {
+  std::uint8_t system_id = 1;
+  double yaw = 0.0;            ///< [rad] constant heading (ENU, from east); q of VehicleOdometry follows
+  bool body_velocity = false;  ///< velocity_frame BODY_FRD (else NED)
+};
+/// PX4 transport: reads fmu/in/{offboard_control_mode, trajectory_setpoint, vehicle_command}, publishes
+/// fmu/out/vehicle_odometry (BEST_EFFORT, as PX4 does), px4_msgs layout v1.14 / v1.15.
+[[nodiscard]] std::unique_ptr<SimTransport> make_px4_sim_transport(
+    std::shared_ptr<DdsParticipant> participant, const Px4SimOptions& options);
 
 }  // namespace safeteleop::bridge
