@@ -82,6 +82,10 @@ void DdsOptions::validate() const {
             "dds.interface", "must be an interface name or an IP address", quoted(network_interface));
 }
 
+void check_ros_topic_name(std::string_view name, std::string_view field) {
+  check_ros_name(name, field, false);
+}
+
 std::string cyclone_config(const DdsOptions& options) {
   if (options.loopback_only) {
     // Unicast discovery to the participant indices 0..20 of 127.0.0.1 (the RTPS well-known ports of each).

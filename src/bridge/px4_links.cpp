@@ -32,6 +32,10 @@ void Px4Options::validate() const {
   require(std::isfinite(restart_threshold) && restart_threshold > 0.0, "vehicle.restart_threshold",
           "must be > 0", restart_threshold);
   require(target_system >= 1, "vehicle.target_system", "must be in [1, 255]", int{target_system});
+  check_ros_topic_name(odometry_topic, "vehicle.odometry_topic");
+  check_ros_topic_name(setpoint_topic, "vehicle.setpoint_topic");
+  check_ros_topic_name(control_mode_topic, "vehicle.control_mode_topic");
+  check_ros_topic_name(command_topic, "vehicle.command_topic");
 }
 
 struct Px4VehicleLink::Impl {

@@ -75,6 +75,7 @@ void Ros2PilotOptions::validate() const {
           hold_button);
   require(!frame_id.empty(), "pilot.frame_id", "must not be empty");
   check_restart_threshold(restart_threshold, "pilot.restart_threshold");
+  check_ros_topic_name(topic, "pilot.topic");
 }
 
 struct Ros2PilotLink::Impl {
@@ -173,6 +174,8 @@ void Ros2PilotLink::poll(double now, PilotSample& newest) noexcept {
 
 void Ros2VehicleOptions::validate() const {
   require(!world_frame.empty(), "vehicle.world_frame", "must not be empty");
+  check_ros_topic_name(odom_topic, "vehicle.odom_topic");
+  check_ros_topic_name(accel_topic, "vehicle.accel_topic");
   check_restart_threshold(restart_threshold, "vehicle.restart_threshold");
 }
 
@@ -252,6 +255,7 @@ void Ros2VehicleLink::send(double /*now*/, const Setpoint& setpoint) noexcept {
 void Ros2StatusOptions::validate() const {
   require(every >= 1 && every <= 1000, "status.every", "must be in [1, 1000]", every);
   require(!frame_id.empty(), "status.frame_id", "must not be empty");
+  check_ros_topic_name(topic, "status.topic");
 }
 
 struct Ros2StatusLink::Impl {

@@ -5,3 +5,6 @@ set(SAFETELEOP_WEB_DEPS ${CMAKE_BINARY_DIR}/web-deps/node_modules
     CACHE PATH "node_modules with three and playwright-core (scripts/web-deps.sh installs them)")
 target_compile_definitions(${exe} PRIVATE SAFETELEOP_NODE="${SAFETELEOP_NODE}"
                                           SAFETELEOP_NODE_MODULES="${SAFETELEOP_WEB_DEPS}")
+# The DDS tests use the bridge's private typed readers and writers (src/bridge/dds_entities.hpp) and the
+# idlc-generated types, to write and read raw messages on our side.
+target_include_directories(${exe} PRIVATE ${PROJECT_SOURCE_DIR}/src/bridge ${SAFETELEOP_IDL_DIR})

@@ -57,6 +57,9 @@ class DdsParticipant {
   std::int32_t participant_ = 0;
 };
 
+/// Throws InvalidArgument naming `field` for a topic name ROS 2 would refuse (see DdsParticipant::dds_topic).
+void check_ros_topic_name(std::string_view name, std::string_view field);
+
 /// The Cyclone DDS XML configuration used for DdsOptions (empty: the environment's CYCLONEDDS_URI).
 [[nodiscard]] std::string cyclone_config(const DdsOptions& options);
 
