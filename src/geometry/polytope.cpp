@@ -43,6 +43,17 @@ Polytope Polytope::from_consistent(HalfspaceMatrix A, VecX b, VertexMatrix V, bo
   return P;
 }
 
+bool Polytope::assign_consistent(const HalfspaceMatrix& A, const VecX& b, const VertexMatrix& V, bool flat,
+                                 const Vec3& plane_normal) noexcept {
+  if (A.rows() != A_.rows() || b.size() != b_.size() || V.cols() != V_.cols()) return false;
+  A_ = A;  // same sizes: Eigen copies into the existing storage
+  b_ = b;
+  V_ = V;
+  flat_ = flat;
+  plane_normal_ = plane_normal;
+  return true;
+}
+
 Polytope Polytope::box(const Vec3& lo, const Vec3& hi) {
   require_finite("lo", lo);
   require_finite("hi", hi);

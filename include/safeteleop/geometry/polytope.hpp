@@ -72,6 +72,13 @@ class Polytope {
   /// Builds a polytope from already-consistent data (used by the factories; no checks beyond sizes).
   static Polytope from_consistent(HalfspaceMatrix A, VecX b, VertexMatrix V, bool flat,
                                   const Vec3& plane_normal = Vec3::Zero());
+  /// Real time: overwrites this polytope in place with already-consistent data (the contract of
+  /// from_consistent: unit rows, no redundant row, V exactly the vertices; not checked) of exactly its
+  /// current sizes (A: num_halfspaces() x 3, b: num_halfspaces(), V: 3 x num_vertices()), so its storage
+  /// is reused. noexcept, allocation-free; returns false and leaves the polytope unchanged when a size
+  /// differs. Used by region::SensorObstacles (a fixed face structure rewritten every sensor frame).
+  bool assign_consistent(const HalfspaceMatrix& A, const VecX& b, const VertexMatrix& V, bool flat,
+                         const Vec3& plane_normal = Vec3::Zero()) noexcept;
 
  private:
   Polytope() = default;

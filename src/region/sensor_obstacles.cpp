@@ -1,0 +1,562 @@
+#include "safeteleop/region/sensor_obstacles.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <climits>
+#include <cmath>
+#include <numbers>
+#include <vector>
+
+#include "safeteleop/core/error.hpp"
+
+namespace safeteleop::region {
+namespace {
+
+constexpr int kIndexBits = 21;                          // per axis, in the packed key
+constexpr std::int64_t kIndexBias = 1LL << (kIndexBits - 1);  // index i is stored as i + bias
+constexpr std::uint64_t kIndexMask = (1ULL << kIndexBits) - 1;
+constexpr int kYawSteps = 90;  // yaw quantised to (pi / 2) / kYawSteps = 1 degree, in [0, pi / 2)
+constexpr int kFaces = SensorObstacles::kFaces;
+constexpr int kVertices = SensorObstacles::kVertices;
+
+std::uint64_t pack(std::int64_t ix, std::int64_t iy, std::int64_t iz) noexcept {
+  return (static_cast<std::uint64_t>(ix + kIndexBias) << (2 * kIndexBits)) |
+         (static_cast<std::uint64_t>(iy + kIndexBias) << kIndexBits) | static_cast<std::uint64_t>(iz + kIndexBias);
+}
+bool packable(std::int64_t i) noexcept { return i >= -kIndexBias && i < kIndexBias; }
+
+std::uint64_t mix(std::uint64_t x) noexcept {  // splitmix64 finaliser
+  x ^= x >> 30;
+  x *= 0xbf58476d1ce4e5b9ULL;
+  x ^= x >> 27;
+  x *= 0x94d049bb133111ebULL;
+  x ^= x >> 31;
+  return x;
+}
+
+std::int64_t floor_div(std::int64_t a, std::int64_t b) noexcept {
+  const std::int64_t q = a / b;
+  return (a % b != 0 && ((a < 0) != (b < 0))) ? q - 1 : q;
+}
+
+struct Voxel {
+  std::uint64_t key = 0;
+  std::int32_t ix = 0, iy = 0, iz = 0;
+  std::uint32_t history = 0;  // bit k: seen k frames ago (bit 0: this frame, after the sweep)
+  std::int32_t slot = -1;     // its slot in the hash table
+  std::int32_t label = -1;    // cluster, this frame
+  std::uint16_t points = 0;   // points binned this frame
+  std::uint8_t unseen = 0;    // frames in a row without being seen (saturating)
+  std::uint8_t confirmed = 0;
+};
+
+struct Cluster {
+  int begin = 0, end = 0;  // members: queue_[begin, end)
+  double nearest2 = 0.0;   // squared distance from the vehicle to the nearest voxel centre [m^2]
+};
+
+// The geometry of one output obstacle before it is written: yaw step and the 10 offsets decide it.
+struct Prism {
+  int yaw_step = 0;
+  double b[kFaces] = {};
+  // local corner-cut lengths and box, to write the vertices
+  double U0 = 0, U1 = 0, W0 = 0, W1 = 0, Z0 = 0, Z1 = 0;
+  double c_pp = 0, c_pm = 0, c_mp = 0, c_mm = 0;
+  [[nodiscard]] bool same_geometry(const Prism& o) const noexcept {
+    if (yaw_step != o.yaw_step) return false;
+    for (int i = 0; i < kFaces; ++i) {
+      if (b[i] != o.b[i]) return false;
+    }
+    return true;
+  }
+};
+
+struct Slot {
+  geometry::Polytope shape;
+  Prism prism;
+  int id = -1;
+  bool used = false;     // output in the last frame
+  bool claimed = false;  // output in this frame (scratch)
+};
+
+// Unit normals of the 10 faces in W for yaw step k: +u, -u, +w, -w, pp, pm, mp, mm, +z, -z.
+void face_normals(int yaw_step, Vec3 (&n)[kFaces]) noexcept {
+  const double theta = yaw_step * (std::numbers::pi / 2.0) / kYawSteps;
+  const double c = std::cos(theta);
+  const double s = std::sin(theta);
+  const Vec3 eu(c, s, 0.0);
+  const Vec3 ew(-s, c, 0.0);
+  const double r = std::numbers::sqrt2 / 2.0;
+  n[0] = eu;
+  n[1] = -eu;
+  n[2] = ew;
+  n[3] = -ew;
+  n[4] = (eu + ew) * r;
+  n[5] = (eu - ew) * r;
+  n[6] = (ew - eu) * r;
+  n[7] = -(eu + ew) * r;
+  n[8] = Vec3::UnitZ();
+  n[9] = -Vec3::UnitZ();
+}
+
+// Writes the prism into A (10 x 3), b (10), V (3 x 16): consistent by construction (see the header).
+void write_prism(const Prism& p, geometry::HalfspaceMatrix& A, VecX& b, geometry::VertexMatrix& V) noexcept {
+  Vec3 n[kFaces];
+  face_normals(p.yaw_step, n);
+  for (int i = 0; i < kFaces; ++i) {
+    A.row(i) = n[i].transpose();
+    b(i) = p.b[i];
+  }
+  // octagon in (u, w), counter-clockwise
+  const double uw[8][2] = {{p.U1, p.W0 + p.c_pm}, {p.U1, p.W1 - p.c_pp}, {p.U1 - p.c_pp, p.W1},
+                           {p.U0 + p.c_mp, p.W1}, {p.U0, p.W1 - p.c_mp}, {p.U0, p.W0 + p.c_mm},
+                           {p.U0 + p.c_mm, p.W0}, {p.U1 - p.c_pm, p.W0}};
+  const Vec3& eu = n[0];
+  const Vec3& ew = n[2];
+  for (int k = 0; k < 8; ++k) {
+    const Vec3 xy = uw[k][0] * eu + uw[k][1] * ew;
+    V.col(k) = Vec3(xy.x(), xy.y(), p.Z0);
+    V.col(k + 8) = Vec3(xy.x(), xy.y(), p.Z1);
+  }
+}
+
+}  // namespace
+
+void SensorObstaclesOptions::validate() const {
+  require(max_points >= 1, "sensor.max_points", "must be >= 1", max_points);
+  require(max_obstacles >= 1 && max_obstacles <= 4096, "sensor.max_obstacles", "must be in [1, 4096]",
+          max_obstacles);
+  require(max_voxels >= 1 && max_voxels <= (1 << 22), "sensor.max_voxels", "must be in [1, 4194304]",
+          max_voxels);
+  require(std::isfinite(voxel_size) && voxel_size > 0.0, "sensor.voxel_size", "must be finite and > 0 [m]",
+          voxel_size);
+  require(std::isfinite(ego_radius) && ego_radius >= 0.0, "sensor.ego_radius", "must be finite and >= 0 [m]",
+          ego_radius);
+  require(std::isfinite(max_range) && max_range > ego_radius, "sensor.max_range",
+          "must be finite and > sensor.ego_radius [m]", max_range);
+  require(max_range / voxel_size <= static_cast<double>(1 << 19), "sensor.max_range",
+          "must be <= 2^19 sensor.voxel_size (packed voxel indices)", max_range);
+  require(min_points_per_voxel >= 1 && min_points_per_voxel <= 65535, "sensor.min_points_per_voxel",
+          "must be in [1, 65535]", min_points_per_voxel);
+  require(confirm_window >= 1 && confirm_window <= 32, "sensor.confirm_window", "must be in [1, 32] frames",
+          confirm_window);
+  require(confirm_frames >= 1 && confirm_frames <= confirm_window, "sensor.confirm_frames",
+          "must be in [1, sensor.confirm_window] frames", confirm_frames);
+  require(keep_frames >= 0 && keep_frames <= 200, "sensor.keep_frames", "must be in [0, 200] frames",
+          keep_frames);
+  require(link_voxels >= 1 && link_voxels <= 3, "sensor.link_voxels", "must be in [1, 3] voxels", link_voxels);
+  require(std::isfinite(chunk_size) && (chunk_size == 0.0 || chunk_size >= voxel_size), "sensor.chunk_size",
+          "must be 0 (no chunking) or >= sensor.voxel_size [m]", chunk_size);
+  require(min_cluster_voxels >= 1, "sensor.min_cluster_voxels", "must be >= 1", min_cluster_voxels);
+}
+
+struct SensorObstacles::Impl {
+  SensorObstaclesOptions opt;
+  double inv_voxel = 0.0;
+  std::int64_t chunk_voxels = 0;  // 0: no chunking
+  std::uint32_t window_mask = 0;
+  std::vector<Voxel> voxels;      // tracked voxels, [0, voxel_count)
+  int voxel_count = 0;
+  std::vector<std::int32_t> table;  // open addressing (linear probing): voxel index or -1
+  std::uint64_t table_mask = 0;
+  std::vector<std::int32_t> queue;  // BFS order: members of each cluster contiguous
+  std::vector<Cluster> clusters;
+  std::vector<int> order;           // clusters selected (indices)
+  std::vector<Prism> prisms;        // this frame's geometry, per selected cluster
+  std::vector<int> prism_slot;      // slot of each prism
+  std::vector<Slot> slots;
+  std::vector<const geometry::Polytope*> out_shapes;
+  std::vector<int> out_ids;
+  int out_count = 0;
+  int next_id = 0;
+  geometry::HalfspaceMatrix A_scratch;
+  VecX b_scratch;
+  geometry::VertexMatrix V_scratch;
+  SensorFrameReport rep;
+
+  explicit Impl(const SensorObstaclesOptions& o) : opt(o) {
+    opt.validate();
+    inv_voxel = 1.0 / opt.voxel_size;
+    chunk_voxels =
+        opt.chunk_size > 0.0 ? std::max<std::int64_t>(1, std::llround(opt.chunk_size / opt.voxel_size)) : 0;
+    window_mask = opt.confirm_window >= 32 ? 0xffffffffU : ((1U << opt.confirm_window) - 1U);
+    voxels.resize(static_cast<std::size_t>(opt.max_voxels));
+    std::size_t table_size = 2;
+    while (table_size < 2 * static_cast<std::size_t>(opt.max_voxels)) table_size *= 2;
+    table.assign(table_size, -1);
+    table_mask = table_size - 1;
+    queue.resize(static_cast<std::size_t>(opt.max_voxels));
+    clusters.resize(static_cast<std::size_t>(opt.max_voxels));
+    order.resize(static_cast<std::size_t>(opt.max_voxels));
+    prisms.resize(static_cast<std::size_t>(opt.max_obstacles));
+    prism_slot.resize(static_cast<std::size_t>(opt.max_obstacles));
+    out_shapes.resize(static_cast<std::size_t>(opt.max_obstacles), nullptr);
+    out_ids.resize(static_cast<std::size_t>(opt.max_obstacles), -1);
+    A_scratch.resize(kFaces, 3);
+    b_scratch.resize(kFaces);
+    V_scratch.resize(3, kVertices);
+    // every slot starts as a valid prism (a voxel at the origin) so its storage has the final sizes
+    Voxel seed;
+    seed.ix = seed.iy = seed.iz = 0;
+    voxels[0] = seed;
+    queue[0] = 0;
+    const Prism p = build_prism(Cluster{0, 1, 0.0});
+    write_prism(p, A_scratch, b_scratch, V_scratch);
+    slots.reserve(static_cast<std::size_t>(opt.max_obstacles));
+    for (int i = 0; i < opt.max_obstacles; ++i) {
+      slots.push_back(Slot{geometry::Polytope::from_consistent(A_scratch, b_scratch, V_scratch, false), p, -1,
+                           false, false});
+    }
+    voxels[0] = Voxel{};
+  }
+
+  [[nodiscard]] std::int32_t find(std::uint64_t key) const noexcept {
+    for (std::uint64_t h = mix(key) & table_mask;; h = (h + 1) & table_mask) {
+      const std::int32_t v = table[h];
+      if (v < 0) return -1;
+      if (voxels[static_cast<std::size_t>(v)].key == key) return v;
+    }
+  }
+  // Index of the voxel of `key`, inserted if new; -1 when the table is full.
+  std::int32_t find_or_insert(std::uint64_t key, std::int64_t ix, std::int64_t iy, std::int64_t iz) noexcept {
+    std::uint64_t h = mix(key) & table_mask;
+    for (;; h = (h + 1) & table_mask) {
+      const std::int32_t v = table[h];
+      if (v < 0) break;
+      if (voxels[static_cast<std::size_t>(v)].key == key) return v;
+    }
+    if (voxel_count >= opt.max_voxels) return -1;
+    const std::int32_t v = voxel_count++;
+    Voxel& vx = voxels[static_cast<std::size_t>(v)];
+    vx = Voxel{};
+    vx.key = key;
+    vx.ix = static_cast<std::int32_t>(ix);
+    vx.iy = static_cast<std::int32_t>(iy);
+    vx.iz = static_cast<std::int32_t>(iz);
+    vx.slot = static_cast<std::int32_t>(h);
+    table[h] = v;
+    return v;
+  }
+  void insert_existing(std::int32_t v) noexcept {  // the key is known absent
+    std::uint64_t h = mix(voxels[static_cast<std::size_t>(v)].key) & table_mask;
+    while (table[h] >= 0) h = (h + 1) & table_mask;
+    table[h] = v;
+    voxels[static_cast<std::size_t>(v)].slot = static_cast<std::int32_t>(h);
+  }
+
+  [[nodiscard]] bool same_chunk(const Voxel& a, std::int64_t ix, std::int64_t iy, std::int64_t iz) const noexcept {
+    if (chunk_voxels == 0) return true;
+    return floor_div(a.ix, chunk_voxels) == floor_div(ix, chunk_voxels) &&
+           floor_div(a.iy, chunk_voxels) == floor_div(iy, chunk_voxels) &&
+           floor_div(a.iz, chunk_voxels) == floor_div(iz, chunk_voxels);
+  }
+
+  void bin_points(std::span<const Vec3> points, const Vec3& p_vehicle) noexcept {
+    const double ego2 = opt.ego_radius * opt.ego_radius;
+    const double range2 = opt.max_range * opt.max_range;
+    const std::size_t n = std::min<std::size_t>(points.size(), static_cast<std::size_t>(opt.max_points));
+    rep.points_dropped += static_cast<int>(points.size() - n);
+    std::uint64_t last_key = ~0ULL;
+    std::int32_t last_voxel = -1;
+    for (std::size_t i = 0; i < n; ++i) {
+      const Vec3& p = points[i];
+      if (!std::isfinite(p.x()) || !std::isfinite(p.y()) || !std::isfinite(p.z())) {
+        ++rep.points_invalid;
+        continue;
+      }
+      const double d2 = (p - p_vehicle).squaredNorm();
+      if (d2 < ego2) {
+        ++rep.points_ego;
+        continue;
+      }
+      if (d2 > range2) {
+        ++rep.points_out_of_range;
+        continue;
+      }
+      const double fx = std::floor(p.x() * inv_voxel);
+      const double fy = std::floor(p.y() * inv_voxel);
+      const double fz = std::floor(p.z() * inv_voxel);
+      constexpr double kLimit = static_cast<double>(kIndexBias);
+      if (!(fx >= -kLimit && fx < kLimit && fy >= -kLimit && fy < kLimit && fz >= -kLimit && fz < kLimit)) {
+        ++rep.points_out_of_range;
+        continue;
+      }
+      const auto ix = static_cast<std::int64_t>(fx);
+      const auto iy = static_cast<std::int64_t>(fy);
+      const auto iz = static_cast<std::int64_t>(fz);
+      const std::uint64_t key = pack(ix, iy, iz);
+      std::int32_t v = last_voxel;
+      if (key != last_key) {
+        v = find_or_insert(key, ix, iy, iz);
+        if (v < 0) {
+          ++rep.voxels_dropped;  // counted per point that found no room (a voxel may count several)
+          ++rep.points_dropped;
+          continue;
+        }
+        last_key = key;
+        last_voxel = v;
+      }
+      Voxel& vx = voxels[static_cast<std::size_t>(v)];
+      if (vx.points < 65535) ++vx.points;
+      ++rep.points_used;
+    }
+  }
+
+  // Step 2: history, confirmation, retirement of voxels neither recent nor confirmed; rebuilds the table.
+  void sweep() noexcept {
+    int w = 0;
+    for (int r = 0; r < voxel_count; ++r) {
+      Voxel vx = voxels[static_cast<std::size_t>(r)];
+      table[static_cast<std::size_t>(vx.slot)] = -1;
+      const bool seen = vx.points >= opt.min_points_per_voxel;
+      vx.history = (vx.history << 1) | (seen ? 1U : 0U);
+      vx.points = 0;
+      vx.label = -1;
+      if (seen) {
+        vx.unseen = 0;
+        ++rep.voxels_occupied;
+      } else if (vx.unseen < 255) {
+        ++vx.unseen;
+      }
+      const int recent = std::popcount(vx.history & window_mask);
+      // confirmed at a sighting that completes confirm_frames of the window; held while unseen <= keep_frames
+      vx.confirmed =
+          ((seen && recent >= opt.confirm_frames) || (vx.confirmed != 0 && vx.unseen <= opt.keep_frames)) ? 1 : 0;
+      if (vx.confirmed == 0 && (vx.history & window_mask) == 0) continue;  // retired
+      rep.voxels_confirmed += vx.confirmed;
+      voxels[static_cast<std::size_t>(w++)] = vx;
+    }
+    voxel_count = w;
+    for (int v = 0; v < voxel_count; ++v) insert_existing(v);
+    rep.voxels_tracked = voxel_count;
+  }
+
+  // Step 3: BFS over confirmed voxels; returns the number of clusters kept (>= min_cluster_voxels).
+  int cluster(const Vec3& p_vehicle) noexcept {
+    const int L = opt.link_voxels;
+    int queued = 0;
+    int count = 0;
+    for (int seed = 0; seed < voxel_count; ++seed) {
+      Voxel& s = voxels[static_cast<std::size_t>(seed)];
+      if (s.confirmed == 0 || s.label >= 0) continue;
+      const int begin = queued;
+      s.label = count;
+      queue[static_cast<std::size_t>(queued++)] = seed;
+      double nearest2 = INFINITY;
+      for (int head = begin; head < queued; ++head) {
+        const Voxel& a = voxels[static_cast<std::size_t>(queue[static_cast<std::size_t>(head)])];
+        const Vec3 c = (Vec3(a.ix, a.iy, a.iz) + Vec3::Constant(0.5)) * opt.voxel_size;
+        nearest2 = std::min(nearest2, (c - p_vehicle).squaredNorm());
+        for (int dx = -L; dx <= L; ++dx) {
+          for (int dy = -L; dy <= L; ++dy) {
+            for (int dz = -L; dz <= L; ++dz) {
+              if (dx == 0 && dy == 0 && dz == 0) continue;
+              const std::int64_t ix = std::int64_t{a.ix} + dx;
+              const std::int64_t iy = std::int64_t{a.iy} + dy;
+              const std::int64_t iz = std::int64_t{a.iz} + dz;
+              if (!packable(ix) || !packable(iy) || !packable(iz) || !same_chunk(a, ix, iy, iz)) continue;
+              const std::int32_t v = find(pack(ix, iy, iz));
+              if (v < 0) continue;
+              Voxel& b = voxels[static_cast<std::size_t>(v)];
+              if (b.confirmed == 0 || b.label >= 0) continue;
+              b.label = count;
+              queue[static_cast<std::size_t>(queued++)] = v;
+            }
+          }
+        }
+      }
+      if (queued - begin < opt.min_cluster_voxels) continue;  // dropped; its voxels keep the label
+      clusters[static_cast<std::size_t>(count)] = Cluster{begin, queued, nearest2};
+      ++count;
+    }
+    return count;
+  }
+
+  // Step 4: the prism of one cluster.
+  [[nodiscard]] Prism build_prism(const Cluster& cl) const noexcept {
+    // yaw from the xy second moments of the voxel indices, relative to the cluster's smallest index (exact
+    // integer sums: the same set gives the same bits, whatever the order its voxels were met)
+    std::int64_t ix0 = INT64_MAX, iy0 = INT64_MAX;
+    for (int q = cl.begin; q < cl.end; ++q) {
+      const Voxel& a = voxels[static_cast<std::size_t>(queue[static_cast<std::size_t>(q)])];
+      ix0 = std::min<std::int64_t>(ix0, a.ix);
+      iy0 = std::min<std::int64_t>(iy0, a.iy);
+    }
+    std::int64_t sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
+    for (int q = cl.begin; q < cl.end; ++q) {
+      const Voxel& a = voxels[static_cast<std::size_t>(queue[static_cast<std::size_t>(q)])];
+      const std::int64_t dx = a.ix - ix0;
+      const std::int64_t dy = a.iy - iy0;
+      sx += dx;
+      sy += dy;
+      sxx += dx * dx;
+      syy += dy * dy;
+      sxy += dx * dy;
+    }
+    const auto n = static_cast<double>(cl.end - cl.begin);
+    const double cxx = n * static_cast<double>(sxx) - static_cast<double>(sx) * static_cast<double>(sx);
+    const double cyy = n * static_cast<double>(syy) - static_cast<double>(sy) * static_cast<double>(sy);
+    const double cxy = n * static_cast<double>(sxy) - static_cast<double>(sx) * static_cast<double>(sy);
+    double theta = 0.5 * std::atan2(2.0 * cxy, cxx - cyy);  // major axis, in (-pi/2, pi/2]
+    const double quarter = std::numbers::pi / 2.0;
+    theta = std::fmod(theta + 2.0 * quarter, quarter);  // the prism has 90° symmetry: [0, pi/2)
+    Prism p;
+    p.yaw_step = static_cast<int>(std::lround(theta / quarter * kYawSteps)) % kYawSteps;
+    Vec3 n_face[kFaces];
+    face_normals(p.yaw_step, n_face);
+    const Vec3& eu = n_face[0];
+    const Vec3& ew = n_face[2];
+    // support of the voxel cubes: centre projections plus the half-edge times the normal's 1-norm
+    double umax = -INFINITY, umin = INFINITY, wmax = -INFINITY, wmin = INFINITY;
+    double spp = -INFINITY, smm = INFINITY, spm = -INFINITY, smp = INFINITY;  // max/min of u + w, u - w
+    std::int64_t izmin = INT64_MAX, izmax = INT64_MIN;
+    for (int q = cl.begin; q < cl.end; ++q) {
+      const Voxel& a = voxels[static_cast<std::size_t>(queue[static_cast<std::size_t>(q)])];
+      const double cx = (a.ix + 0.5) * opt.voxel_size;
+      const double cy = (a.iy + 0.5) * opt.voxel_size;
+      const double u = eu.x() * cx + eu.y() * cy;
+      const double w = ew.x() * cx + ew.y() * cy;
+      umax = std::max(umax, u);
+      umin = std::min(umin, u);
+      wmax = std::max(wmax, w);
+      wmin = std::min(wmin, w);
+      spp = std::max(spp, u + w);
+      smm = std::min(smm, u + w);
+      spm = std::max(spm, u - w);
+      smp = std::min(smp, u - w);
+      izmin = std::min<std::int64_t>(izmin, a.iz);
+      izmax = std::max<std::int64_t>(izmax, a.iz);
+    }
+    const double h = 0.5 * opt.voxel_size;
+    const double grow = opt.voxel_size / 16.0;
+    // a relative guard against rounding in the projections (|coordinates| <= ~1e5 m: ~1e-11 m)
+    const double eps = 1e-12 * (1.0 + std::max({std::abs(umax), std::abs(umin), std::abs(wmax), std::abs(wmin)}));
+    const double r_axis = h * (std::abs(eu.x()) + std::abs(eu.y())) + eps;   // e_u and e_w alike
+    const double r_pp = h * (std::abs(n_face[4].x()) + std::abs(n_face[4].y())) * std::numbers::sqrt2 + eps;
+    const double r_pm = h * (std::abs(n_face[5].x()) + std::abs(n_face[5].y())) * std::numbers::sqrt2 + eps;
+    p.U1 = umax + r_axis + grow;
+    p.U0 = umin - r_axis - grow;
+    p.W1 = wmax + r_axis + grow;
+    p.W0 = wmin - r_axis - grow;
+    const double cut_max = 0.5 * std::min(p.U1 - p.U0, p.W1 - p.W0) - grow;  // >= voxel_size / 2 - grow
+    // cut of a corner: as deep as containment allows (the cubes' support along the diagonal, scaled by
+    // sqrt2 as u + w is), at most cut_max; >= 2 grow since the box was grown by `grow`
+    p.c_pp = std::min(p.U1 + p.W1 - (spp + r_pp), cut_max);
+    p.c_mm = std::min(-p.U0 - p.W0 - (-smm + r_pp), cut_max);
+    p.c_pm = std::min(p.U1 - p.W0 - (spm + r_pm), cut_max);
+    p.c_mp = std::min(-p.U0 + p.W1 - (-smp + r_pm), cut_max);
+    const double r = std::numbers::sqrt2 / 2.0;
+    p.Z0 = static_cast<double>(izmin) * opt.voxel_size;
+    p.Z1 = static_cast<double>(izmax + 1) * opt.voxel_size;
+    p.b[0] = p.U1;
+    p.b[1] = -p.U0;
+    p.b[2] = p.W1;
+    p.b[3] = -p.W0;
+    p.b[4] = (p.U1 + p.W1 - p.c_pp) * r;
+    p.b[5] = (p.U1 - p.W0 - p.c_pm) * r;
+    p.b[6] = (-p.U0 + p.W1 - p.c_mp) * r;
+    p.b[7] = (-p.U0 - p.W0 - p.c_mm) * r;
+    p.b[8] = p.Z1;
+    p.b[9] = -p.Z0;
+    return p;
+  }
+
+  // Step 5: identity and storage.
+  void output(int cluster_count, const Vec3& /*p_vehicle*/) noexcept {
+    int selected = cluster_count;
+    for (int c = 0; c < cluster_count; ++c) order[static_cast<std::size_t>(c)] = c;
+    if (cluster_count > opt.max_obstacles) {
+      selected = opt.max_obstacles;
+      const auto nearer = [this](int a, int b) {
+        const Cluster& ca = clusters[static_cast<std::size_t>(a)];
+        const Cluster& cb = clusters[static_cast<std::size_t>(b)];
+        return ca.nearest2 < cb.nearest2 || (ca.nearest2 == cb.nearest2 && a < b);
+      };
+      std::nth_element(order.begin(), order.begin() + selected, order.begin() + cluster_count, nearer);
+      rep.obstacles_dropped = cluster_count - selected;
+      rep.overflow = true;
+    }
+    for (Slot& s : slots) s.claimed = false;
+    for (int k = 0; k < selected; ++k) {
+      prisms[static_cast<std::size_t>(k)] = build_prism(clusters[static_cast<std::size_t>(order[static_cast<std::size_t>(k)])]);
+      prism_slot[static_cast<std::size_t>(k)] = -1;
+      for (std::size_t s = 0; s < slots.size(); ++s) {  // an unchanged obstacle keeps its storage and id
+        Slot& slot = slots[s];
+        if (slot.used && !slot.claimed && slot.prism.same_geometry(prisms[static_cast<std::size_t>(k)])) {
+          slot.claimed = true;
+          prism_slot[static_cast<std::size_t>(k)] = static_cast<int>(s);
+          break;
+        }
+      }
+    }
+    std::size_t free_slot = 0;
+    for (int k = 0; k < selected; ++k) {
+      if (prism_slot[static_cast<std::size_t>(k)] >= 0) continue;
+      // a slot neither kept nor taken this frame: at most max_obstacles are output, so one exists
+      while (slots[free_slot].claimed) ++free_slot;
+      Slot& slot = slots[free_slot];
+      slot.claimed = true;
+      slot.prism = prisms[static_cast<std::size_t>(k)];
+      write_prism(slot.prism, A_scratch, b_scratch, V_scratch);
+      (void)slot.shape.assign_consistent(A_scratch, b_scratch, V_scratch, false);  // sizes are fixed
+      slot.id = next_id;
+      next_id = next_id == INT_MAX ? 0 : next_id + 1;
+      ++rep.obstacles_new;
+    }
+    out_count = 0;
+    for (Slot& slot : slots) {
+      slot.used = slot.claimed;
+      if (!slot.used) continue;
+      out_shapes[static_cast<std::size_t>(out_count)] = &slot.shape;
+      out_ids[static_cast<std::size_t>(out_count)] = slot.id;
+      ++out_count;
+    }
+    rep.obstacles = out_count;
+  }
+
+  void update(std::span<const Vec3> points, const Vec3& p_vehicle) noexcept {
+    rep = SensorFrameReport{};
+    rep.points_in = static_cast<int>(std::min<std::size_t>(points.size(), INT_MAX));
+    rep.vehicle_invalid = !p_vehicle.allFinite();
+    if (!rep.vehicle_invalid) {
+      bin_points(points, p_vehicle);
+    } else {
+      rep.points_dropped = rep.points_in;
+    }
+    sweep();
+    const int count = cluster(rep.vehicle_invalid ? Vec3::Zero() : p_vehicle);
+    rep.clusters = count;
+    output(count, p_vehicle);
+    rep.overflow = rep.overflow || rep.voxels_dropped > 0 ||
+                   points.size() > static_cast<std::size_t>(opt.max_points);
+  }
+
+  void reset() noexcept {
+    for (int v = 0; v < voxel_count; ++v) table[static_cast<std::size_t>(voxels[static_cast<std::size_t>(v)].slot)] = -1;
+    voxel_count = 0;
+    for (Slot& s : slots) s.used = s.claimed = false;
+    out_count = 0;
+    rep = SensorFrameReport{};
+  }
+};
+
+SensorObstacles::SensorObstacles(const SensorObstaclesOptions& options) : impl_(std::make_unique<Impl>(options)) {}
+SensorObstacles::~SensorObstacles() = default;
+SensorObstacles::SensorObstacles(SensorObstacles&&) noexcept = default;
+SensorObstacles& SensorObstacles::operator=(SensorObstacles&&) noexcept = default;
+
+const SensorFrameReport& SensorObstacles::update(std::span<const Vec3> points_W, const Vec3& p_vehicle_W) noexcept {
+  impl_->update(points_W, p_vehicle_W);
+  return impl_->rep;
+}
+std::span<const geometry::Polytope* const> SensorObstacles::obstacles() const noexcept {
+  return {impl_->out_shapes.data(), static_cast<std::size_t>(impl_->out_count)};
+}
+std::span<const int> SensorObstacles::ids() const noexcept {
+  return {impl_->out_ids.data(), static_cast<std::size_t>(impl_->out_count)};
+}
+const SensorFrameReport& SensorObstacles::report() const noexcept { return impl_->rep; }
+const SensorObstaclesOptions& SensorObstacles::options() const noexcept { return impl_->opt; }
+void SensorObstacles::reset() noexcept { impl_->reset(); }
+
+}  // namespace safeteleop::region
