@@ -70,8 +70,7 @@ int run_bridge(const BridgeArgs& args) {
   require(args.duration >= 0.0, "--duration", "must be >= 0 (0 = until interrupted)", args.duration);
   require(args.status_period > 0.0, "--status-period", "must be > 0", args.status_period);
   const bridge::BridgeConfig config = bridge::load_bridge_config(args.config);
-  std::vector<geometry::Polytope> map;
-  for (const io::ObstacleSpec& o : config.scenario.obstacles) map.push_back(io::make_polytope(o));
+  std::vector<geometry::Polytope> map = bridge::make_map(config);
 
   bridge::BridgeLinks links = bridge::make_links(config);
   const auto* joystick = dynamic_cast<const bridge::JoystickPilotLink*>(links.pilot.get());
@@ -233,6 +232,14 @@ int run_bridge(const BridgeArgs& args) {
   if (joystick != nullptr)
     std::cout << "  game controller: " << joystick->connects() << " connections, "
               << joystick->rumble_commands() << " rumble commands\n";
+  if (const auto* cloud = dynamic_cast<const bridge::Ros2PointCloudLink*>(b.obstacle_link())) {
+    const region::SensorFrameReport& f = cloud->sensor().report();
+    std::cout << "  obstacles (" << cloud->name() << "): " << cloud->decode().frames << " frames; "
+              << faults(cloud->counters()) << "; points beyond capacity " << cloud->decode().points_truncated
+              << "; last frame: " << f.points_in << " points, " << f.voxels_confirmed << " confirmed voxels, "
+              << f.obstacles << " obstacles" << (f.overflow ? " (a capacity was exceeded)" : "")
+              << "; dropped beyond assist.max_obstacles " << b.counters().sensor_obstacles_dropped << "\n";
+  }
   if (const bridge::StatusLink* status = b.status_link())
     std::cout << "  status (" << status->name() << "): " << status->counters().sent << " messages sent, "
               << status->counters().send_failures << " refused\n";

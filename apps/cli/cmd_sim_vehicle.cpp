@@ -38,6 +38,8 @@ struct SimArgs {
   bool ros2 = false;
   bool px4_dds = false;
   double yaw_deg = 0.0;
+  bool point_cloud = false;
+  double cloud_spacing = 0.05;
   bool body_velocity = false;
   bridge::DdsOptions dds;
   double duration = 0.0;
@@ -70,6 +72,16 @@ int run_sim(const SimArgs& args) {
     if (args.ros2) {
       bridge::Ros2SimOptions ros2;
       ros2.yaw = yaw;
+      if (args.point_cloud) {
+        std::vector<geometry::Polytope> shapes;
+        for (const io::ObstacleSpec& o : scenario.obstacles)
+          if (!o.motion) shapes.push_back(io::make_polytope(o));
+        ros2.cloud_W = bridge::sensor_cloud(shapes, args.cloud_spacing);
+        std::cout << "sim-vehicle: depth sensor of " << ros2.cloud_W.size() << " surface points ("
+                  << args.cloud_spacing << " m apart, range " << ros2.cloud_range << " m) on "
+                  << participant->dds_topic(ros2.cloud_topic, "--point-cloud") << " at " << ros2.cloud_rate
+                  << " Hz" << std::endl;
+      }
       transport = bridge::make_ros2_sim_transport(participant, ros2);
     } else {
       bridge::Px4SimOptions px4;
@@ -142,6 +154,11 @@ void add_sim_vehicle_command(CLI::App& app, int& exit_code) {
   cmd->add_option(
       "--yaw", args->yaw_deg,
       "DDS: the vehicle's constant heading [deg, ENU from east] in the odometry (body-frame twist)");
+  cmd->add_flag(
+      "--point-cloud", args->point_cloud,
+      "--ros2: also publish a simulated depth sensor's sensor_msgs/PointCloud2 of the static obstacles "
+      "on points");
+  cmd->add_option("--cloud-spacing", args->cloud_spacing, "--point-cloud: surface point spacing [m]");
   cmd->add_flag("--body-velocity", args->body_velocity, "--px4-dds: VehicleOdometry velocity in BODY_FRD");
   cmd->add_option("--domain", args->dds.domain_id, "DDS domain id (ROS_DOMAIN_ID)");
   cmd->add_option("--namespace", args->dds.ros_namespace, "ROS namespace of the topics (e.g. /uav1)");

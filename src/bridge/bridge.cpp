@@ -120,6 +120,7 @@ const CycleReport& Bridge::cycle(double now) noexcept {
     const std::size_t room = obstacles_.capacity() - map_count_;
     const std::size_t n = std::min(seen.size(), room);  // the link's capacity is checked at construction
     obstacles_.insert(obstacles_.end(), seen.begin(), seen.begin() + static_cast<std::ptrdiff_t>(n));
+    counters_.sensor_obstacles_dropped += seen.size() - n;
     r.sensor_obstacles = static_cast<int>(n);
   }
   r.state_age = vehicle_sample_.samples == 0 ? std::numeric_limits<double>::infinity()

@@ -3,6 +3,7 @@
 #include <charconv>
 #include <filesystem>
 
+#include "safeteleop/io/detail/sensor_yaml.hpp"
 #include "safeteleop/io/detail/yaml_field.hpp"
 #include "safeteleop/io/files.hpp"
 
@@ -116,6 +117,17 @@ void parse_status(const Field& field, Ros2StatusOptions& o) {
   if (auto f = m.optional("qos")) o.qos = f->as_enum(kQos);
   if (auto f = m.optional("every")) o.every = f->as_int(1, 1000);
   if (auto f = m.optional("frame_id")) o.frame_id = f->as_string();
+  checked(field, [&] { o.validate(); });
+}
+
+void parse_obstacles(const Field& field, Ros2PointCloudOptions& o) {
+  const MapField m(field, {"link", "topic", "qos", "frame_id", "sensor"});
+  const std::string link = m.required("link").as_string();
+  if (link != "ros2") m.required("link").fail("must be ros2 (a sensor_msgs/PointCloud2 topic)");
+  if (auto f = m.optional("topic")) o.topic = f->as_string();
+  if (auto f = m.optional("qos")) o.qos = f->as_enum(kQos);
+  if (auto f = m.optional("frame_id")) o.frame_id = f->as_string();
+  if (auto f = m.optional("sensor")) io::yaml::parse_sensor_obstacles(*f, o.sensor);
   checked(field, [&] { o.validate(); });
 }
 
@@ -289,7 +301,8 @@ BridgeConfig parse_root(const Context& ctx, const YAML::Node& root, const std::s
     io::yaml::fail_text(ctx, root.Mark(),
                         "the configuration must be a map of keys (scenario, method, bridge, pilot, vehicle)");
   const Field top{&ctx, root, ""};
-  const MapField m(top, {"scenario", "method", "bridge", "pilot", "vehicle", "dds", "status"});
+  const MapField m(top,
+                   {"scenario", "method", "map", "bridge", "pilot", "vehicle", "dds", "status", "obstacles"});
   BridgeConfig c;
   const Field scenario = m.required("scenario");
   c.scenario_path = scenario.as_string();
@@ -299,6 +312,13 @@ BridgeConfig parse_root(const Context& ctx, const YAML::Node& root, const std::s
   if (auto f = m.optional("method")) {
     const std::string name = f->as_string();
     checked(*f, [&] { c.scenario.assist.method = assist::parse_method(name, "method"); });
+  }
+  if (auto f = m.optional("map")) {
+    const std::string map = f->as_string();
+    if (map != "scenario" && map != "none")
+      f->fail("must be scenario (its static obstacles) or none (sensor obstacles only)");
+    c.use_map = map == "scenario";
+    if (!c.use_map) c.scenario.obstacles.clear();
   }
   for (std::size_t i = 0; i < c.scenario.obstacles.size(); ++i) {
     if (c.scenario.obstacles[i].motion) {
@@ -315,6 +335,16 @@ BridgeConfig parse_root(const Context& ctx, const YAML::Node& root, const std::s
   if (auto f = m.optional("status")) {
     c.status = true;
     parse_status(*f, c.status_options);
+  }
+  if (auto f = m.optional("obstacles")) {
+    c.point_cloud = true;
+    parse_obstacles(*f, c.point_cloud_options);
+    const int room = c.scenario.assist.max_obstacles - static_cast<int>(c.scenario.obstacles.size());
+    if (c.point_cloud_options.sensor.max_obstacles > room)
+      f->fail_no_value("sensor.max_obstacles (" + std::to_string(c.point_cloud_options.sensor.max_obstacles) +
+                       ") + the map's obstacles (" + std::to_string(c.scenario.obstacles.size()) +
+                       ") exceed the scenario's assist.max_obstacles (" +
+                       std::to_string(c.scenario.assist.max_obstacles) + ")");
   }
   checked(top, [&] { c.bridge.validate(); });
   return c;
@@ -346,6 +376,12 @@ const char* to_string(VehicleKind kind) noexcept {
   return "?";
 }
 
+std::vector<geometry::Polytope> make_map(const BridgeConfig& config) {
+  std::vector<geometry::Polytope> map;
+  for (const io::ObstacleSpec& o : config.scenario.obstacles) map.push_back(io::make_polytope(o));
+  return map;
+}
+
 BridgeLinks make_links(const BridgeConfig& config) {
   std::shared_ptr<DdsParticipant> participant;
   if (config.uses_dds()) participant = std::make_shared<DdsParticipant>(config.dds);
@@ -372,6 +408,8 @@ BridgeLinks make_links(const BridgeConfig& config) {
       links.vehicle = std::make_unique<Px4VehicleLink>(participant, config.px4);
       break;
   }
+  if (config.point_cloud)
+    links.obstacles = std::make_unique<Ros2PointCloudLink>(participant, config.point_cloud_options);
   if (config.status)
     links.status = std::make_unique<Ros2StatusLink>(participant, config.status_options,
                                                     assist::to_string(config.scenario.assist.method));

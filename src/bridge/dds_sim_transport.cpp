@@ -1,6 +1,7 @@
 // The DDS transports of `sim-vehicle` (sim_vehicle.hpp): ROS 2 and PX4 uXRCE-DDS topics.
 #include <cmath>
 #include <cstring>
+#include <vector>
 
 #include "dds_entities.hpp"
 #include "safeteleop/bridge/frames.hpp"
@@ -14,6 +15,8 @@ namespace {
 
 using AccelMsg = geometry_msgs_msg_dds__AccelStamped_;
 using OdomMsg = nav_msgs_msg_dds__Odometry_;
+using CloudMsg = sensor_msgs_msg_dds__PointCloud2_;
+using FieldMsg = sensor_msgs_msg_dds__PointField_;
 
 class Ros2SimTransport final : public SimTransport {
  public:
@@ -28,6 +31,22 @@ class Ros2SimTransport final : public SimTransport {
                                                    odom_topic_, DdsQos::reliable, "sim.odom_topic");
     out_.header.frame_id = options_.world_frame.data();
     out_.child_frame_id = options_.body_frame.data();
+    if (!options_.cloud_W.empty()) {
+      require(std::isfinite(options_.cloud_rate) && options_.cloud_rate > 0.0, "sim.cloud_rate",
+              "must be > 0", options_.cloud_rate);
+      cloud_ = std::make_unique<dds::Writer<CloudMsg>>(
+          *participant_, sensor_msgs_msg_dds__PointCloud2__desc,
+          participant_->dds_topic(options_.cloud_topic, "sim.cloud_topic"), DdsQos::sensor,
+          "sim.cloud_topic");
+      cloud_data_.resize(options_.cloud_W.size() * 12);
+      static char names[3][2] = {"x", "y", "z"};
+      for (int i = 0; i < 3; ++i) fields_[i] = {names[i], static_cast<std::uint32_t>(4 * i), 7, 1};
+      cloud_msg_.header.frame_id = options_.world_frame.data();
+      cloud_msg_.height = 1;
+      cloud_msg_.fields = {3, 3, fields_, false};
+      cloud_msg_.point_step = 12;
+      cloud_msg_.is_dense = true;
+    }
     R_WB_ = enu_flu_from_yaw(options_.yaw);
     const Eigen::Quaterniond q(R_WB_);
     out_.pose.pose.orientation = {q.x(), q.y(), q.z(), q.w()};
@@ -57,6 +76,23 @@ class Ros2SimTransport final : public SimTransport {
     const Vec3 v_B = R_WB_.transpose() * s.v_W;  // REP 105: the twist in the child (body) frame
     out_.twist.twist.linear = {v_B.x(), v_B.y(), v_B.z()};
     if (odom_->write(out_)) ++counters.sent;
+    if (cloud_ && t >= next_cloud_) {
+      next_cloud_ = t + 1.0 / options_.cloud_rate;
+      std::size_t n = 0;
+      const double range2 = options_.cloud_range * options_.cloud_range;
+      for (const Vec3& q : options_.cloud_W) {
+        if ((q - s.p_W).squaredNorm() > range2) continue;
+        const float xyz[3] = {static_cast<float>(q.x()), static_cast<float>(q.y()),
+                              static_cast<float>(q.z())};
+        std::memcpy(cloud_data_.data() + 12 * n++, xyz, sizeof xyz);
+      }
+      cloud_msg_.header.stamp = out_.header.stamp;
+      cloud_msg_.width = static_cast<std::uint32_t>(n);
+      cloud_msg_.row_step = static_cast<std::uint32_t>(12 * n);
+      cloud_msg_.data = {static_cast<std::uint32_t>(12 * n), static_cast<std::uint32_t>(12 * n),
+                         cloud_data_.data(), false};
+      if (cloud_->write(cloud_msg_)) ++counters.sent;
+    }
   }
 
   [[nodiscard]] std::string describe() const override {
@@ -73,6 +109,11 @@ class Ros2SimTransport final : public SimTransport {
   std::unique_ptr<dds::Writer<OdomMsg>> odom_;
   OdomMsg out_{};
   Mat3 R_WB_ = Mat3::Identity();
+  std::unique_ptr<dds::Writer<CloudMsg>> cloud_;
+  CloudMsg cloud_msg_{};
+  FieldMsg fields_[3]{};
+  std::vector<std::uint8_t> cloud_data_;
+  double next_cloud_ = 0.0;
 };
 
 using OdometryMsg = px4_msgs_msg_dds__VehicleOdometry_;
@@ -184,6 +225,31 @@ class Px4SimTransport final : public SimTransport {
 };
 
 }  // namespace
+
+std::vector<Vec3> sensor_cloud(std::span<const geometry::Polytope> obstacles, double spacing,
+                               std::size_t max_points) {
+  require(std::isfinite(spacing) && spacing > 0.0, "sim.cloud_spacing", "must be > 0", spacing);
+  std::vector<Vec3> points;
+  for (const geometry::Polytope& P : obstacles) {
+    const Vec3 lo = P.vertices().rowwise().minCoeff(), hi = P.vertices().rowwise().maxCoeff();
+    const Eigen::Vector3i n = ((hi - lo) / spacing).array().ceil().cast<int>().cwiseMax(0);
+    for (int i = 0; i <= n.x(); ++i)
+      for (int j = 0; j <= n.y(); ++j)
+        for (int k = 0; k <= n.z(); ++k) {
+          const Vec3 q = (lo + spacing * Vec3(i, j, k)).cwiseMin(hi);
+          // On or inside the surface, within one spacing of it: the shell a sensor sees.
+          const double depth = (P.A() * q - P.b()).maxCoeff();
+          if (depth <= 1e-9 && depth >= -spacing) points.push_back(q);
+        }
+  }
+  if (points.size() > max_points) {
+    std::vector<Vec3> thinned;
+    thinned.reserve(max_points);
+    for (std::size_t i = 0; i < max_points; ++i) thinned.push_back(points[i * points.size() / max_points]);
+    points.swap(thinned);
+  }
+  return points;
+}
 
 std::unique_ptr<SimTransport> make_ros2_sim_transport(std::shared_ptr<DdsParticipant> participant,
                                                       const Ros2SimOptions& options) {

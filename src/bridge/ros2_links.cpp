@@ -3,6 +3,9 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <limits>
+#include <span>
+#include <vector>
 
 #include "dds_entities.hpp"
 #include "safeteleop/core/error.hpp"
@@ -248,6 +251,139 @@ void Ros2VehicleLink::send(double /*now*/, const Setpoint& setpoint) noexcept {
   } else {
     ++counters_.send_failures;
   }
+}
+
+// ---- point clouds ----
+
+void Ros2PointCloudOptions::validate() const {
+  check_ros_topic_name(topic, "obstacles.topic");
+  require(!frame_id.empty(), "obstacles.frame_id", "must not be empty");
+  sensor.validate();
+}
+
+namespace {
+using CloudMsg = sensor_msgs_msg_dds__PointCloud2_;
+constexpr std::uint8_t kFloat32 = 7;  // sensor_msgs/PointField datatypes
+constexpr std::uint8_t kFloat64 = 8;
+constexpr double kCloudRestartThreshold = 0.5;  // [s] a stamp this far back: a restarted sensor driver
+
+/// The x, y, z of a PointCloud2 into `out` (at most out.size()); false for a cloud we cannot read (the
+/// fields missing or of another type, big endian, steps that do not fit the data). NaN points are passed on
+/// (SensorObstacles counts and skips them).
+bool decode_xyz(const CloudMsg& m, std::span<Vec3> out, std::size_t& count, std::size_t& total) noexcept {
+  count = 0;
+  total = 0;
+  if (m.is_bigendian) return false;
+  std::uint32_t offset[3] = {0, 0, 0};
+  std::uint8_t type[3] = {0, 0, 0};
+  const char* names[3] = {"x", "y", "z"};
+  int found = 0;
+  for (std::uint32_t f = 0; f < m.fields._length; ++f) {
+    const auto& field = m.fields._buffer[f];
+    for (int i = 0; i < 3; ++i) {
+      if (field.name != nullptr && std::strcmp(field.name, names[i]) == 0 && type[i] == 0) {
+        if ((field.datatype != kFloat32 && field.datatype != kFloat64) || field.count != 1) return false;
+        offset[i] = field.offset;
+        type[i] = field.datatype;
+        ++found;
+      }
+    }
+  }
+  if (found != 3) return false;
+  const std::uint64_t width = m.width, height = m.height, step = m.point_step, row = m.row_step;
+  for (int i = 0; i < 3; ++i)
+    if (std::uint64_t{offset[i]} + (type[i] == kFloat32 ? 4U : 8U) > step) return false;
+  if (width * step > row || row * height > m.data._length) return false;
+  total = static_cast<std::size_t>(width * height);
+  const std::uint8_t* data = m.data._buffer;
+  for (std::uint64_t r = 0; r < height; ++r) {
+    for (std::uint64_t c = 0; c < width; ++c) {
+      if (count == out.size()) return true;
+      const std::uint8_t* point = data + r * row + c * step;
+      Vec3 p;
+      for (int i = 0; i < 3; ++i) {
+        if (type[i] == kFloat32) {
+          float v;
+          std::memcpy(&v, point + offset[i], sizeof v);
+          p[i] = v;
+        } else {
+          double v;
+          std::memcpy(&v, point + offset[i], sizeof v);
+          p[i] = v;
+        }
+      }
+      out[count++] = p;
+    }
+  }
+  return true;
+}
+}  // namespace
+
+struct Ros2PointCloudLink::Impl {
+  std::shared_ptr<DdsParticipant> participant;
+  std::unique_ptr<dds::Reader<CloudMsg>> reader;
+  region::SensorObstacles sensor;
+  std::vector<Vec3> points;
+  std::vector<assist::Obstacle> obstacles;
+  explicit Impl(const region::SensorObstaclesOptions& o) : sensor(o) {}
+};
+
+Ros2PointCloudLink::Ros2PointCloudLink(std::shared_ptr<DdsParticipant> participant,
+                                       const Ros2PointCloudOptions& options)
+    : options_(options) {
+  options_.validate();
+  require(participant != nullptr, "obstacles", "a DDS participant is required");
+  impl_ = std::make_unique<Impl>(options_.sensor);
+  impl_->reader = std::make_unique<dds::Reader<CloudMsg>>(
+      *participant, sensor_msgs_msg_dds__PointCloud2__desc,
+      participant->dds_topic(options_.topic, "obstacles.topic"), options_.qos, "obstacles.topic");
+  impl_->points.resize(static_cast<std::size_t>(options_.sensor.max_points));
+  impl_->obstacles.reserve(static_cast<std::size_t>(options_.sensor.max_obstacles));
+  impl_->participant = std::move(participant);
+}
+
+Ros2PointCloudLink::~Ros2PointCloudLink() = default;
+const region::SensorObstacles& Ros2PointCloudLink::sensor() const noexcept { return impl_->sensor; }
+int Ros2PointCloudLink::matched() const noexcept { return impl_->reader->matched(); }
+
+std::span<const assist::Obstacle> Ros2PointCloudLink::poll(double /*now*/, const State& state) noexcept {
+  Impl& s = *impl_;
+  std::size_t count = 0;
+  bool fresh = false;
+  while (const CloudMsg* m = s.reader->take()) {
+    ++counters_.datagrams;
+    if (!same_frame(m->header.frame_id, options_.frame_id)) {
+      ++counters_.wrong_frame;
+      continue;
+    }
+    const double stamp = dds::seconds(m->header.stamp);
+    if (!admit(order(stamp, last_stamp_, kCloudRestartThreshold), counters_)) continue;
+    std::size_t n = 0, total = 0;
+    if (!decode_xyz(*m, s.points, n, total)) {  // checks everything before it writes a point
+      ++counters_.malformed;
+      continue;
+    }
+    count = n;
+    last_stamp_ = stamp == 0.0 ? last_stamp_ : stamp;
+    decode_.points_truncated += total - count;
+    decode_.last_points = static_cast<std::uint32_t>(total);
+    fresh = true;  // the newest readable cloud of this cycle: its points are in s.points[0, count)
+    ++counters_.accepted;
+  }
+  if (fresh) {
+    (void)s.sensor.update(std::span<const Vec3>(s.points.data(), count), state.p_W);
+    ++decode_.frames;
+    s.obstacles.clear();
+    const auto shapes = s.sensor.obstacles();
+    const auto ids = s.sensor.ids();
+    for (std::size_t i = 0; i < shapes.size() && i < s.obstacles.capacity(); ++i) {
+      assist::Obstacle o;
+      o.shape = shapes[i];
+      o.id = kSensorIdBase + ids[i] % (std::numeric_limits<int>::max() - kSensorIdBase);
+      s.obstacles.push_back(o);
+    }
+  }
+  return s.obstacles;
 }
 
 // ---- status ----

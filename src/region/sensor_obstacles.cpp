@@ -12,7 +12,7 @@
 namespace safeteleop::region {
 namespace {
 
-constexpr int kIndexBits = 21;                          // per axis, in the packed key
+constexpr int kIndexBits = 21;                                // per axis, in the packed key
 constexpr std::int64_t kIndexBias = 1LL << (kIndexBits - 1);  // index i is stored as i + bias
 constexpr std::uint64_t kIndexMask = (1ULL << kIndexBits) - 1;
 constexpr int kYawSteps = 90;  // yaw quantised to (pi / 2) / kYawSteps = 1 degree, in [0, pi / 2)
@@ -21,7 +21,8 @@ constexpr int kVertices = SensorObstacles::kVertices;
 
 std::uint64_t pack(std::int64_t ix, std::int64_t iy, std::int64_t iz) noexcept {
   return (static_cast<std::uint64_t>(ix + kIndexBias) << (2 * kIndexBits)) |
-         (static_cast<std::uint64_t>(iy + kIndexBias) << kIndexBits) | static_cast<std::uint64_t>(iz + kIndexBias);
+         (static_cast<std::uint64_t>(iy + kIndexBias) << kIndexBits) |
+         static_cast<std::uint64_t>(iz + kIndexBias);
 }
 bool packable(std::int64_t i) noexcept { return i >= -kIndexBias && i < kIndexBias; }
 
@@ -144,7 +145,8 @@ void SensorObstaclesOptions::validate() const {
           "must be in [1, sensor.confirm_window] frames", confirm_frames);
   require(keep_frames >= 0 && keep_frames <= 200, "sensor.keep_frames", "must be in [0, 200] frames",
           keep_frames);
-  require(link_voxels >= 1 && link_voxels <= 3, "sensor.link_voxels", "must be in [1, 3] voxels", link_voxels);
+  require(link_voxels >= 1 && link_voxels <= 3, "sensor.link_voxels", "must be in [1, 3] voxels",
+          link_voxels);
   require(std::isfinite(chunk_size) && (chunk_size == 0.0 || chunk_size >= voxel_size), "sensor.chunk_size",
           "must be 0 (no chunking) or >= sensor.voxel_size [m]", chunk_size);
   require(min_cluster_voxels >= 1, "sensor.min_cluster_voxels", "must be >= 1", min_cluster_voxels);
@@ -155,15 +157,15 @@ struct SensorObstacles::Impl {
   double inv_voxel = 0.0;
   std::int64_t chunk_voxels = 0;  // 0: no chunking
   std::uint32_t window_mask = 0;
-  std::vector<Voxel> voxels;      // tracked voxels, [0, voxel_count)
+  std::vector<Voxel> voxels;  // tracked voxels, [0, voxel_count)
   int voxel_count = 0;
   std::vector<std::int32_t> table;  // open addressing (linear probing): voxel index or -1
   std::uint64_t table_mask = 0;
   std::vector<std::int32_t> queue;  // BFS order: members of each cluster contiguous
   std::vector<Cluster> clusters;
-  std::vector<int> order;           // clusters selected (indices)
-  std::vector<Prism> prisms;        // this frame's geometry, per selected cluster
-  std::vector<int> prism_slot;      // slot of each prism
+  std::vector<int> order;       // clusters selected (indices)
+  std::vector<Prism> prisms;    // this frame's geometry, per selected cluster
+  std::vector<int> prism_slot;  // slot of each prism
   std::vector<Slot> slots;
   std::vector<const geometry::Polytope*> out_shapes;
   std::vector<int> out_ids;
@@ -244,7 +246,8 @@ struct SensorObstacles::Impl {
     voxels[static_cast<std::size_t>(v)].slot = static_cast<std::int32_t>(h);
   }
 
-  [[nodiscard]] bool same_chunk(const Voxel& a, std::int64_t ix, std::int64_t iy, std::int64_t iz) const noexcept {
+  [[nodiscard]] bool same_chunk(const Voxel& a, std::int64_t ix, std::int64_t iy,
+                                std::int64_t iz) const noexcept {
     if (chunk_voxels == 0) return true;
     return floor_div(a.ix, chunk_voxels) == floor_div(ix, chunk_voxels) &&
            floor_div(a.iy, chunk_voxels) == floor_div(iy, chunk_voxels) &&
@@ -321,7 +324,8 @@ struct SensorObstacles::Impl {
       const int recent = std::popcount(vx.history & window_mask);
       // confirmed at a sighting that completes confirm_frames of the window; held while unseen <= keep_frames
       vx.confirmed =
-          ((seen && recent >= opt.confirm_frames) || (vx.confirmed != 0 && vx.unseen <= opt.keep_frames)) ? 1 : 0;
+          ((seen && recent >= opt.confirm_frames) || (vx.confirmed != 0 && vx.unseen <= opt.keep_frames)) ? 1
+                                                                                                          : 0;
       if (vx.confirmed == 0 && (vx.history & window_mask) == 0) continue;  // retired
       rep.voxels_confirmed += vx.confirmed;
       voxels[static_cast<std::size_t>(w++)] = vx;
@@ -430,8 +434,9 @@ struct SensorObstacles::Impl {
     const double h = 0.5 * opt.voxel_size;
     const double grow = opt.voxel_size / 16.0;
     // a relative guard against rounding in the projections (|coordinates| <= ~1e5 m: ~1e-11 m)
-    const double eps = 1e-12 * (1.0 + std::max({std::abs(umax), std::abs(umin), std::abs(wmax), std::abs(wmin)}));
-    const double r_axis = h * (std::abs(eu.x()) + std::abs(eu.y())) + eps;   // e_u and e_w alike
+    const double eps =
+        1e-12 * (1.0 + std::max({std::abs(umax), std::abs(umin), std::abs(wmax), std::abs(wmin)}));
+    const double r_axis = h * (std::abs(eu.x()) + std::abs(eu.y())) + eps;  // e_u and e_w alike
     const double r_pp = h * (std::abs(n_face[4].x()) + std::abs(n_face[4].y())) * std::numbers::sqrt2 + eps;
     const double r_pm = h * (std::abs(n_face[5].x()) + std::abs(n_face[5].y())) * std::numbers::sqrt2 + eps;
     p.U1 = umax + r_axis + grow;
@@ -478,7 +483,8 @@ struct SensorObstacles::Impl {
     }
     for (Slot& s : slots) s.claimed = false;
     for (int k = 0; k < selected; ++k) {
-      prisms[static_cast<std::size_t>(k)] = build_prism(clusters[static_cast<std::size_t>(order[static_cast<std::size_t>(k)])]);
+      prisms[static_cast<std::size_t>(k)] =
+          build_prism(clusters[static_cast<std::size_t>(order[static_cast<std::size_t>(k)])]);
       prism_slot[static_cast<std::size_t>(k)] = -1;
       for (std::size_t s = 0; s < slots.size(); ++s) {  // an unchanged obstacle keeps its storage and id
         Slot& slot = slots[s];
@@ -527,12 +533,13 @@ struct SensorObstacles::Impl {
     const int count = cluster(rep.vehicle_invalid ? Vec3::Zero() : p_vehicle);
     rep.clusters = count;
     output(count, p_vehicle);
-    rep.overflow = rep.overflow || rep.voxels_dropped > 0 ||
-                   points.size() > static_cast<std::size_t>(opt.max_points);
+    rep.overflow =
+        rep.overflow || rep.voxels_dropped > 0 || points.size() > static_cast<std::size_t>(opt.max_points);
   }
 
   void reset() noexcept {
-    for (int v = 0; v < voxel_count; ++v) table[static_cast<std::size_t>(voxels[static_cast<std::size_t>(v)].slot)] = -1;
+    for (int v = 0; v < voxel_count; ++v)
+      table[static_cast<std::size_t>(voxels[static_cast<std::size_t>(v)].slot)] = -1;
     voxel_count = 0;
     for (Slot& s : slots) s.used = s.claimed = false;
     out_count = 0;
@@ -540,12 +547,14 @@ struct SensorObstacles::Impl {
   }
 };
 
-SensorObstacles::SensorObstacles(const SensorObstaclesOptions& options) : impl_(std::make_unique<Impl>(options)) {}
+SensorObstacles::SensorObstacles(const SensorObstaclesOptions& options)
+    : impl_(std::make_unique<Impl>(options)) {}
 SensorObstacles::~SensorObstacles() = default;
 SensorObstacles::SensorObstacles(SensorObstacles&&) noexcept = default;
 SensorObstacles& SensorObstacles::operator=(SensorObstacles&&) noexcept = default;
 
-const SensorFrameReport& SensorObstacles::update(std::span<const Vec3> points_W, const Vec3& p_vehicle_W) noexcept {
+const SensorFrameReport& SensorObstacles::update(std::span<const Vec3> points_W,
+                                                 const Vec3& p_vehicle_W) noexcept {
   impl_->update(points_W, p_vehicle_W);
   return impl_->rep;
 }

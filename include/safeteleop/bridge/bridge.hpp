@@ -205,6 +205,8 @@ struct BridgeCounters {
   std::uint64_t state_lost = 0;  ///< times the state went stale
   std::uint64_t pilot_lost = 0;
   std::uint64_t cycles_by_mode[5] = {};
+  std::uint64_t sensor_obstacles_dropped =
+      0;  ///< beyond assist.max_obstacles with the map's (never, if configured right)
 };
 
 class Bridge {

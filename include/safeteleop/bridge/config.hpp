@@ -26,6 +26,7 @@ enum class VehicleKind : std::uint8_t { mavlink, ros2, px4_dds };
 struct BridgeConfig {
   std::string scenario_path;  ///< as written, resolved against the config file's folder
   io::Scenario scenario;      ///< the map (static obstacles), limits and assist options
+  bool use_map = true;        ///< `map: none`: the scenario's obstacles are not used (sensor obstacles only)
   BridgeOptions bridge;
   PilotKind pilot = PilotKind::mavlink;
   MavlinkPilotOptions mavlink_pilot;
@@ -35,17 +36,21 @@ struct BridgeConfig {
   MavlinkVehicleOptions vehicle;
   Ros2VehicleOptions ros2_vehicle;
   Px4Options px4;
-  DdsOptions dds;       ///< the `dds:` section: domain, namespace, loopback (used by the ROS 2 and PX4 links)
+  DdsOptions dds;  ///< the `dds:` section: domain, namespace, loopback (used by the ROS 2 and PX4 links)
+  bool point_cloud = false;  ///< an `obstacles:` section: sensor obstacles from a ROS 2 PointCloud2 topic
+  Ros2PointCloudOptions point_cloud_options;
   bool status = false;  ///< a `status:` section: the ROS 2 status topic
   Ros2StatusOptions status_options;
   [[nodiscard]] bool uses_dds() const noexcept {
-    return pilot == PilotKind::ros2 || vehicle_kind != VehicleKind::mavlink || status;
+    return pilot == PilotKind::ros2 || vehicle_kind != VehicleKind::mavlink || status || point_cloud;
   }
 };
 
 /// The links `config` names, the DDS ones sharing one participant. Throws InvalidArgument naming the field
 /// (a port in use, a DDS topic that cannot be created, ...).
 [[nodiscard]] BridgeLinks make_links(const BridgeConfig& config);
+/// The static map of `config` (the scenario's obstacles, none with `map: none`).
+[[nodiscard]] std::vector<geometry::Polytope> make_map(const BridgeConfig& config);
 
 /// `source_name` names the text in errors; `base_dir` resolves a relative `scenario:` path.
 [[nodiscard]] BridgeConfig parse_bridge_config(std::string_view yaml_text, std::string_view source_name,

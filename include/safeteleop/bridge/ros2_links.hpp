@@ -7,6 +7,11 @@
 //                    frame, REP 103/105); out: the assisted geometry_msgs/msg/AccelStamped in the world
 //                    frame. Stale state: nothing is published (a ROS acceleration consumer applies its own
 //                    command timeout); the status topic says state_stale;
+//   Ros2PointCloudLink obstacles in: sensor_msgs/msg/PointCloud2 (fields x, y, z as FLOAT32 or FLOAT64,
+//   little
+//                    endian, in the world frame) through region::SensorObstacles (voxel grid, confirm / keep
+//                    filter, clusters, convex prisms), the vehicle's own points excluded; the newest frame
+//                    per cycle, its obstacles held until the next frame;
 //   Ros2StatusLink   out: diagnostic_msgs/msg/DiagnosticArray, one DiagnosticStatus "safeteleop/assistant"
 //                    per cycle: level OK / WARN (correcting, fallback, braking, pilot lost, hold) / ERROR (no
 //                    or stale state), message "<mode>: <status>", and the values listed in kStatusKeys
@@ -24,6 +29,7 @@
 
 #include "safeteleop/bridge/bridge.hpp"
 #include "safeteleop/bridge/dds.hpp"
+#include "safeteleop/region/sensor_obstacles.hpp"
 
 namespace safeteleop::bridge {
 
@@ -102,6 +108,41 @@ class Ros2VehicleLink final : public VehicleLink {
   std::unique_ptr<Impl> impl_;
   Ros2VehicleOptions options_;
   LinkCounters counters_;
+  double last_stamp_ = kNever;
+};
+
+struct Ros2PointCloudOptions {
+  std::string topic = "points";
+  DdsQos qos = DdsQos::sensor;
+  std::string frame_id = "odom";  ///< the frame the cloud must be in (the world frame)
+  region::SensorObstaclesOptions sensor;
+  void validate() const;  ///< throws InvalidArgument naming "obstacles.<field>" / "sensor.<field>"
+};
+
+/// What the last PointCloud2 frame held (besides SensorObstacles' own report).
+struct PointCloudDecode {
+  std::uint64_t frames = 0;            ///< clouds turned into obstacles
+  std::uint64_t points_truncated = 0;  ///< points beyond sensor.max_points (total)
+  std::uint32_t last_points = 0;       ///< points of the newest cloud
+};
+
+class Ros2PointCloudLink final : public ObstacleLink {
+ public:
+  Ros2PointCloudLink(std::shared_ptr<DdsParticipant> participant, const Ros2PointCloudOptions& options);
+  ~Ros2PointCloudLink() override;
+  std::span<const assist::Obstacle> poll(double now, const State& state) noexcept override;
+  [[nodiscard]] const LinkCounters& counters() const noexcept override { return counters_; }
+  [[nodiscard]] const char* name() const noexcept override { return "ros2 point cloud"; }
+  [[nodiscard]] const region::SensorObstacles& sensor() const noexcept;
+  [[nodiscard]] const PointCloudDecode& decode() const noexcept { return decode_; }
+  [[nodiscard]] int matched() const noexcept;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  Ros2PointCloudOptions options_;
+  LinkCounters counters_;
+  PointCloudDecode decode_;
   double last_stamp_ = kNever;
 };
 

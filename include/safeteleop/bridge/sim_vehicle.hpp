@@ -23,7 +23,9 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
+#include <vector>
 
 #include "safeteleop/bridge/mavlink.hpp"
 #include "safeteleop/bridge/mavlink_links.hpp"
@@ -119,9 +121,20 @@ struct Ros2SimOptions {
   std::string accel_topic = "cmd_accel";
   std::string world_frame = "odom";
   std::string body_frame = "base_link";
-  double yaw =
-      0.0;  ///< [rad] the vehicle's constant heading (ENU, from east): the twist is in the body frame
+  /// [rad] the vehicle's constant heading (ENU, from east): the twist is in the body frame
+  double yaw = 0.0;
+  /// A simulated depth sensor: the points of `cloud_W` (the obstacles' surfaces, sensor_cloud()) within
+  /// cloud_range of the vehicle, published as sensor_msgs/PointCloud2 (x, y, z FLOAT32, frame world_frame,
+  /// BEST_EFFORT) on cloud_topic at cloud_rate. Empty: no cloud.
+  std::vector<Vec3> cloud_W;
+  std::string cloud_topic = "points";
+  double cloud_rate = 15.0;  ///< [Hz]
+  double cloud_range = 8.0;  ///< [m]
 };
+/// Points on (just inside) the surfaces of `obstacles`, `spacing` apart [m]: the returns a depth sensor would
+/// give of them (a shell of thickness `spacing` of a grid; at most max_points, evenly thinned beyond).
+[[nodiscard]] std::vector<Vec3> sensor_cloud(std::span<const geometry::Polytope> obstacles, double spacing,
+                                             std::size_t max_points = 200000);
 /// ROS 2 transport: reads geometry_msgs/AccelStamped (frame world_frame), publishes nav_msgs/Odometry (pose
 /// in world_frame, twist in body_frame, REP 105).
 [[nodiscard]] std::unique_ptr<SimTransport> make_ros2_sim_transport(
