@@ -8,6 +8,8 @@ target_include_directories(safeteleop_test_support PUBLIC ${CMAKE_CURRENT_SOURCE
 target_link_libraries(safeteleop_test_support PUBLIC safeteleop::core GTest::gtest
                                               PRIVATE safeteleop_build_flags)
 
+add_subdirectory(bridge/dds_peer)  # Fast DDS peer of the DDS tests; before the loop, so tests/bridge can use it
+
 # One test executable per module directory: tests/<module>/*.cpp -> safeteleop_<module>_tests.
 file(GLOB test_dirs LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*)
 foreach(dir ${test_dirs})
