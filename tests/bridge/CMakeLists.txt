@@ -8,3 +8,11 @@ target_compile_definitions(${exe} PRIVATE SAFETELEOP_NODE="${SAFETELEOP_NODE}"
 # The DDS tests use the bridge's private typed readers and writers (src/bridge/dds_entities.hpp) and the
 # idlc-generated types, to write and read raw messages on our side.
 target_include_directories(${exe} PRIVATE ${PROJECT_SOURCE_DIR}/src/bridge ${SAFETELEOP_IDL_DIR})
+# The independent DDS peer (eProsima Fast DDS, tests/bridge/dds_peer) of test_dds_interop.cpp and the DDS
+# closed loops; tests/CMakeLists.txt builds it before this file is read.
+if(NOT TARGET safeteleop_dds_peer)
+  message(FATAL_ERROR "the bridge's DDS tests need safeteleop_dds_peer (Fast DDS, fastddsgen): "
+                      "run scripts/deps.sh, or configure with -DSAFETELEOP_BUILD_TESTS=OFF")
+endif()
+target_compile_definitions(${exe} PRIVATE SAFETELEOP_DDS_PEER="$<TARGET_FILE:safeteleop_dds_peer>")
+add_dependencies(${exe} safeteleop_dds_peer)
