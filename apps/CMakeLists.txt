@@ -47,6 +47,15 @@ if(SAFETELEOP_BUILD_TESTS)
                      --cli $<TARGET_FILE:safeteleop_cli> --scenario ${PROJECT_SOURCE_DIR}/scenarios/bridge/wall.yaml
                      --out ${CMAKE_CURRENT_BINARY_DIR}/bridge_closed_loop)
     set_tests_properties(bridge.closed_loop PROPERTIES LABELS "cli;bridge" TIMEOUT 180 RUN_SERIAL TRUE COST 300)
+    # The same over DDS (tests/bridge/dds_closed_loop.mjs): ROS 2 topics, PX4's offboard topics, and a simulated
+    # depth sensor's point cloud instead of the map; the scripted pilot and the decoding of the bridge's status
+    # and setpoints are the independent Fast DDS peer.
+    add_test(NAME bridge.dds_closed_loop
+             COMMAND ${SAFETELEOP_NODE} ${PROJECT_SOURCE_DIR}/tests/bridge/dds_closed_loop.mjs
+                     --cli $<TARGET_FILE:safeteleop_cli> --peer $<TARGET_FILE:safeteleop_dds_peer>
+                     --scenario ${PROJECT_SOURCE_DIR}/scenarios/bridge/wall.yaml
+                     --out ${CMAKE_CURRENT_BINARY_DIR}/bridge_dds_closed_loop)
+    set_tests_properties(bridge.dds_closed_loop PROPERTIES LABELS "cli;bridge" TIMEOUT 180 RUN_SERIAL TRUE COST 300)
     # `safeteleop run --mcap`: flight.mcap read by @mcap/core (streaming with CRCs, indexed) and its CDR channels
     # decoded by @foxglove/rosmsg2-serialization with the file's own schemas (tests/report/mcap_check.mjs).
     add_test(NAME report.mcap_reader
