@@ -15,6 +15,8 @@ foreach(src ${bench_sources})
     set_tests_properties(bench.${name} PROPERTIES LABELS "bench" TIMEOUT 600 ENVIRONMENT SAFETELEOP_BENCH_SMOKE=1)
   endif()
 endforeach()
+# The DDS benchmark uses the bridge's private typed readers and writers and the idlc-generated types.
+target_include_directories(bench_bridge_dds PRIVATE ${PROJECT_SOURCE_DIR}/src/bridge ${SAFETELEOP_IDL_DIR})
 
 # DenseSolver against DAQP on the same problems (bench/peers/qp_dense_daqp.cpp). Off by default; DAQP is
 # not part of this project: build and install it elsewhere and point CMake at it (-Ddaqp_DIR=<prefix>/cmake).

@@ -60,6 +60,7 @@ class Reader {
       if (info.valid_data) return sample_;
     }
   }
+  [[nodiscard]] dds_entity_t handle() const noexcept { return reader_; }
   /// Writers matched now (discovery).
   [[nodiscard]] int matched() const noexcept {
     dds_subscription_matched_status_t status{};
