@@ -16,3 +16,5 @@ if(NOT TARGET safeteleop_dds_peer)
 endif()
 target_compile_definitions(${exe} PRIVATE SAFETELEOP_DDS_PEER="$<TARGET_FILE:safeteleop_dds_peer>")
 add_dependencies(${exe} safeteleop_dds_peer)
+# malloc counting (tests/support/malloc_counter.hpp): the DDS links' reads allocate nothing, even in Cyclone.
+target_sources(${exe} PRIVATE ${CMAKE_CURRENT_LIST_DIR}/../support/malloc_counter.cpp)

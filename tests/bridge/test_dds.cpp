@@ -13,6 +13,7 @@
 
 #include "alloc_counter.hpp"
 #include "dds_entities.hpp"
+#include "malloc_counter.hpp"
 #include "safeteleop/bridge/frames.hpp"
 #include "safeteleop/bridge/px4_links.hpp"
 #include "safeteleop/bridge/ros2_links.hpp"
@@ -437,23 +438,38 @@ TEST(DdsLinks, PollSendAndPublishAllocateNothingAfterTheFirstSamples) {
   Setpoint sp;
   sp.kind = Setpoint::Kind::acceleration;
   CycleReport r;
+  std::size_t read_mallocs = 0, write_mallocs = 0;
   const auto cycle = [&](int i) {
     EXPECT_TRUE(
         odom.write(odometry(1.0 + 0.01 * i, Vec3(i, 0, 1), Mat3::Identity(), Vec3::Zero(), frame, child)));
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
     testing::AllocationScope count;
-    vehicle.poll(0.0, s);
+    {
+      testing::MallocScope reads;
+      vehicle.poll(0.0, s);
+      px4.poll(0.0, s);
+      read_mallocs += reads.mallocs();
+    }
+    testing::MallocScope writes;
     vehicle.send(0.0, sp);
-    px4.poll(0.0, s);
     px4.send(0.0, sp);
     r.cycle = static_cast<std::uint64_t>(i);
     status.publish(r);
+    write_mallocs += writes.mallocs();
     return count.allocations();
   };
   for (int i = 0; i < 5; ++i) (void)cycle(i);  // the reader's sample grows its strings once
+  read_mallocs = write_mallocs = 0;
   std::size_t allocations = 0;
   for (int i = 5; i < 50; ++i) allocations += cycle(i);
-  EXPECT_EQ(allocations, 0U);
+  EXPECT_EQ(allocations, 0U);  // no operator new anywhere in the links' cycle
+  // Taking a sample into the reader's kept one: no malloc either. Writing: Cyclone's serialiser allocates
+  // the serialised sample (malloc) in the caller's thread; printed for docs/bridges.md, not ours to remove.
+  EXPECT_EQ(read_mallocs, 0U);
+  std::printf(
+      "DDS writes: %.1f mallocs per cycle (4 writes: AccelStamped, OffboardControlMode, "
+      "TrajectorySetpoint, DiagnosticArray)\n",
+      static_cast<double>(write_mallocs) / 45.0);
   EXPECT_GE(vehicle.counters().accepted, 40U);
 }
 
