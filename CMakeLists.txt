@@ -81,11 +81,15 @@ safeteleop_add_module(bridge DEPS safeteleop::flight safeteleop::operator SDL2::
 # build tree and compiled into the bridge library; the headers stay private (the public API has no DDS type).
 set(SAFETELEOP_IDL_DIR ${CMAKE_BINARY_DIR}/generated/bridge)
 set(idl_sources "")
-foreach(idl ros2 px4_v1_14)
+foreach(idl ros2 px4 px4_v1_14)
+  set(idl_flags -x final)
+  if(idl STREQUAL "px4_v1_14")
+    list(APPEND idl_flags -t)  # registered under px4_msgs' type names: no type information (see the file)
+  endif()
   add_custom_command(
     OUTPUT ${SAFETELEOP_IDL_DIR}/${idl}.c ${SAFETELEOP_IDL_DIR}/${idl}.h
     COMMAND ${CMAKE_COMMAND} -E make_directory ${SAFETELEOP_IDL_DIR}
-    COMMAND ${SAFETELEOP_IDLC} -x final -o ${SAFETELEOP_IDL_DIR} ${PROJECT_SOURCE_DIR}/src/bridge/idl/${idl}.idl
+    COMMAND ${SAFETELEOP_IDLC} ${idl_flags} -o ${SAFETELEOP_IDL_DIR} ${PROJECT_SOURCE_DIR}/src/bridge/idl/${idl}.idl
     DEPENDS ${PROJECT_SOURCE_DIR}/src/bridge/idl/${idl}.idl
     COMMENT "idlc ${idl}.idl")
   list(APPEND idl_sources ${SAFETELEOP_IDL_DIR}/${idl}.c)

@@ -41,6 +41,7 @@ struct SimArgs {
   bool point_cloud = false;
   double cloud_spacing = 0.05;
   bool body_velocity = false;
+  std::string px4_version = "1.15";
   bridge::DdsOptions dds;
   double duration = 0.0;
   std::uint64_t seed = 0;
@@ -88,6 +89,7 @@ int run_sim(const SimArgs& args) {
       px4.system_id = options.system_id;
       px4.yaw = yaw;
       px4.body_velocity = args.body_velocity;
+      px4.version = args.px4_version;
       transport = bridge::make_px4_sim_transport(participant, px4);
     }
   } else {
@@ -150,7 +152,7 @@ void add_sim_vehicle_command(CLI::App& app, int& exit_code) {
                 "cmd_accel (frame odom)");
   cmd->add_flag("--px4-dds", args->px4_dds,
                 "PX4 uXRCE-DDS topics instead of MAVLink: fmu/out/vehicle_odometry, fmu/in/{offboard_control_"
-                "mode, trajectory_setpoint, vehicle_command} (px4_msgs 1.14 / 1.15)");
+                "mode, trajectory_setpoint, vehicle_command}");
   cmd->add_option(
       "--yaw", args->yaw_deg,
       "DDS: the vehicle's constant heading [deg, ENU from east] in the odometry (body-frame twist)");
@@ -160,6 +162,8 @@ void add_sim_vehicle_command(CLI::App& app, int& exit_code) {
       "on points");
   cmd->add_option("--cloud-spacing", args->cloud_spacing, "--point-cloud: surface point spacing [m]");
   cmd->add_flag("--body-velocity", args->body_velocity, "--px4-dds: VehicleOdometry velocity in BODY_FRD");
+  cmd->add_option("--px4-version", args->px4_version,
+                  "--px4-dds: the px4_msgs release to speak (1.14 ... 1.18)");
   cmd->add_option("--domain", args->dds.domain_id, "DDS domain id (ROS_DOMAIN_ID)");
   cmd->add_option("--namespace", args->dds.ros_namespace, "ROS namespace of the topics (e.g. /uav1)");
   cmd->add_flag("--loopback", args->dds.loopback_only, "DDS on 127.0.0.1 only (unicast discovery)");

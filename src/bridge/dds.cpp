@@ -2,6 +2,7 @@
 
 #include <cctype>
 #include <map>
+#include <memory>
 #include <mutex>
 
 #include "dds_entities.hpp"
@@ -178,6 +179,19 @@ dds_entity_t make_topic(const DdsParticipant& participant, const dds_topic_descr
       dds_create_topic(participant.handle(), &descriptor, dds_name.c_str(), nullptr, nullptr);
   if (topic < 0) throw_entity_error(field, "could not create", dds_name, topic);
   return topic;
+}
+
+const dds_topic_descriptor_t& px4_v1_14_descriptor(const dds_topic_descriptor_t& generated,
+                                                   const char* type_name) {
+  static std::mutex mutex;
+  static std::map<const dds_topic_descriptor_t*, std::unique_ptr<dds_topic_descriptor_t>> copies;
+  const std::lock_guard lock(mutex);
+  auto& copy = copies[&generated];
+  if (!copy) {
+    copy = std::make_unique<dds_topic_descriptor_t>(generated);
+    copy->m_typename = type_name;
+  }
+  return *copy;
 }
 
 void throw_entity_error(std::string_view field, const char* what, const std::string& name, dds_return_t rc) {

@@ -12,6 +12,7 @@
 #include <ctime>
 #include <string>
 
+#include "px4.h"
 #include "px4_v1_14.h"
 #include "ros2.h"
 #include "safeteleop/bridge/dds.hpp"
@@ -104,6 +105,11 @@ class Writer {
   dds_entity_t topic_ = 0;
   dds_entity_t writer_ = 0;
 };
+
+/// The descriptor of a px4_v1_14.idl type under px4_msgs' DDS type name `type_name` (a copy kept for the
+/// process's life; the C layout and the serialisation program are the generated ones).
+const dds_topic_descriptor_t& px4_v1_14_descriptor(const dds_topic_descriptor_t& generated,
+                                                   const char* type_name);
 
 /// ROS time (CLOCK_REALTIME, as rclcpp's system clock) of header stamps.
 [[nodiscard]] inline builtin_interfaces_msg_dds__Time_ ros_now() noexcept {

@@ -1,4 +1,5 @@
 // The DDS transports of `sim-vehicle` (sim_vehicle.hpp): ROS 2 and PX4 uXRCE-DDS topics.
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <vector>
@@ -120,6 +121,8 @@ using OdometryMsg = px4_msgs_msg_dds__VehicleOdometry_;
 using SetpointMsg = px4_msgs_msg_dds__TrajectorySetpoint_;
 using ControlModeMsg = px4_msgs_msg_dds__OffboardControlMode_;
 using CommandMsg = px4_msgs_msg_dds__VehicleCommand_;
+using ControlModeMsg14 = px4_v1_14_OffboardControlMode_;
+using CommandMsg14 = px4_v1_14_VehicleCommand_;
 
 bool finite3(const float (&v)[3]) noexcept {
   return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
@@ -133,15 +136,30 @@ class Px4SimTransport final : public SimTransport {
     R_ned_frd_ = ned_frd_from_enu_flu(enu_flu_from_yaw(options_.yaw));
     require(participant_ != nullptr, "sim", "a DDS participant is required");
     DdsParticipant& p = *participant_;
-    mode_ = std::make_unique<dds::Reader<ControlModeMsg>>(p, px4_msgs_msg_dds__OffboardControlMode__desc,
-                                                          p.dds_topic("fmu/in/offboard_control_mode", "sim"),
-                                                          DdsQos::sensor, "sim");
+    require(std::find(kPx4Versions.begin(), kPx4Versions.end(), options_.version) != kPx4Versions.end(),
+            "--px4-version", "must be a PX4 release whose px4_msgs this build has: 1.14 ... 1.18",
+            "'" + options_.version + "'");
+    const std::string mode_topic = p.dds_topic("fmu/in/offboard_control_mode", "sim");
+    const std::string command_topic = p.dds_topic("fmu/in/vehicle_command", "sim");
+    if (px4_v1_14_layout(options_.version)) {
+      mode_14_ = std::make_unique<dds::Reader<ControlModeMsg14>>(
+          p,
+          dds::px4_v1_14_descriptor(px4_v1_14_OffboardControlMode__desc,
+                                    "px4_msgs::msg::dds_::OffboardControlMode_"),
+          mode_topic, DdsQos::sensor, "sim");
+      command_14_ = std::make_unique<dds::Reader<CommandMsg14>>(
+          p,
+          dds::px4_v1_14_descriptor(px4_v1_14_VehicleCommand__desc, "px4_msgs::msg::dds_::VehicleCommand_"),
+          command_topic, DdsQos::sensor, "sim");
+    } else {
+      mode_ = std::make_unique<dds::Reader<ControlModeMsg>>(p, px4_msgs_msg_dds__OffboardControlMode__desc,
+                                                            mode_topic, DdsQos::sensor, "sim");
+      command_ = std::make_unique<dds::Reader<CommandMsg>>(p, px4_msgs_msg_dds__VehicleCommand__desc,
+                                                           command_topic, DdsQos::sensor, "sim");
+    }
     setpoint_ = std::make_unique<dds::Reader<SetpointMsg>>(p, px4_msgs_msg_dds__TrajectorySetpoint__desc,
                                                            p.dds_topic("fmu/in/trajectory_setpoint", "sim"),
                                                            DdsQos::sensor, "sim");
-    command_ = std::make_unique<dds::Reader<CommandMsg>>(p, px4_msgs_msg_dds__VehicleCommand__desc,
-                                                         p.dds_topic("fmu/in/vehicle_command", "sim"),
-                                                         DdsQos::sensor, "sim");
     odometry_ = std::make_unique<dds::Writer<OdometryMsg>>(p, px4_msgs_msg_dds__VehicleOdometry__desc,
                                                            p.dds_topic("fmu/out/vehicle_odometry", "sim"),
                                                            DdsQos::sensor, "sim");
@@ -149,7 +167,16 @@ class Px4SimTransport final : public SimTransport {
 
   void read(double now, AutopilotSetpoint& setpoint, double& received_at,
             SimVehicleCounters& counters) override {
-    while (const ControlModeMsg* m = mode_->take()) mode_msg_ = *m;
+    if (mode_) {
+      while (const ControlModeMsg* m = mode_->take()) mode_msg_ = *m;
+    } else {
+      while (const ControlModeMsg14* m = mode_14_->take()) {
+        mode_msg_ = ControlModeMsg{};
+        mode_msg_.position = m->position;
+        mode_msg_.velocity = m->velocity;
+        mode_msg_.acceleration = m->acceleration;
+      }
+    }
     while (const SetpointMsg* m = setpoint_->take()) {
       // PX4: the control mode names the loops; NaN fields of the setpoint are not controlled.
       AutopilotSetpoint sp;
@@ -173,14 +200,19 @@ class Px4SimTransport final : public SimTransport {
         ++counters.position_setpoints;
       }
     }
-    while (const CommandMsg* c = command_->take()) {
-      if (c->target_system != options_.system_id) continue;
+    const auto command = [&](const auto& c) {
+      if (c.target_system != options_.system_id) return;
       ++counters.commands;
-      if (c->command == kPx4CmdArmDisarm) {
-        counters.armed = c->param1 == 1.0F;
-      } else if (c->command == kPx4CmdDoSetMode) {
-        counters.custom_mode = static_cast<std::uint32_t>(c->param2);
+      if (c.command == kPx4CmdArmDisarm) {
+        counters.armed = c.param1 == 1.0F;
+      } else if (c.command == kPx4CmdDoSetMode) {
+        counters.custom_mode = static_cast<std::uint32_t>(c.param2);
       }
+    };
+    if (command_) {
+      while (const CommandMsg* c = command_->take()) command(*c);
+    } else {
+      while (const CommandMsg14* c = command_14_->take()) command(*c);
     }
   }
 
@@ -208,7 +240,7 @@ class Px4SimTransport final : public SimTransport {
   }
 
   [[nodiscard]] std::string describe() const override {
-    return "PX4 uXRCE-DDS topics (px4_msgs 1.14 / 1.15) on DDS domain " +
+    return "PX4 uXRCE-DDS topics (px4_msgs " + options_.version + ") on DDS domain " +
            std::to_string(participant_->options().domain_id) + ", " +
            participant_->dds_topic("fmu/out/vehicle_odometry", "sim");
   }
@@ -220,6 +252,8 @@ class Px4SimTransport final : public SimTransport {
   std::unique_ptr<dds::Reader<ControlModeMsg>> mode_;
   std::unique_ptr<dds::Reader<SetpointMsg>> setpoint_;
   std::unique_ptr<dds::Reader<CommandMsg>> command_;
+  std::unique_ptr<dds::Reader<ControlModeMsg14>> mode_14_;  // v1.14 layouts instead of mode_ / command_
+  std::unique_ptr<dds::Reader<CommandMsg14>> command_14_;
   std::unique_ptr<dds::Writer<OdometryMsg>> odometry_;
   ControlModeMsg mode_msg_{};
 };

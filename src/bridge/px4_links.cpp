@@ -15,6 +15,8 @@ using OdometryMsg = px4_msgs_msg_dds__VehicleOdometry_;
 using SetpointMsg = px4_msgs_msg_dds__TrajectorySetpoint_;
 using ControlModeMsg = px4_msgs_msg_dds__OffboardControlMode_;
 using CommandMsg = px4_msgs_msg_dds__VehicleCommand_;
+using ControlModeMsg14 = px4_v1_14_OffboardControlMode_;
+using CommandMsg14 = px4_v1_14_VehicleCommand_;
 constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
 
 void put(float (&out)[3], const Vec3& v) noexcept {
@@ -32,6 +34,8 @@ void Px4Options::validate() const {
   require(std::isfinite(restart_threshold) && restart_threshold > 0.0, "vehicle.restart_threshold",
           "must be > 0", restart_threshold);
   require(target_system >= 1, "vehicle.target_system", "must be in [1, 255]", int{target_system});
+  require(!px4_v1_14_layout(version) || source_component <= 255, "vehicle.source_component",
+          "must be in [0, 255] for PX4 1.14 (a uint8 there)", int{source_component});
   check_ros_topic_name(odometry_topic, "vehicle.odometry_topic");
   check_ros_topic_name(setpoint_topic, "vehicle.setpoint_topic");
   check_ros_topic_name(control_mode_topic, "vehicle.control_mode_topic");
@@ -44,6 +48,10 @@ struct Px4VehicleLink::Impl {
   std::unique_ptr<dds::Writer<SetpointMsg>> setpoint;
   std::unique_ptr<dds::Writer<ControlModeMsg>> control_mode;
   std::unique_ptr<dds::Writer<CommandMsg>> command;
+  // v1.14 layouts (px4_v1_14_layout): these instead of the two above
+  std::unique_ptr<dds::Writer<ControlModeMsg14>> control_mode_14;
+  std::unique_ptr<dds::Writer<CommandMsg14>> command_14;
+  [[nodiscard]] bool has_command() const noexcept { return command || command_14; }
 };
 
 Px4VehicleLink::Px4VehicleLink(std::shared_ptr<DdsParticipant> participant, const Px4Options& options)
@@ -59,15 +67,31 @@ Px4VehicleLink::Px4VehicleLink(std::shared_ptr<DdsParticipant> participant, cons
       p, px4_msgs_msg_dds__TrajectorySetpoint__desc,
       p.dds_topic(options_.setpoint_topic, "vehicle.setpoint_topic"), options_.command_qos,
       "vehicle.setpoint_topic");
-  impl_->control_mode = std::make_unique<dds::Writer<ControlModeMsg>>(
-      p, px4_msgs_msg_dds__OffboardControlMode__desc,
-      p.dds_topic(options_.control_mode_topic, "vehicle.control_mode_topic"), options_.command_qos,
-      "vehicle.control_mode_topic");
+  const bool v1_14 = px4_v1_14_layout(options_.version);
+  const std::string mode_topic = p.dds_topic(options_.control_mode_topic, "vehicle.control_mode_topic");
+  if (v1_14) {
+    impl_->control_mode_14 = std::make_unique<dds::Writer<ControlModeMsg14>>(
+        p,
+        dds::px4_v1_14_descriptor(px4_v1_14_OffboardControlMode__desc,
+                                  "px4_msgs::msg::dds_::OffboardControlMode_"),
+        mode_topic, options_.command_qos, "vehicle.control_mode_topic");
+  } else {
+    impl_->control_mode = std::make_unique<dds::Writer<ControlModeMsg>>(
+        p, px4_msgs_msg_dds__OffboardControlMode__desc, mode_topic, options_.command_qos,
+        "vehicle.control_mode_topic");
+  }
   if (options_.offboard || options_.arm) {
-    impl_->command = std::make_unique<dds::Writer<CommandMsg>>(
-        p, px4_msgs_msg_dds__VehicleCommand__desc,
-        p.dds_topic(options_.command_topic, "vehicle.command_topic"), DdsQos::reliable,
-        "vehicle.command_topic");
+    const std::string command_topic = p.dds_topic(options_.command_topic, "vehicle.command_topic");
+    if (v1_14) {
+      impl_->command_14 = std::make_unique<dds::Writer<CommandMsg14>>(
+          p,
+          dds::px4_v1_14_descriptor(px4_v1_14_VehicleCommand__desc, "px4_msgs::msg::dds_::VehicleCommand_"),
+          command_topic, DdsQos::reliable, "vehicle.command_topic");
+    } else {
+      impl_->command =
+          std::make_unique<dds::Writer<CommandMsg>>(p, px4_msgs_msg_dds__VehicleCommand__desc, command_topic,
+                                                    DdsQos::reliable, "vehicle.command_topic");
+    }
   }
   impl_->participant = std::move(participant);
 }
@@ -122,18 +146,29 @@ void Px4VehicleLink::poll(double now, VehicleSample& newest) noexcept {
   }
 }
 
-void Px4VehicleLink::send_command(std::uint32_t command, float param1, float param2) noexcept {
-  CommandMsg c{};
+namespace {
+template <typename C>
+C command_message(const Px4Options& o, std::uint32_t command, float param1, float param2) noexcept {
+  C c{};
   c.timestamp = dds::px4_now_us();
   c.command = command;
   c.param1 = param1;
   c.param2 = param2;
-  c.target_system = options_.target_system;
-  c.target_component = options_.target_component;
-  c.source_system = options_.source_system;
-  c.source_component = options_.source_component;
+  c.target_system = o.target_system;
+  c.target_component = o.target_component;
+  c.source_system = o.source_system;
+  c.source_component = static_cast<decltype(c.source_component)>(o.source_component);  // uint8 in v1.14
   c.from_external = true;
-  if (impl_->command->write(c)) {
+  return c;
+}
+}  // namespace
+
+void Px4VehicleLink::send_command(std::uint32_t command, float param1, float param2) noexcept {
+  const bool ok =
+      impl_->command_14
+          ? impl_->command_14->write(command_message<CommandMsg14>(options_, command, param1, param2))
+          : impl_->command->write(command_message<CommandMsg>(options_, command, param1, param2));
+  if (ok) {
     ++counters_.sent;
     ++commands_sent_;
   } else {
@@ -147,7 +182,7 @@ void Px4VehicleLink::send(double now, const Setpoint& setpoint) noexcept {
     return;
   }
   const std::uint64_t stamp = dds::px4_now_us();
-  ControlModeMsg mode{};
+  ControlModeMsg mode{};  // the v1.14 message is written from it (its first six fields)
   mode.timestamp = stamp;
   SetpointMsg sp{};
   sp.timestamp = stamp;
@@ -173,14 +208,25 @@ void Px4VehicleLink::send(double now, const Setpoint& setpoint) noexcept {
     case Setpoint::Kind::none:
       break;
   }
-  const bool ok = impl_->control_mode->write(mode) && impl_->setpoint->write(sp);
+  bool ok = false;
+  if (impl_->control_mode_14) {
+    ControlModeMsg14 m14{};
+    m14.timestamp = mode.timestamp;
+    m14.position = mode.position;
+    m14.velocity = mode.velocity;
+    m14.acceleration = mode.acceleration;
+    ok = impl_->control_mode_14->write(m14);
+  } else {
+    ok = impl_->control_mode->write(mode);
+  }
+  ok = ok && impl_->setpoint->write(sp);
   if (ok) {
     counters_.sent += 2;
   } else {
     ++counters_.send_failures;
   }
   if (streaming_since_ == kNever) streaming_since_ = now;
-  if (impl_->command && now - streaming_since_ >= options_.command_delay) {
+  if (impl_->has_command() && now - streaming_since_ >= options_.command_delay) {
     if (options_.offboard && !mode_sent_) {
       send_command(kPx4CmdDoSetMode, 1.0F, 6.0F);  // custom mode, PX4 main mode 6 = offboard
       mode_sent_ = true;

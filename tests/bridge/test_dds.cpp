@@ -383,6 +383,45 @@ TEST(Px4VehicleLink, ReadsNedAndBodyVelocitiesAndStreamsOffboardSetpoints) {
   EXPECT_EQ(link.commands_sent(), 2);
 }
 
+TEST(Px4VehicleLink, SpeaksTheV1_14LayoutsWhenAsked) {
+  // PX4 1.14: OffboardControlMode ends with one `actuator` flag, VehicleCommand.source_component is a uint8
+  // (px4_msgs release/1.14); the types keep px4_msgs' DDS names.
+  auto p = loopback_participant("/px4_g");
+  Px4Options options;
+  options.version = "1.14";
+  options.arm = true;
+  options.command_delay = 0.0;
+  options.source_component = 190;
+  Px4VehicleLink link(p, options);
+  const auto& mode_desc = dds::px4_v1_14_descriptor(px4_v1_14_OffboardControlMode__desc,
+                                                    "px4_msgs::msg::dds_::OffboardControlMode_");
+  const auto& command_desc =
+      dds::px4_v1_14_descriptor(px4_v1_14_VehicleCommand__desc, "px4_msgs::msg::dds_::VehicleCommand_");
+  EXPECT_STREQ(mode_desc.m_typename, "px4_msgs::msg::dds_::OffboardControlMode_");
+  dds::Reader<px4_v1_14_OffboardControlMode_> modes(*p, mode_desc, "rt/px4_g/fmu/in/offboard_control_mode",
+                                                    DdsQos::reliable, "t");
+  dds::Reader<px4_v1_14_VehicleCommand_> commands(*p, command_desc, "rt/px4_g/fmu/in/vehicle_command",
+                                                  DdsQos::reliable, "t");
+  ASSERT_TRUE(eventually([&] { return modes.matched() > 0 && commands.matched() > 0; }));
+  Setpoint sp;
+  sp.kind = Setpoint::Kind::acceleration;
+  link.send(0.0, sp);
+  const px4_v1_14_OffboardControlMode_* m = nullptr;
+  ASSERT_TRUE(eventually([&] { return (m = modes.take()) != nullptr; }));
+  EXPECT_TRUE(m->acceleration);
+  EXPECT_FALSE(m->actuator || m->position || m->velocity);
+  const px4_v1_14_VehicleCommand_* c = nullptr;
+  ASSERT_TRUE(eventually([&] { return (c = commands.take()) != nullptr; }));
+  EXPECT_EQ(c->command, kPx4CmdArmDisarm);
+  EXPECT_EQ(c->source_component, 190);
+  EXPECT_EQ(c->confirmation, 0);
+  EXPECT_TRUE(c->from_external);
+  options.source_component = 300;  // does not fit 1.14's uint8
+  EXPECT_THROW(options.validate(), InvalidArgument);
+  options.version = "1.13";  // the old microRTPS bridge, not uXRCE-DDS
+  EXPECT_THROW(options.validate(), InvalidArgument);
+}
+
 TEST(Ros2StatusLink, PublishesEveryValueOfTheCycle) {
   auto p = loopback_participant();
   Ros2StatusOptions options;

@@ -27,8 +27,11 @@
 
 namespace safeteleop::bridge {
 
-/// The px4_msgs layouts this build knows (src/bridge/idl/px4_v1_14.idl: the same in v1.14 and v1.15).
-inline constexpr std::array<std::string_view, 2> kPx4Versions{"1.14", "1.15"};
+/// The px4_msgs releases whose layouts this build has (checked against px4_msgs' release branches): 1.15 to
+/// 1.18 share them (src/bridge/idl/px4.idl); 1.14's OffboardControlMode and VehicleCommand differ
+/// (src/bridge/idl/px4_v1_14.idl).
+inline constexpr std::array<std::string_view, 5> kPx4Versions{"1.14", "1.15", "1.16", "1.17", "1.18"};
+[[nodiscard]] inline bool px4_v1_14_layout(std::string_view version) noexcept { return version == "1.14"; }
 
 /// VehicleOdometry frames (px4_msgs POSE_FRAME_*, VELOCITY_FRAME_*).
 inline constexpr std::uint8_t kPx4FrameNed = 1;
@@ -38,7 +41,7 @@ inline constexpr std::uint32_t kPx4CmdDoSetMode = 176;
 inline constexpr std::uint32_t kPx4CmdArmDisarm = 400;
 
 struct Px4Options {
-  std::string version = "1.14";  ///< px4_msgs layout: one of kPx4Versions
+  std::string version = "1.15";  ///< the firmware's px4_msgs release: one of kPx4Versions
   std::string odometry_topic = "fmu/out/vehicle_odometry";
   std::string setpoint_topic = "fmu/in/trajectory_setpoint";
   std::string control_mode_topic = "fmu/in/offboard_control_mode";

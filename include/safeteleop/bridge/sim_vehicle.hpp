@@ -141,11 +141,12 @@ struct Ros2SimOptions {
     std::shared_ptr<DdsParticipant> participant, const Ros2SimOptions& options);
 struct Px4SimOptions {
   std::uint8_t system_id = 1;
-  double yaw = 0.0;            ///< [rad] constant heading (ENU, from east); q of VehicleOdometry follows
-  bool body_velocity = false;  ///< velocity_frame BODY_FRD (else NED)
+  double yaw = 0.0;              ///< [rad] constant heading (ENU, from east); q of VehicleOdometry follows
+  bool body_velocity = false;    ///< velocity_frame BODY_FRD (else NED)
+  std::string version = "1.15";  ///< the px4_msgs release it speaks (px4_links.hpp kPx4Versions)
 };
 /// PX4 transport: reads fmu/in/{offboard_control_mode, trajectory_setpoint, vehicle_command}, publishes
-/// fmu/out/vehicle_odometry (BEST_EFFORT, as PX4 does), px4_msgs layout v1.14 / v1.15.
+/// fmu/out/vehicle_odometry (BEST_EFFORT, as PX4 does), in the px4_msgs layouts of `options.version`.
 [[nodiscard]] std::unique_ptr<SimTransport> make_px4_sim_transport(
     std::shared_ptr<DdsParticipant> participant, const Px4SimOptions& options);
 
