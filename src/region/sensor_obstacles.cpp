@@ -1,10 +1,12 @@
 #include "safeteleop/region/sensor_obstacles.hpp"
 
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <climits>
 #include <cmath>
 #include <numbers>
+#include <tuple>
 #include <vector>
 
 #include "safeteleop/core/error.hpp"
@@ -34,6 +36,14 @@ std::uint64_t mix(std::uint64_t x) noexcept {  // splitmix64 finaliser
   return x;
 }
 
+// Slot of a key in the hash table: the 4 x 4 x 4 block of the voxel is hashed, its 64 voxels take 64
+// consecutive slots, so the neighbour lookups of the clustering stay within a few cache lines.
+std::uint64_t home_slot(std::uint64_t key, std::uint64_t mask) noexcept {
+  constexpr std::uint64_t kLow = (3ULL << (2 * kIndexBits)) | (3ULL << kIndexBits) | 3ULL;
+  const std::uint64_t local = (key & 3ULL) | ((key >> kIndexBits) & 3ULL) << 2 | ((key >> (2 * kIndexBits)) & 3ULL) << 4;
+  return ((mix(key & ~kLow) << 6) | local) & mask;
+}
+
 std::int64_t floor_div(std::int64_t a, std::int64_t b) noexcept {
   const std::int64_t q = a / b;
   return (a % b != 0 && ((a < 0) != (b < 0))) ? q - 1 : q;
@@ -41,6 +51,7 @@ std::int64_t floor_div(std::int64_t a, std::int64_t b) noexcept {
 
 struct Voxel {
   std::uint64_t key = 0;
+  std::uint64_t chunk = 0;  // packed chunk indices (0 without chunking)
   std::int32_t ix = 0, iy = 0, iz = 0;
   std::uint32_t history = 0;  // bit k: seen k frames ago (bit 0: this frame, after the sweep)
   std::int32_t slot = -1;     // its slot in the hash table
@@ -159,7 +170,10 @@ struct SensorObstacles::Impl {
   int voxel_count = 0;
   std::vector<std::int32_t> table;  // open addressing (linear probing): voxel index or -1
   std::uint64_t table_mask = 0;
-  std::vector<std::int32_t> queue;  // BFS order: members of each cluster contiguous
+  std::vector<std::int32_t> queue;  // members of each cluster, contiguous
+  std::vector<std::int32_t> aux;    // per voxel: cluster size, then cluster of a root
+  std::vector<std::array<std::int64_t, 3>> forward;  // the forward half of the linkage neighbourhood
+  std::vector<std::int64_t> forward_delta;           // the same as differences of packed keys
   std::vector<Cluster> clusters;
   std::vector<int> order;           // clusters selected (indices)
   std::vector<Prism> prisms;        // this frame's geometry, per selected cluster
@@ -181,11 +195,22 @@ struct SensorObstacles::Impl {
         opt.chunk_size > 0.0 ? std::max<std::int64_t>(1, std::llround(opt.chunk_size / opt.voxel_size)) : 0;
     window_mask = opt.confirm_window >= 32 ? 0xffffffffU : ((1U << opt.confirm_window) - 1U);
     voxels.resize(static_cast<std::size_t>(opt.max_voxels));
-    std::size_t table_size = 2;
+    std::size_t table_size = 64;
     while (table_size < 2 * static_cast<std::size_t>(opt.max_voxels)) table_size *= 2;
     table.assign(table_size, -1);
     table_mask = table_size - 1;
     queue.resize(static_cast<std::size_t>(opt.max_voxels));
+    aux.resize(static_cast<std::size_t>(opt.max_voxels));
+    const int L = opt.link_voxels;
+    for (int dx = -L; dx <= L; ++dx) {
+      for (int dy = -L; dy <= L; ++dy) {
+        for (int dz = -L; dz <= L; ++dz) {
+          if (std::make_tuple(dx, dy, dz) <= std::make_tuple(0, 0, 0)) continue;  // lexicographically positive
+          forward.push_back({dx, dy, dz});
+          forward_delta.push_back(dx * (std::int64_t{1} << (2 * kIndexBits)) + dy * (std::int64_t{1} << kIndexBits) + dz);
+        }
+      }
+    }
     clusters.resize(static_cast<std::size_t>(opt.max_voxels));
     order.resize(static_cast<std::size_t>(opt.max_voxels));
     prisms.resize(static_cast<std::size_t>(opt.max_obstacles));
@@ -211,7 +236,7 @@ struct SensorObstacles::Impl {
   }
 
   [[nodiscard]] std::int32_t find(std::uint64_t key) const noexcept {
-    for (std::uint64_t h = mix(key) & table_mask;; h = (h + 1) & table_mask) {
+    for (std::uint64_t h = home_slot(key, table_mask);; h = (h + 1) & table_mask) {
       const std::int32_t v = table[h];
       if (v < 0) return -1;
       if (voxels[static_cast<std::size_t>(v)].key == key) return v;
@@ -219,7 +244,7 @@ struct SensorObstacles::Impl {
   }
   // Index of the voxel of `key`, inserted if new; -1 when the table is full.
   std::int32_t find_or_insert(std::uint64_t key, std::int64_t ix, std::int64_t iy, std::int64_t iz) noexcept {
-    std::uint64_t h = mix(key) & table_mask;
+    std::uint64_t h = home_slot(key, table_mask);
     for (;; h = (h + 1) & table_mask) {
       const std::int32_t v = table[h];
       if (v < 0) break;
@@ -233,22 +258,17 @@ struct SensorObstacles::Impl {
     vx.ix = static_cast<std::int32_t>(ix);
     vx.iy = static_cast<std::int32_t>(iy);
     vx.iz = static_cast<std::int32_t>(iz);
+    if (chunk_voxels > 0)
+      vx.chunk = pack(floor_div(ix, chunk_voxels), floor_div(iy, chunk_voxels), floor_div(iz, chunk_voxels));
     vx.slot = static_cast<std::int32_t>(h);
     table[h] = v;
     return v;
   }
   void insert_existing(std::int32_t v) noexcept {  // the key is known absent
-    std::uint64_t h = mix(voxels[static_cast<std::size_t>(v)].key) & table_mask;
+    std::uint64_t h = home_slot(voxels[static_cast<std::size_t>(v)].key, table_mask);
     while (table[h] >= 0) h = (h + 1) & table_mask;
     table[h] = v;
     voxels[static_cast<std::size_t>(v)].slot = static_cast<std::int32_t>(h);
-  }
-
-  [[nodiscard]] bool same_chunk(const Voxel& a, std::int64_t ix, std::int64_t iy, std::int64_t iz) const noexcept {
-    if (chunk_voxels == 0) return true;
-    return floor_div(a.ix, chunk_voxels) == floor_div(ix, chunk_voxels) &&
-           floor_div(a.iy, chunk_voxels) == floor_div(iy, chunk_voxels) &&
-           floor_div(a.iz, chunk_voxels) == floor_div(iz, chunk_voxels);
   }
 
   void bin_points(std::span<const Vec3> points, const Vec3& p_vehicle) noexcept {
@@ -331,43 +351,78 @@ struct SensorObstacles::Impl {
     rep.voxels_tracked = voxel_count;
   }
 
-  // Step 3: BFS over confirmed voxels; returns the number of clusters kept (>= min_cluster_voxels).
+  [[nodiscard]] std::int32_t root(std::int32_t v) noexcept {  // union-find with path halving (parent: label)
+    while (voxels[static_cast<std::size_t>(v)].label != v) {
+      std::int32_t& p = voxels[static_cast<std::size_t>(v)].label;
+      p = voxels[static_cast<std::size_t>(p)].label;
+      v = p;
+    }
+    return v;
+  }
+
+  // Step 3: union-find over the confirmed voxels (each looks up its forward half of the neighbourhood:
+  // 13 lookups for link_voxels = 1), then the members of each cluster are written contiguously into queue
+  // (clusters ordered by their smallest voxel index). Returns the number of clusters kept.
   int cluster(const Vec3& p_vehicle) noexcept {
-    const int L = opt.link_voxels;
-    int queued = 0;
-    int count = 0;
-    for (int seed = 0; seed < voxel_count; ++seed) {
-      Voxel& s = voxels[static_cast<std::size_t>(seed)];
-      if (s.confirmed == 0 || s.label >= 0) continue;
-      const int begin = queued;
-      s.label = count;
-      queue[static_cast<std::size_t>(queued++)] = seed;
-      double nearest2 = INFINITY;
-      for (int head = begin; head < queued; ++head) {
-        const Voxel& a = voxels[static_cast<std::size_t>(queue[static_cast<std::size_t>(head)])];
-        const Vec3 c = (Vec3(a.ix, a.iy, a.iz) + Vec3::Constant(0.5)) * opt.voxel_size;
-        nearest2 = std::min(nearest2, (c - p_vehicle).squaredNorm());
-        for (int dx = -L; dx <= L; ++dx) {
-          for (int dy = -L; dy <= L; ++dy) {
-            for (int dz = -L; dz <= L; ++dz) {
-              if (dx == 0 && dy == 0 && dz == 0) continue;
-              const std::int64_t ix = std::int64_t{a.ix} + dx;
-              const std::int64_t iy = std::int64_t{a.iy} + dy;
-              const std::int64_t iz = std::int64_t{a.iz} + dz;
-              if (!packable(ix) || !packable(iy) || !packable(iz) || !same_chunk(a, ix, iy, iz)) continue;
-              const std::int32_t v = find(pack(ix, iy, iz));
-              if (v < 0) continue;
-              Voxel& b = voxels[static_cast<std::size_t>(v)];
-              if (b.confirmed == 0 || b.label >= 0) continue;
-              b.label = count;
-              queue[static_cast<std::size_t>(queued++)] = v;
-            }
-          }
+    const std::int64_t L = opt.link_voxels;
+    for (int v = 0; v < voxel_count; ++v) {
+      Voxel& a = voxels[static_cast<std::size_t>(v)];
+      a.label = a.confirmed != 0 ? v : -1;
+    }
+    for (int v = 0; v < voxel_count; ++v) {
+      const Voxel& a = voxels[static_cast<std::size_t>(v)];
+      if (a.confirmed == 0) continue;
+      // fast path: no index field of a neighbour leaves the packable range (the deltas add field-wise)
+      const bool inner = a.ix - L >= -kIndexBias && a.ix + L < kIndexBias && a.iy - L >= -kIndexBias &&
+                         a.iy + L < kIndexBias && a.iz - L >= -kIndexBias && a.iz + L < kIndexBias;
+      for (std::size_t k = 0; k < forward.size(); ++k) {
+        std::uint64_t key = 0;
+        if (inner) {
+          key = a.key + static_cast<std::uint64_t>(forward_delta[k]);
+        } else {
+          const std::int64_t ix = std::int64_t{a.ix} + forward[k][0];
+          const std::int64_t iy = std::int64_t{a.iy} + forward[k][1];
+          const std::int64_t iz = std::int64_t{a.iz} + forward[k][2];
+          if (!packable(ix) || !packable(iy) || !packable(iz)) continue;
+          key = pack(ix, iy, iz);
         }
+        const std::int32_t u = find(key);
+        if (u < 0) continue;
+        const Voxel& b = voxels[static_cast<std::size_t>(u)];
+        if (b.confirmed == 0 || b.chunk != a.chunk) continue;
+        const std::int32_t ra = root(v);
+        const std::int32_t rb = root(u);
+        if (ra != rb) voxels[static_cast<std::size_t>(std::max(ra, rb))].label = std::min(ra, rb);
       }
-      if (queued - begin < opt.min_cluster_voxels) continue;  // dropped; its voxels keep the label
-      clusters[static_cast<std::size_t>(count)] = Cluster{begin, queued, nearest2};
-      ++count;
+    }
+    // sizes per root, then clusters (>= min_cluster_voxels) and their ranges in queue
+    for (int v = 0; v < voxel_count; ++v) aux[static_cast<std::size_t>(v)] = 0;
+    for (int v = 0; v < voxel_count; ++v) {
+      if (voxels[static_cast<std::size_t>(v)].confirmed != 0) ++aux[static_cast<std::size_t>(root(v))];
+    }
+    int count = 0;
+    int running = 0;
+    for (int v = 0; v < voxel_count; ++v) {
+      const Voxel& a = voxels[static_cast<std::size_t>(v)];
+      if (a.confirmed == 0 || a.label != v) continue;  // roots only (a root is its cluster's smallest index)
+      const std::int32_t size = aux[static_cast<std::size_t>(v)];
+      if (size < opt.min_cluster_voxels) {
+        aux[static_cast<std::size_t>(v)] = -1;
+        continue;
+      }
+      clusters[static_cast<std::size_t>(count)] = Cluster{running, running, INFINITY};
+      running += size;
+      aux[static_cast<std::size_t>(v)] = count++;
+    }
+    for (int v = 0; v < voxel_count; ++v) {
+      const Voxel& a = voxels[static_cast<std::size_t>(v)];
+      if (a.confirmed == 0) continue;
+      const std::int32_t c = aux[static_cast<std::size_t>(root(v))];
+      if (c < 0) continue;
+      Cluster& cl = clusters[static_cast<std::size_t>(c)];
+      queue[static_cast<std::size_t>(cl.end++)] = v;
+      const Vec3 centre = (Vec3(a.ix, a.iy, a.iz) + Vec3::Constant(0.5)) * opt.voxel_size;
+      cl.nearest2 = std::min(cl.nearest2, (centre - p_vehicle).squaredNorm());
     }
     return count;
   }
