@@ -1,6 +1,6 @@
 // region::SensorObstacles (issue 19, "sensor obstacles live"): one depth frame of 10^5 points (a simulated
-// camera: 400 x 250 rays, 1 cm range noise, 5 % dropouts, 0.1 % speckle; a wall, three pillars and the
-// floor) to obstacles; and the whole cycle at 30 Hz in one thread: SensorObstacles::update + the
+// camera: 400 x 250 rays, 1 cm range noise, 5 % dropouts, 0.1 % speckle; a wall, three pillars and, for
+// the second argument 1, the floor, which gives most of the voxels) to obstacles; and the whole cycle at 30 Hz in one thread: SensorObstacles::update + the
 // assistant's step (default method) with the obstacles of that frame. The frames are generated before the
 // timing, along a straight flight toward the wall (the sequence is replayed). Per-iteration p50 / p99 / max
 // counters (bench/support/iteration_percentiles.hpp); run with --benchmark_repetitions for spreads.
@@ -24,21 +24,22 @@ struct Flight {
   std::vector<State> states;
 };
 
-const Flight& flight(int rays) {
+const Flight& flight(int rays, bool floor) {
   static std::vector<std::pair<int, Flight>> cache;
+  const int tag = 2 * rays + (floor ? 1 : 0);
   for (auto& [n, f] : cache) {
-    if (n == rays) return f;
+    if (n == tag) return f;
   }
   testing::DepthSensorModel cam;
   cam.width = rays >= 100000 ? 400 : 100;
   cam.height = rays / cam.width;
-  const std::vector<testing::SensorBox> world = {
+  std::vector<testing::SensorBox> world = {
       {Vec3(7.0, -4.0, 0.0), Vec3(7.3, 4.0, 3.0)},     // wall
       {Vec3(3.0, 1.0, 0.0), Vec3(3.4, 1.4, 3.0)},      // pillars
       {Vec3(4.0, -1.6, 0.0), Vec3(4.3, -1.3, 3.0)},
       {Vec3(5.5, 2.0, 0.0), Vec3(5.8, 2.3, 3.0)},
-      {Vec3(-5.0, -6.0, -0.2), Vec3(12.0, 6.0, 0.0)},  // floor
   };
+  if (floor) world.push_back({Vec3(-5.0, -6.0, -0.2), Vec3(12.0, 6.0, 0.0)});
   Flight f;
   std::mt19937_64 rng(2019);
   const int count = bench::workload(60, 4);
@@ -51,13 +52,13 @@ const Flight& flight(int rays) {
     f.frames.back().reserve(static_cast<std::size_t>(cam.width * cam.height));
     testing::depth_frame(cam, world, s.p_W, 0.0, rng, f.frames.back());
   }
-  cache.emplace_back(rays, std::move(f));
+  cache.emplace_back(tag, std::move(f));
   return cache.back().second;
 }
 
 void BM_SensorObstaclesFrame(benchmark::State& state) {
   const int rays = static_cast<int>(state.range(0));
-  const Flight& f = flight(bench::smoke_run() ? 10000 : rays);
+  const Flight& f = flight(bench::smoke_run() ? 10000 : rays, state.range(1) != 0);
   region::SensorObstaclesOptions o;
   o.max_points = rays;
   region::SensorObstacles so(o);
@@ -79,12 +80,17 @@ void BM_SensorObstaclesFrame(benchmark::State& state) {
   state.counters["obstacles"] = obstacles / n;
   state.counters["new_ids"] = news / n;
 }
-BENCHMARK(BM_SensorObstaclesFrame)->Arg(10000)->Arg(100000)->Unit(benchmark::kMicrosecond);
+// args: rays, floor in view (0 / 1)
+BENCHMARK(BM_SensorObstaclesFrame)
+    ->Args({10000, 1})
+    ->Args({100000, 0})
+    ->Args({100000, 1})
+    ->Unit(benchmark::kMicrosecond);
 
 // The 30 Hz cycle in one thread: update + Assistant::step. budget_share = p99 / (1 / 30 s).
 void BM_SensorAssistCycle(benchmark::State& state) {
   const int rays = static_cast<int>(state.range(0));
-  const Flight& f = flight(bench::smoke_run() ? 10000 : rays);
+  const Flight& f = flight(bench::smoke_run() ? 10000 : rays, state.range(1) != 0);
   region::SensorObstaclesOptions o;
   o.max_points = rays;
   region::SensorObstacles so(o);
@@ -114,6 +120,6 @@ void BM_SensorAssistCycle(benchmark::State& state) {
   timer.report(state);
   state.counters["period_us"] = 1e6 * Ts;
 }
-BENCHMARK(BM_SensorAssistCycle)->Arg(100000)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_SensorAssistCycle)->Args({100000, 0})->Args({100000, 1})->Unit(benchmark::kMicrosecond);
 
 }  // namespace

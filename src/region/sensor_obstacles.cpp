@@ -6,7 +6,6 @@
 #include <climits>
 #include <cmath>
 #include <numbers>
-#include <tuple>
 #include <vector>
 
 #include "safeteleop/core/error.hpp"
@@ -25,7 +24,6 @@ std::uint64_t pack(std::int64_t ix, std::int64_t iy, std::int64_t iz) noexcept {
   return (static_cast<std::uint64_t>(ix + kIndexBias) << (2 * kIndexBits)) |
          (static_cast<std::uint64_t>(iy + kIndexBias) << kIndexBits) | static_cast<std::uint64_t>(iz + kIndexBias);
 }
-bool packable(std::int64_t i) noexcept { return i >= -kIndexBias && i < kIndexBias; }
 
 std::uint64_t mix(std::uint64_t x) noexcept {  // splitmix64 finaliser
   x ^= x >> 30;
@@ -37,7 +35,7 @@ std::uint64_t mix(std::uint64_t x) noexcept {  // splitmix64 finaliser
 }
 
 // Slot of a key in the hash table: the 4 x 4 x 4 block of the voxel is hashed, its 64 voxels take 64
-// consecutive slots, so the neighbour lookups of the clustering stay within a few cache lines.
+// consecutive slots, so the lookups of nearby voxels (consecutive points of a scan) share cache lines.
 std::uint64_t home_slot(std::uint64_t key, std::uint64_t mask) noexcept {
   constexpr std::uint64_t kLow = (3ULL << (2 * kIndexBits)) | (3ULL << kIndexBits) | 3ULL;
   const std::uint64_t local = (key & 3ULL) | ((key >> kIndexBits) & 3ULL) << 2 | ((key >> (2 * kIndexBits)) & 3ULL) << 4;
@@ -55,7 +53,6 @@ struct Voxel {
   std::int32_t ix = 0, iy = 0, iz = 0;
   std::uint32_t history = 0;  // bit k: seen k frames ago (bit 0: this frame, after the sweep)
   std::int32_t slot = -1;     // its slot in the hash table
-  std::int32_t label = -1;    // cluster, this frame
   std::uint16_t points = 0;   // points binned this frame
   std::uint8_t unseen = 0;    // frames in a row without being seen (saturating)
   std::uint8_t confirmed = 0;
@@ -168,12 +165,22 @@ struct SensorObstacles::Impl {
   std::uint32_t window_mask = 0;
   std::vector<Voxel> voxels;      // tracked voxels, [0, voxel_count)
   int voxel_count = 0;
-  std::vector<std::int32_t> table;  // open addressing (linear probing): voxel index or -1
+  struct Entry {
+    std::uint64_t key = 0;
+    std::int32_t voxel = -1;  // -1: empty
+  };
+  std::vector<Entry> table;  // open addressing (linear probing); the key is kept here: one line per probe
   std::uint64_t table_mask = 0;
   std::vector<std::int32_t> queue;  // members of each cluster, contiguous
-  std::vector<std::int32_t> aux;    // per voxel: cluster size, then cluster of a root
-  std::vector<std::array<std::int64_t, 3>> forward;  // the forward half of the linkage neighbourhood
-  std::vector<std::int64_t> forward_delta;           // the same as differences of packed keys
+  std::vector<std::int32_t> aux;    // per sorted position: cluster size, then cluster of a root
+  // clustering (step 3), per sorted position of the confirmed voxels
+  std::vector<std::uint64_t> keys_sorted, keys_tmp, chunk_sorted;
+  std::vector<std::int32_t> idx_sorted, idx_tmp, parent;
+  std::vector<int> bucket;                            // radix sort counts
+  std::vector<std::uint64_t> row_key;                 // rows of constant (x, y)
+  std::vector<int> row_begin;
+  std::vector<std::array<std::int64_t, 2>> row_offsets;  // forward rows (dx, dy)
+  std::vector<int> row_pointer;
   std::vector<Cluster> clusters;
   std::vector<int> order;           // clusters selected (indices)
   std::vector<Prism> prisms;        // this frame's geometry, per selected cluster
@@ -197,20 +204,20 @@ struct SensorObstacles::Impl {
     voxels.resize(static_cast<std::size_t>(opt.max_voxels));
     std::size_t table_size = 64;
     while (table_size < 2 * static_cast<std::size_t>(opt.max_voxels)) table_size *= 2;
-    table.assign(table_size, -1);
+    table.assign(table_size, Entry{});
     table_mask = table_size - 1;
     queue.resize(static_cast<std::size_t>(opt.max_voxels));
     aux.resize(static_cast<std::size_t>(opt.max_voxels));
+    for (auto* v : {&keys_sorted, &keys_tmp, &chunk_sorted, &row_key}) v->resize(static_cast<std::size_t>(opt.max_voxels));
+    for (auto* v : {&idx_sorted, &idx_tmp, &parent}) v->resize(static_cast<std::size_t>(opt.max_voxels));
+    row_begin.resize(static_cast<std::size_t>(opt.max_voxels) + 1);
+    bucket.resize(std::size_t{1} << 11);
     const int L = opt.link_voxels;
-    for (int dx = -L; dx <= L; ++dx) {
-      for (int dy = -L; dy <= L; ++dy) {
-        for (int dz = -L; dz <= L; ++dz) {
-          if (std::make_tuple(dx, dy, dz) <= std::make_tuple(0, 0, 0)) continue;  // lexicographically positive
-          forward.push_back({dx, dy, dz});
-          forward_delta.push_back(dx * (std::int64_t{1} << (2 * kIndexBits)) + dy * (std::int64_t{1} << kIndexBits) + dz);
-        }
-      }
+    for (int dy = 1; dy <= L; ++dy) row_offsets.push_back({0, dy});
+    for (int dx = 1; dx <= L; ++dx) {
+      for (int dy = -L; dy <= L; ++dy) row_offsets.push_back({dx, dy});
     }
+    row_pointer.resize(row_offsets.size());
     clusters.resize(static_cast<std::size_t>(opt.max_voxels));
     order.resize(static_cast<std::size_t>(opt.max_voxels));
     prisms.resize(static_cast<std::size_t>(opt.max_obstacles));
@@ -235,20 +242,13 @@ struct SensorObstacles::Impl {
     voxels[0] = Voxel{};
   }
 
-  [[nodiscard]] std::int32_t find(std::uint64_t key) const noexcept {
-    for (std::uint64_t h = home_slot(key, table_mask);; h = (h + 1) & table_mask) {
-      const std::int32_t v = table[h];
-      if (v < 0) return -1;
-      if (voxels[static_cast<std::size_t>(v)].key == key) return v;
-    }
-  }
   // Index of the voxel of `key`, inserted if new; -1 when the table is full.
   std::int32_t find_or_insert(std::uint64_t key, std::int64_t ix, std::int64_t iy, std::int64_t iz) noexcept {
     std::uint64_t h = home_slot(key, table_mask);
     for (;; h = (h + 1) & table_mask) {
-      const std::int32_t v = table[h];
-      if (v < 0) break;
-      if (voxels[static_cast<std::size_t>(v)].key == key) return v;
+      const Entry& e = table[h];
+      if (e.voxel < 0) break;
+      if (e.key == key) return e.voxel;
     }
     if (voxel_count >= opt.max_voxels) return -1;
     const std::int32_t v = voxel_count++;
@@ -261,13 +261,14 @@ struct SensorObstacles::Impl {
     if (chunk_voxels > 0)
       vx.chunk = pack(floor_div(ix, chunk_voxels), floor_div(iy, chunk_voxels), floor_div(iz, chunk_voxels));
     vx.slot = static_cast<std::int32_t>(h);
-    table[h] = v;
+    table[h] = Entry{key, v};
     return v;
   }
   void insert_existing(std::int32_t v) noexcept {  // the key is known absent
-    std::uint64_t h = home_slot(voxels[static_cast<std::size_t>(v)].key, table_mask);
-    while (table[h] >= 0) h = (h + 1) & table_mask;
-    table[h] = v;
+    const std::uint64_t key = voxels[static_cast<std::size_t>(v)].key;
+    std::uint64_t h = home_slot(key, table_mask);
+    while (table[h].voxel >= 0) h = (h + 1) & table_mask;
+    table[h] = Entry{key, v};
     voxels[static_cast<std::size_t>(v)].slot = static_cast<std::int32_t>(h);
   }
 
@@ -293,17 +294,21 @@ struct SensorObstacles::Impl {
         ++rep.points_out_of_range;
         continue;
       }
-      const double fx = std::floor(p.x() * inv_voxel);
-      const double fy = std::floor(p.y() * inv_voxel);
-      const double fz = std::floor(p.z() * inv_voxel);
-      constexpr double kLimit = static_cast<double>(kIndexBias);
-      if (!(fx >= -kLimit && fx < kLimit && fy >= -kLimit && fy < kLimit && fz >= -kLimit && fz < kLimit)) {
+      // floor of the scaled coordinates (by truncation: std::floor is a libm call without SSE4.1)
+      const double sx = p.x() * inv_voxel;
+      const double sy = p.y() * inv_voxel;
+      const double sz = p.z() * inv_voxel;
+      constexpr double kLimit = static_cast<double>(kIndexBias) - 1.0;
+      if (!(std::abs(sx) < kLimit && std::abs(sy) < kLimit && std::abs(sz) < kLimit)) {
         ++rep.points_out_of_range;
         continue;
       }
-      const auto ix = static_cast<std::int64_t>(fx);
-      const auto iy = static_cast<std::int64_t>(fy);
-      const auto iz = static_cast<std::int64_t>(fz);
+      auto ix = static_cast<std::int64_t>(sx);
+      auto iy = static_cast<std::int64_t>(sy);
+      auto iz = static_cast<std::int64_t>(sz);
+      ix -= static_cast<double>(ix) > sx ? 1 : 0;
+      iy -= static_cast<double>(iy) > sy ? 1 : 0;
+      iz -= static_cast<double>(iz) > sz ? 1 : 0;
       const std::uint64_t key = pack(ix, iy, iz);
       std::int32_t v = last_voxel;
       if (key != last_key) {
@@ -327,11 +332,10 @@ struct SensorObstacles::Impl {
     int w = 0;
     for (int r = 0; r < voxel_count; ++r) {
       Voxel vx = voxels[static_cast<std::size_t>(r)];
-      table[static_cast<std::size_t>(vx.slot)] = -1;
+      table[static_cast<std::size_t>(vx.slot)].voxel = -1;
       const bool seen = vx.points >= opt.min_points_per_voxel;
       vx.history = (vx.history << 1) | (seen ? 1U : 0U);
       vx.points = 0;
-      vx.label = -1;
       if (seen) {
         vx.unseen = 0;
         ++rep.voxels_occupied;
@@ -351,80 +355,146 @@ struct SensorObstacles::Impl {
     rep.voxels_tracked = voxel_count;
   }
 
-  [[nodiscard]] std::int32_t root(std::int32_t v) noexcept {  // union-find with path halving (parent: label)
-    while (voxels[static_cast<std::size_t>(v)].label != v) {
-      std::int32_t& p = voxels[static_cast<std::size_t>(v)].label;
-      p = voxels[static_cast<std::size_t>(p)].label;
-      v = p;
+  [[nodiscard]] std::int32_t root(std::int32_t k) noexcept {  // union-find with path halving
+    while (parent[static_cast<std::size_t>(k)] != k) {
+      std::int32_t& p = parent[static_cast<std::size_t>(k)];
+      p = parent[static_cast<std::size_t>(p)];
+      k = p;
     }
-    return v;
+    return k;
+  }
+  void unite(std::int32_t a, std::int32_t b) noexcept {
+    if (chunk_sorted[static_cast<std::size_t>(a)] != chunk_sorted[static_cast<std::size_t>(b)]) return;
+    const std::int32_t ra = root(a);
+    const std::int32_t rb = root(b);
+    if (ra != rb) parent[static_cast<std::size_t>(std::max(ra, rb))] = std::min(ra, rb);
+  }
+  // Links the voxels of rows [a0, a1) and [b0, b1) (each sorted by z) whose z differ by <= link_voxels.
+  void link_rows(int a0, int a1, int b0, int b1) noexcept {
+    const std::int64_t L = opt.link_voxels;
+    int j0 = b0;
+    for (int i = a0; i < a1; ++i) {
+      const auto z = static_cast<std::int64_t>(keys_sorted[static_cast<std::size_t>(i)] & kIndexMask);
+      while (j0 < b1 && static_cast<std::int64_t>(keys_sorted[static_cast<std::size_t>(j0)] & kIndexMask) < z - L) ++j0;
+      for (int j = j0; j < b1 && static_cast<std::int64_t>(keys_sorted[static_cast<std::size_t>(j)] & kIndexMask) <= z + L;
+           ++j) {
+        unite(i, j);
+      }
+    }
   }
 
-  // Step 3: union-find over the confirmed voxels (each looks up its forward half of the neighbourhood:
-  // 13 lookups for link_voxels = 1), then the members of each cluster are written contiguously into queue
-  // (clusters ordered by their smallest voxel index). Returns the number of clusters kept.
+  // Step 3: the confirmed voxels sorted by key (LSD radix sort: x, then y, then z), so that a row of
+  // constant (x, y) is contiguous and sorted by z; every row is merged with its own later voxels and with
+  // the forward rows (x, y + dy) and (x + dx, y + dy), found by pointers that only move forward: O(n)
+  // without a hash lookup. Union-find over the sorted positions; then the members of each cluster are
+  // written contiguously into queue, clusters ordered by their smallest key. Returns the clusters kept.
   int cluster(const Vec3& p_vehicle) noexcept {
-    const std::int64_t L = opt.link_voxels;
-    for (int v = 0; v < voxel_count; ++v) {
-      Voxel& a = voxels[static_cast<std::size_t>(v)];
-      a.label = a.confirmed != 0 ? v : -1;
-    }
+    int m = 0;
     for (int v = 0; v < voxel_count; ++v) {
       const Voxel& a = voxels[static_cast<std::size_t>(v)];
       if (a.confirmed == 0) continue;
-      // fast path: no index field of a neighbour leaves the packable range (the deltas add field-wise)
-      const bool inner = a.ix - L >= -kIndexBias && a.ix + L < kIndexBias && a.iy - L >= -kIndexBias &&
-                         a.iy + L < kIndexBias && a.iz - L >= -kIndexBias && a.iz + L < kIndexBias;
-      for (std::size_t k = 0; k < forward.size(); ++k) {
-        std::uint64_t key = 0;
-        if (inner) {
-          key = a.key + static_cast<std::uint64_t>(forward_delta[k]);
-        } else {
-          const std::int64_t ix = std::int64_t{a.ix} + forward[k][0];
-          const std::int64_t iy = std::int64_t{a.iy} + forward[k][1];
-          const std::int64_t iz = std::int64_t{a.iz} + forward[k][2];
-          if (!packable(ix) || !packable(iy) || !packable(iz)) continue;
-          key = pack(ix, iy, iz);
-        }
-        const std::int32_t u = find(key);
-        if (u < 0) continue;
-        const Voxel& b = voxels[static_cast<std::size_t>(u)];
-        if (b.confirmed == 0 || b.chunk != a.chunk) continue;
-        const std::int32_t ra = root(v);
-        const std::int32_t rb = root(u);
-        if (ra != rb) voxels[static_cast<std::size_t>(std::max(ra, rb))].label = std::min(ra, rb);
+      keys_sorted[static_cast<std::size_t>(m)] = a.key;
+      idx_sorted[static_cast<std::size_t>(m)] = v;
+      ++m;
+    }
+    radix_sort(m);
+    for (int k = 0; k < m; ++k) {
+      parent[static_cast<std::size_t>(k)] = k;
+      chunk_sorted[static_cast<std::size_t>(k)] = voxels[static_cast<std::size_t>(idx_sorted[static_cast<std::size_t>(k)])].chunk;
+    }
+    // rows
+    int rows = 0;
+    for (int k = 0; k < m; ++k) {
+      const std::uint64_t row = keys_sorted[static_cast<std::size_t>(k)] >> kIndexBits;
+      if (rows == 0 || row_key[static_cast<std::size_t>(rows - 1)] != row) {
+        row_key[static_cast<std::size_t>(rows)] = row;
+        row_begin[static_cast<std::size_t>(rows)] = k;
+        ++rows;
+      }
+    }
+    row_begin[static_cast<std::size_t>(rows)] = m;
+    std::fill(row_pointer.begin(), row_pointer.end(), 0);
+    for (int r = 0; r < rows; ++r) {
+      const int a0 = row_begin[static_cast<std::size_t>(r)];
+      const int a1 = row_begin[static_cast<std::size_t>(r) + 1];
+      link_rows(a0, a1, a0, a1);  // within the row (a voxel with itself and with the lower z: harmless)
+      const std::uint64_t row = row_key[static_cast<std::size_t>(r)];
+      const auto ux = static_cast<std::int64_t>(row >> kIndexBits);
+      const auto uy = static_cast<std::int64_t>(row & kIndexMask);
+      for (std::size_t o = 0; o < row_offsets.size(); ++o) {
+        const std::int64_t tx = ux + row_offsets[o][0];
+        const std::int64_t ty = uy + row_offsets[o][1];
+        if (tx < 0 || ty < 0 || tx > static_cast<std::int64_t>(kIndexMask) || ty > static_cast<std::int64_t>(kIndexMask))
+          continue;
+        const std::uint64_t target = (static_cast<std::uint64_t>(tx) << kIndexBits) | static_cast<std::uint64_t>(ty);
+        int& q = row_pointer[o];
+        while (q < rows && row_key[static_cast<std::size_t>(q)] < target) ++q;
+        if (q < rows && row_key[static_cast<std::size_t>(q)] == target)
+          link_rows(a0, a1, row_begin[static_cast<std::size_t>(q)], row_begin[static_cast<std::size_t>(q) + 1]);
       }
     }
     // sizes per root, then clusters (>= min_cluster_voxels) and their ranges in queue
-    for (int v = 0; v < voxel_count; ++v) aux[static_cast<std::size_t>(v)] = 0;
-    for (int v = 0; v < voxel_count; ++v) {
-      if (voxels[static_cast<std::size_t>(v)].confirmed != 0) ++aux[static_cast<std::size_t>(root(v))];
-    }
+    for (int k = 0; k < m; ++k) aux[static_cast<std::size_t>(k)] = 0;
+    for (int k = 0; k < m; ++k) ++aux[static_cast<std::size_t>(root(k))];
     int count = 0;
     int running = 0;
-    for (int v = 0; v < voxel_count; ++v) {
-      const Voxel& a = voxels[static_cast<std::size_t>(v)];
-      if (a.confirmed == 0 || a.label != v) continue;  // roots only (a root is its cluster's smallest index)
-      const std::int32_t size = aux[static_cast<std::size_t>(v)];
+    for (int k = 0; k < m; ++k) {
+      if (parent[static_cast<std::size_t>(k)] != k) continue;  // roots only: a cluster's smallest key
+      const std::int32_t size = aux[static_cast<std::size_t>(k)];
       if (size < opt.min_cluster_voxels) {
-        aux[static_cast<std::size_t>(v)] = -1;
+        aux[static_cast<std::size_t>(k)] = -1;
         continue;
       }
       clusters[static_cast<std::size_t>(count)] = Cluster{running, running, INFINITY};
       running += size;
-      aux[static_cast<std::size_t>(v)] = count++;
+      aux[static_cast<std::size_t>(k)] = count++;
     }
-    for (int v = 0; v < voxel_count; ++v) {
-      const Voxel& a = voxels[static_cast<std::size_t>(v)];
-      if (a.confirmed == 0) continue;
-      const std::int32_t c = aux[static_cast<std::size_t>(root(v))];
+    for (int k = 0; k < m; ++k) {
+      const std::int32_t c = aux[static_cast<std::size_t>(root(k))];
       if (c < 0) continue;
       Cluster& cl = clusters[static_cast<std::size_t>(c)];
-      queue[static_cast<std::size_t>(cl.end++)] = v;
-      const Vec3 centre = (Vec3(a.ix, a.iy, a.iz) + Vec3::Constant(0.5)) * opt.voxel_size;
+      const std::uint64_t key = keys_sorted[static_cast<std::size_t>(k)];
+      queue[static_cast<std::size_t>(cl.end++)] = idx_sorted[static_cast<std::size_t>(k)];
+      const Vec3 index(static_cast<double>(static_cast<std::int64_t>(key >> (2 * kIndexBits)) - kIndexBias),
+                       static_cast<double>(static_cast<std::int64_t>((key >> kIndexBits) & kIndexMask) - kIndexBias),
+                       static_cast<double>(static_cast<std::int64_t>(key & kIndexMask) - kIndexBias));
+      const Vec3 centre = (index + Vec3::Constant(0.5)) * opt.voxel_size;
       cl.nearest2 = std::min(cl.nearest2, (centre - p_vehicle).squaredNorm());
     }
     return count;
+  }
+
+  // LSD radix sort of keys_sorted / idx_sorted [0, m) by key, 11-bit digits; passes whose digit is the same
+  // for all keys are skipped (the high bits of a scene are mostly equal).
+  void radix_sort(int m) noexcept {
+    constexpr int kDigitBits = 11;
+    constexpr std::size_t kBuckets = std::size_t{1} << kDigitBits;
+    std::uint64_t* keys = keys_sorted.data();
+    std::int32_t* idx = idx_sorted.data();
+    std::uint64_t* keys_out = keys_tmp.data();
+    std::int32_t* idx_out = idx_tmp.data();
+    for (int shift = 0; shift < 3 * kIndexBits; shift += kDigitBits) {
+      std::fill(bucket.begin(), bucket.end(), 0);
+      for (int k = 0; k < m; ++k) ++bucket[(keys[k] >> shift) & (kBuckets - 1)];
+      if (m == 0 || bucket[(keys[0] >> shift) & (kBuckets - 1)] == m) continue;  // one digit value: skip
+      int sum = 0;
+      for (std::size_t b = 0; b < kBuckets; ++b) {
+        const int c = bucket[b];
+        bucket[b] = sum;
+        sum += c;
+      }
+      for (int k = 0; k < m; ++k) {
+        const int pos = bucket[(keys[k] >> shift) & (kBuckets - 1)]++;
+        keys_out[pos] = keys[k];
+        idx_out[pos] = idx[k];
+      }
+      std::swap(keys, keys_out);
+      std::swap(idx, idx_out);
+    }
+    if (keys != keys_sorted.data()) {  // an odd number of passes: the result is in the scratch
+      std::copy(keys, keys + m, keys_sorted.data());
+      std::copy(idx, idx + m, idx_sorted.data());
+    }
   }
 
   // Step 4: the prism of one cluster.
@@ -587,7 +657,7 @@ struct SensorObstacles::Impl {
   }
 
   void reset() noexcept {
-    for (int v = 0; v < voxel_count; ++v) table[static_cast<std::size_t>(voxels[static_cast<std::size_t>(v)].slot)] = -1;
+    for (int v = 0; v < voxel_count; ++v) table[static_cast<std::size_t>(voxels[static_cast<std::size_t>(v)].slot)].voxel = -1;
     voxel_count = 0;
     for (Slot& s : slots) s.used = s.claimed = false;
     out_count = 0;

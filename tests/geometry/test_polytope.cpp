@@ -174,6 +174,26 @@ TEST(Polytope, EnumerateVerticesIsAllocationFreeAndReportsCapacity) {
   EXPECT_EQ(enumerate_vertices(P.A(), bad, 1e-9, out).status, VertexEnumerationStatus::kInvalidInput);
 }
 
+// assign_consistent overwrites in place (the storage is reused: same data pointers) with data of the same
+// sizes, and refuses (returns false, unchanged) any other sizes.
+TEST(Polytope, AssignConsistentReusesTheStorageAndChecksTheSizes) {
+  Polytope P = Polytope::box(Vec3::Zero(), Vec3::Ones());
+  const Polytope Q = Polytope::box(Vec3(1.0, 2.0, 3.0), Vec3(2.0, 4.0, 3.5));
+  const double* A_data = P.A().data();
+  const double* V_data = P.vertices().data();
+  ASSERT_TRUE(P.assign_consistent(Q.A(), Q.b(), Q.vertices(), false));
+  EXPECT_EQ(P.A(), Q.A());
+  EXPECT_EQ(P.b(), Q.b());
+  EXPECT_EQ(P.vertices(), Q.vertices());
+  EXPECT_EQ(P.A().data(), A_data);
+  EXPECT_EQ(P.vertices().data(), V_data);
+  EXPECT_TRUE(P.contains(Vec3(1.5, 3.0, 3.2)));
+  EXPECT_FALSE(P.contains(Vec3(0.5, 0.5, 0.5)));
+  const Polytope T = Polytope::from_vertices(std::vector<Vec3>{Vec3::Zero(), Vec3::UnitX(), Vec3::UnitY(), Vec3::UnitZ()});
+  EXPECT_FALSE(P.assign_consistent(T.A(), T.b(), T.vertices(), false));
+  EXPECT_EQ(P.b(), Q.b()) << "unchanged after a refused assignment";
+}
+
 TEST(Polytope, ContainsIsAllocationFreeAndAgreesWithBruteForce) {
   std::mt19937_64 rng(3);
   const Polytope P = Polytope::from_vertices(test::random_cloud(rng, 12, 0));
