@@ -72,6 +72,37 @@ void expect_consistent(const geometry::Polytope& P) {
   }
 }
 
+// Independent clustering: connected components of `voxels` under index differences <= link on every axis,
+// within the same chunk of `chunk` voxels (0: none), by breadth-first search over std::set.
+int components(const std::set<Key>& voxels, int link, long chunk) {
+  const auto chunk_of = [chunk](const Key& k) {
+    if (chunk == 0) return Key{0, 0, 0};
+    const auto fd = [chunk](long a) { return a >= 0 ? a / chunk : -((-a + chunk - 1) / chunk); };
+    return Key{fd(std::get<0>(k)), fd(std::get<1>(k)), fd(std::get<2>(k))};
+  };
+  std::set<Key> left = voxels;
+  int count = 0;
+  while (!left.empty()) {
+    std::vector<Key> todo{*left.begin()};
+    left.erase(left.begin());
+    ++count;
+    while (!todo.empty()) {
+      const Key a = todo.back();
+      todo.pop_back();
+      for (int dx = -link; dx <= link; ++dx)
+        for (int dy = -link; dy <= link; ++dy)
+          for (int dz = -link; dz <= link; ++dz) {
+            const Key b{std::get<0>(a) + dx, std::get<1>(a) + dy, std::get<2>(a) + dz};
+            auto it = left.find(b);
+            if (it == left.end() || chunk_of(b) != chunk_of(a)) continue;
+            left.erase(it);
+            todo.push_back(b);
+          }
+    }
+  }
+  return count;
+}
+
 std::vector<Vec3> blob(std::mt19937_64& rng, const Vec3& centre, const Vec3& half, int n) {
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   std::vector<Vec3> pts;
@@ -138,6 +169,7 @@ TEST(SensorObstacles, ObstaclesContainEveryConfirmedVoxelAndAreExactPolytopes) {
     SensorObstaclesOptions o;
     o.voxel_size = trial % 3 == 0 ? 0.2 : 0.1;
     o.chunk_size = trial % 2 == 0 ? 0.0 : 1.5;
+    o.link_voxels = 1 + trial % 3;
     o.max_obstacles = 256;
     SensorObstacles so(o);
     std::vector<Vec3> pts;
@@ -157,6 +189,8 @@ TEST(SensorObstacles, ObstaclesContainEveryConfirmedVoxelAndAreExactPolytopes) {
     EXPECT_EQ(r.points_used, static_cast<int>(used.size()));
     const std::set<Key> vox = voxels_of(used, o.voxel_size);
     EXPECT_EQ(r.voxels_confirmed, static_cast<int>(vox.size()));
+    EXPECT_EQ(r.clusters, components(vox, o.link_voxels, std::lround(o.chunk_size / o.voxel_size)))
+        << "trial " << trial;
     EXPECT_FALSE(r.overflow);
     ASSERT_GT(so.obstacles().size(), 0u);
     expect_all_contained(so, vox, o.voxel_size);
