@@ -1,9 +1,11 @@
 // region::SensorObstacles (issue 19, "sensor obstacles live"): one depth frame of 10^5 points (a simulated
 // camera: 400 x 250 rays, 1 cm range noise, 5 % dropouts, 0.1 % speckle; a wall, three pillars and, for
-// the second argument 1, the floor, which gives most of the voxels) to obstacles; and the whole cycle at 30 Hz in one thread: SensorObstacles::update + the
-// assistant's step (default method) with the obstacles of that frame. The frames are generated before the
-// timing, along a straight flight toward the wall (the sequence is replayed). Per-iteration p50 / p99 / max
-// counters (bench/support/iteration_percentiles.hpp); run with --benchmark_repetitions for spreads.
+// the second argument 1, the floor, which gives most of the voxels) to obstacles; and the whole cycle at 30
+// Hz in one thread: SensorObstacles::update + the assistant's step (default method) with the obstacles of
+// that frame. The frames are generated before the timing, along a straight flight at 1.5 m/s toward the wall,
+// from 2.5 m to 0.7 m before it, the pilot pushing full throttle (the sequence is replayed). Per-iteration
+// p50 / p99 / max counters (bench/support/iteration_percentiles.hpp); run with --benchmark_repetitions for
+// spreads.
 #include <benchmark/benchmark.h>
 
 #include <random>
@@ -34,8 +36,8 @@ const Flight& flight(int rays, bool floor) {
   cam.width = rays >= 100000 ? 400 : 100;
   cam.height = rays / cam.width;
   std::vector<testing::SensorBox> world = {
-      {Vec3(7.0, -4.0, 0.0), Vec3(7.3, 4.0, 3.0)},     // wall
-      {Vec3(3.0, 1.0, 0.0), Vec3(3.4, 1.4, 3.0)},      // pillars
+      {Vec3(7.0, -4.0, 0.0), Vec3(7.3, 4.0, 3.0)},  // wall
+      {Vec3(3.0, 1.0, 0.0), Vec3(3.4, 1.4, 3.0)},   // pillars
       {Vec3(4.0, -1.6, 0.0), Vec3(4.3, -1.3, 3.0)},
       {Vec3(5.5, 2.0, 0.0), Vec3(5.8, 2.3, 3.0)},
   };
@@ -43,10 +45,10 @@ const Flight& flight(int rays, bool floor) {
   Flight f;
   std::mt19937_64 rng(2019);
   const int count = bench::workload(60, 4);
-  for (int k = 0; k < count; ++k) {
+  for (int k = 0; k < count; ++k) {  // 1.5 m/s toward the wall, from 2.5 m to 0.7 m before it
     State s;
-    s.p_W = Vec3(0.03 * k, 0.0, 1.2);
-    s.v_W = Vec3(0.9, 0.0, 0.0);
+    s.p_W = Vec3(4.5 + 0.03 * k, 0.0, 1.2);
+    s.v_W = Vec3(1.5, 0.0, 0.0);
     f.states.push_back(s);
     f.frames.emplace_back();
     f.frames.back().reserve(static_cast<std::size_t>(cam.width * cam.height));
@@ -101,6 +103,7 @@ void BM_SensorAssistCycle(benchmark::State& state) {
   bench::IterationPercentiles timer;
   std::size_t i = 0;
   const double Ts = 1.0 / opt.rate;
+  double obstacle_cycles = 0.0, cycles = 0.0;
   for (auto _ : state) {
     const std::size_t k = i % f.frames.size();
     const double t = static_cast<double>(i++) * Ts;
@@ -113,11 +116,15 @@ void BM_SensorAssistCycle(benchmark::State& state) {
         ob.id = so.ids()[j];
         list.push_back(ob);
       }
-      const assist::Result r = assistant.step(t, f.states[k], Vec3(1.0, 0.0, 0.0), list);
+      const assist::Result r =
+          assistant.step(t, f.states[k], Vec3(opt.acceleration.upper.x(), 0.0, 0.0), list);
+      obstacle_cycles += assist::is_obstacle_status(r.status) ? 1.0 : 0.0;
       benchmark::DoNotOptimize(r);
     });
+    cycles += 1.0;
   }
   timer.report(state);
+  state.counters["obstacle_share"] = obstacle_cycles / cycles;  // cycles an obstacle decided the command
   state.counters["period_us"] = 1e6 * Ts;
 }
 BENCHMARK(BM_SensorAssistCycle)->Args({100000, 0})->Args({100000, 1})->Unit(benchmark::kMicrosecond);

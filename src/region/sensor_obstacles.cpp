@@ -13,7 +13,7 @@
 namespace safeteleop::region {
 namespace {
 
-constexpr int kIndexBits = 21;                          // per axis, in the packed key
+constexpr int kIndexBits = 21;                                // per axis, in the packed key
 constexpr std::int64_t kIndexBias = 1LL << (kIndexBits - 1);  // index i is stored as i + bias
 constexpr std::uint64_t kIndexMask = (1ULL << kIndexBits) - 1;
 constexpr int kYawSteps = 90;  // yaw quantised to (pi / 2) / kYawSteps = 1 degree, in [0, pi / 2)
@@ -22,7 +22,8 @@ constexpr int kVertices = SensorObstacles::kVertices;
 
 std::uint64_t pack(std::int64_t ix, std::int64_t iy, std::int64_t iz) noexcept {
   return (static_cast<std::uint64_t>(ix + kIndexBias) << (2 * kIndexBits)) |
-         (static_cast<std::uint64_t>(iy + kIndexBias) << kIndexBits) | static_cast<std::uint64_t>(iz + kIndexBias);
+         (static_cast<std::uint64_t>(iy + kIndexBias) << kIndexBits) |
+         static_cast<std::uint64_t>(iz + kIndexBias);
 }
 
 std::uint64_t mix(std::uint64_t x) noexcept {  // splitmix64 finaliser
@@ -38,7 +39,8 @@ std::uint64_t mix(std::uint64_t x) noexcept {  // splitmix64 finaliser
 // consecutive slots, so the lookups of nearby voxels (consecutive points of a scan) share cache lines.
 std::uint64_t home_slot(std::uint64_t key, std::uint64_t mask) noexcept {
   constexpr std::uint64_t kLow = (3ULL << (2 * kIndexBits)) | (3ULL << kIndexBits) | 3ULL;
-  const std::uint64_t local = (key & 3ULL) | ((key >> kIndexBits) & 3ULL) << 2 | ((key >> (2 * kIndexBits)) & 3ULL) << 4;
+  const std::uint64_t local =
+      (key & 3ULL) | ((key >> kIndexBits) & 3ULL) << 2 | ((key >> (2 * kIndexBits)) & 3ULL) << 4;
   return ((mix(key & ~kLow) << 6) | local) & mask;
 }
 
@@ -152,7 +154,8 @@ void SensorObstaclesOptions::validate() const {
           "must be in [1, sensor.confirm_window] frames", confirm_frames);
   require(keep_frames >= 0 && keep_frames <= 200, "sensor.keep_frames", "must be in [0, 200] frames",
           keep_frames);
-  require(link_voxels >= 1 && link_voxels <= 3, "sensor.link_voxels", "must be in [1, 3] voxels", link_voxels);
+  require(link_voxels >= 1 && link_voxels <= 3, "sensor.link_voxels", "must be in [1, 3] voxels",
+          link_voxels);
   require(std::isfinite(chunk_size) && (chunk_size == 0.0 || chunk_size >= voxel_size), "sensor.chunk_size",
           "must be 0 (no chunking) or >= sensor.voxel_size [m]", chunk_size);
   require(min_cluster_voxels >= 1, "sensor.min_cluster_voxels", "must be >= 1", min_cluster_voxels);
@@ -163,7 +166,7 @@ struct SensorObstacles::Impl {
   double inv_voxel = 0.0;
   std::int64_t chunk_voxels = 0;  // 0: no chunking
   std::uint32_t window_mask = 0;
-  std::vector<Voxel> voxels;      // tracked voxels, [0, voxel_count)
+  std::vector<Voxel> voxels;  // tracked voxels, [0, voxel_count)
   int voxel_count = 0;
   struct Entry {
     std::uint64_t key = 0;
@@ -176,15 +179,15 @@ struct SensorObstacles::Impl {
   // clustering (step 3), per sorted position of the confirmed voxels
   std::vector<std::uint64_t> keys_sorted, keys_tmp, chunk_sorted;
   std::vector<std::int32_t> idx_sorted, idx_tmp, parent;
-  std::vector<int> bucket;                            // radix sort counts
-  std::vector<std::uint64_t> row_key;                 // rows of constant (x, y)
+  std::vector<int> bucket;             // radix sort counts
+  std::vector<std::uint64_t> row_key;  // rows of constant (x, y)
   std::vector<int> row_begin;
   std::vector<std::array<std::int64_t, 2>> row_offsets;  // forward rows (dx, dy)
   std::vector<int> row_pointer;
   std::vector<Cluster> clusters;
-  std::vector<int> order;           // clusters selected (indices)
-  std::vector<Prism> prisms;        // this frame's geometry, per selected cluster
-  std::vector<int> prism_slot;      // slot of each prism
+  std::vector<int> order;       // clusters selected (indices)
+  std::vector<Prism> prisms;    // this frame's geometry, per selected cluster
+  std::vector<int> prism_slot;  // slot of each prism
   std::vector<Slot> slots;
   std::vector<const geometry::Polytope*> out_shapes;
   std::vector<int> out_ids;
@@ -208,7 +211,8 @@ struct SensorObstacles::Impl {
     table_mask = table_size - 1;
     queue.resize(static_cast<std::size_t>(opt.max_voxels));
     aux.resize(static_cast<std::size_t>(opt.max_voxels));
-    for (auto* v : {&keys_sorted, &keys_tmp, &chunk_sorted, &row_key}) v->resize(static_cast<std::size_t>(opt.max_voxels));
+    for (auto* v : {&keys_sorted, &keys_tmp, &chunk_sorted, &row_key})
+      v->resize(static_cast<std::size_t>(opt.max_voxels));
     for (auto* v : {&idx_sorted, &idx_tmp, &parent}) v->resize(static_cast<std::size_t>(opt.max_voxels));
     row_begin.resize(static_cast<std::size_t>(opt.max_voxels) + 1);
     bucket.resize(std::size_t{1} << 11);
@@ -345,7 +349,8 @@ struct SensorObstacles::Impl {
       const int recent = std::popcount(vx.history & window_mask);
       // confirmed at a sighting that completes confirm_frames of the window; held while unseen <= keep_frames
       vx.confirmed =
-          ((seen && recent >= opt.confirm_frames) || (vx.confirmed != 0 && vx.unseen <= opt.keep_frames)) ? 1 : 0;
+          ((seen && recent >= opt.confirm_frames) || (vx.confirmed != 0 && vx.unseen <= opt.keep_frames)) ? 1
+                                                                                                          : 0;
       if (vx.confirmed == 0 && (vx.history & window_mask) == 0) continue;  // retired
       rep.voxels_confirmed += vx.confirmed;
       voxels[static_cast<std::size_t>(w++)] = vx;
@@ -375,8 +380,11 @@ struct SensorObstacles::Impl {
     int j0 = b0;
     for (int i = a0; i < a1; ++i) {
       const auto z = static_cast<std::int64_t>(keys_sorted[static_cast<std::size_t>(i)] & kIndexMask);
-      while (j0 < b1 && static_cast<std::int64_t>(keys_sorted[static_cast<std::size_t>(j0)] & kIndexMask) < z - L) ++j0;
-      for (int j = j0; j < b1 && static_cast<std::int64_t>(keys_sorted[static_cast<std::size_t>(j)] & kIndexMask) <= z + L;
+      while (j0 < b1 &&
+             static_cast<std::int64_t>(keys_sorted[static_cast<std::size_t>(j0)] & kIndexMask) < z - L)
+        ++j0;
+      for (int j = j0; j < b1 && static_cast<std::int64_t>(keys_sorted[static_cast<std::size_t>(j)] &
+                                                           kIndexMask) <= z + L;
            ++j) {
         unite(i, j);
       }
@@ -400,7 +408,8 @@ struct SensorObstacles::Impl {
     radix_sort(m);
     for (int k = 0; k < m; ++k) {
       parent[static_cast<std::size_t>(k)] = k;
-      chunk_sorted[static_cast<std::size_t>(k)] = voxels[static_cast<std::size_t>(idx_sorted[static_cast<std::size_t>(k)])].chunk;
+      chunk_sorted[static_cast<std::size_t>(k)] =
+          voxels[static_cast<std::size_t>(idx_sorted[static_cast<std::size_t>(k)])].chunk;
     }
     // rows
     int rows = 0;
@@ -424,13 +433,16 @@ struct SensorObstacles::Impl {
       for (std::size_t o = 0; o < row_offsets.size(); ++o) {
         const std::int64_t tx = ux + row_offsets[o][0];
         const std::int64_t ty = uy + row_offsets[o][1];
-        if (tx < 0 || ty < 0 || tx > static_cast<std::int64_t>(kIndexMask) || ty > static_cast<std::int64_t>(kIndexMask))
+        if (tx < 0 || ty < 0 || tx > static_cast<std::int64_t>(kIndexMask) ||
+            ty > static_cast<std::int64_t>(kIndexMask))
           continue;
-        const std::uint64_t target = (static_cast<std::uint64_t>(tx) << kIndexBits) | static_cast<std::uint64_t>(ty);
+        const std::uint64_t target =
+            (static_cast<std::uint64_t>(tx) << kIndexBits) | static_cast<std::uint64_t>(ty);
         int& q = row_pointer[o];
         while (q < rows && row_key[static_cast<std::size_t>(q)] < target) ++q;
         if (q < rows && row_key[static_cast<std::size_t>(q)] == target)
-          link_rows(a0, a1, row_begin[static_cast<std::size_t>(q)], row_begin[static_cast<std::size_t>(q) + 1]);
+          link_rows(a0, a1, row_begin[static_cast<std::size_t>(q)],
+                    row_begin[static_cast<std::size_t>(q) + 1]);
       }
     }
     // sizes per root, then clusters (>= min_cluster_voxels) and their ranges in queue
@@ -455,9 +467,10 @@ struct SensorObstacles::Impl {
       Cluster& cl = clusters[static_cast<std::size_t>(c)];
       const std::uint64_t key = keys_sorted[static_cast<std::size_t>(k)];
       queue[static_cast<std::size_t>(cl.end++)] = idx_sorted[static_cast<std::size_t>(k)];
-      const Vec3 index(static_cast<double>(static_cast<std::int64_t>(key >> (2 * kIndexBits)) - kIndexBias),
-                       static_cast<double>(static_cast<std::int64_t>((key >> kIndexBits) & kIndexMask) - kIndexBias),
-                       static_cast<double>(static_cast<std::int64_t>(key & kIndexMask) - kIndexBias));
+      const Vec3 index(
+          static_cast<double>(static_cast<std::int64_t>(key >> (2 * kIndexBits)) - kIndexBias),
+          static_cast<double>(static_cast<std::int64_t>((key >> kIndexBits) & kIndexMask) - kIndexBias),
+          static_cast<double>(static_cast<std::int64_t>(key & kIndexMask) - kIndexBias));
       const Vec3 centre = (index + Vec3::Constant(0.5)) * opt.voxel_size;
       cl.nearest2 = std::min(cl.nearest2, (centre - p_vehicle).squaredNorm());
     }
@@ -555,8 +568,9 @@ struct SensorObstacles::Impl {
     const double h = 0.5 * opt.voxel_size;
     const double grow = opt.voxel_size / 16.0;
     // a relative guard against rounding in the projections (|coordinates| <= ~1e5 m: ~1e-11 m)
-    const double eps = 1e-12 * (1.0 + std::max({std::abs(umax), std::abs(umin), std::abs(wmax), std::abs(wmin)}));
-    const double r_axis = h * (std::abs(eu.x()) + std::abs(eu.y())) + eps;   // e_u and e_w alike
+    const double eps =
+        1e-12 * (1.0 + std::max({std::abs(umax), std::abs(umin), std::abs(wmax), std::abs(wmin)}));
+    const double r_axis = h * (std::abs(eu.x()) + std::abs(eu.y())) + eps;  // e_u and e_w alike
     const double r_pp = h * (std::abs(n_face[4].x()) + std::abs(n_face[4].y())) * std::numbers::sqrt2 + eps;
     const double r_pm = h * (std::abs(n_face[5].x()) + std::abs(n_face[5].y())) * std::numbers::sqrt2 + eps;
     p.U1 = umax + r_axis + grow;
@@ -603,7 +617,8 @@ struct SensorObstacles::Impl {
     }
     for (Slot& s : slots) s.claimed = false;
     for (int k = 0; k < selected; ++k) {
-      prisms[static_cast<std::size_t>(k)] = build_prism(clusters[static_cast<std::size_t>(order[static_cast<std::size_t>(k)])]);
+      prisms[static_cast<std::size_t>(k)] =
+          build_prism(clusters[static_cast<std::size_t>(order[static_cast<std::size_t>(k)])]);
       prism_slot[static_cast<std::size_t>(k)] = -1;
       for (std::size_t s = 0; s < slots.size(); ++s) {  // an unchanged obstacle keeps its storage and id
         Slot& slot = slots[s];
@@ -652,12 +667,13 @@ struct SensorObstacles::Impl {
     const int count = cluster(rep.vehicle_invalid ? Vec3::Zero() : p_vehicle);
     rep.clusters = count;
     output(count, p_vehicle);
-    rep.overflow = rep.overflow || rep.voxels_dropped > 0 ||
-                   points.size() > static_cast<std::size_t>(opt.max_points);
+    rep.overflow =
+        rep.overflow || rep.voxels_dropped > 0 || points.size() > static_cast<std::size_t>(opt.max_points);
   }
 
   void reset() noexcept {
-    for (int v = 0; v < voxel_count; ++v) table[static_cast<std::size_t>(voxels[static_cast<std::size_t>(v)].slot)].voxel = -1;
+    for (int v = 0; v < voxel_count; ++v)
+      table[static_cast<std::size_t>(voxels[static_cast<std::size_t>(v)].slot)].voxel = -1;
     voxel_count = 0;
     for (Slot& s : slots) s.used = s.claimed = false;
     out_count = 0;
@@ -665,12 +681,14 @@ struct SensorObstacles::Impl {
   }
 };
 
-SensorObstacles::SensorObstacles(const SensorObstaclesOptions& options) : impl_(std::make_unique<Impl>(options)) {}
+SensorObstacles::SensorObstacles(const SensorObstaclesOptions& options)
+    : impl_(std::make_unique<Impl>(options)) {}
 SensorObstacles::~SensorObstacles() = default;
 SensorObstacles::SensorObstacles(SensorObstacles&&) noexcept = default;
 SensorObstacles& SensorObstacles::operator=(SensorObstacles&&) noexcept = default;
 
-const SensorFrameReport& SensorObstacles::update(std::span<const Vec3> points_W, const Vec3& p_vehicle_W) noexcept {
+const SensorFrameReport& SensorObstacles::update(std::span<const Vec3> points_W,
+                                                 const Vec3& p_vehicle_W) noexcept {
   impl_->update(points_W, p_vehicle_W);
   return impl_->rep;
 }

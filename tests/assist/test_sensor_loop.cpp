@@ -93,8 +93,8 @@ SensorLoop fly(Method method, int cycles) {
     s.v_W = x.tail<3>();
     out.min_clearance_true = std::min(out.min_clearance_true, truth.distance(s.p_W) - opt.vehicle_radius);
     for (const Obstacle& o : list) {
-      out.min_clearance_sensor =
-          std::min(out.min_clearance_sensor, geometry::distance(*o.shape, s.p_W).distance - opt.vehicle_radius);
+      out.min_clearance_sensor = std::min(out.min_clearance_sensor,
+                                          geometry::distance(*o.shape, s.p_W).distance - opt.vehicle_radius);
     }
     ++out.cycles;
   }
@@ -121,8 +121,9 @@ TEST(SensorLoop, TheVehicleStaysOutOfTheWallAndThePillar) {
   EXPECT_GE(r.min_clearance_true, 0.0) << "collision with the true geometry";
   EXPECT_GE(r.min_clearance_sensor, 0.0) << "inside an inflated sensor obstacle at a sample";
   EXPECT_GT(r.final_x, 3.0) << "the assistant stopped the vehicle far too early";
-  std::printf("sensor loop: min clearance true %.3f m, sensor %.3f m, final x %.2f m, obstacles <= %d, new ids %ld\n",
-              r.min_clearance_true, r.min_clearance_sensor, r.final_x, r.max_obstacles, r.new_ids);
+  std::printf(
+      "sensor loop: min clearance true %.3f m, sensor %.3f m, final x %.2f m, obstacles <= %d, new ids %ld\n",
+      r.min_clearance_true, r.min_clearance_sensor, r.final_x, r.max_obstacles, r.new_ids);
 }
 
 }  // namespace

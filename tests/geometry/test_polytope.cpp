@@ -189,7 +189,8 @@ TEST(Polytope, AssignConsistentReusesTheStorageAndChecksTheSizes) {
   EXPECT_EQ(P.vertices().data(), V_data);
   EXPECT_TRUE(P.contains(Vec3(1.5, 3.0, 3.2)));
   EXPECT_FALSE(P.contains(Vec3(0.5, 0.5, 0.5)));
-  const Polytope T = Polytope::from_vertices(std::vector<Vec3>{Vec3::Zero(), Vec3::UnitX(), Vec3::UnitY(), Vec3::UnitZ()});
+  const Polytope T =
+      Polytope::from_vertices(std::vector<Vec3>{Vec3::Zero(), Vec3::UnitX(), Vec3::UnitY(), Vec3::UnitZ()});
   EXPECT_FALSE(P.assign_consistent(T.A(), T.b(), T.vertices(), false));
   EXPECT_EQ(P.b(), Q.b()) << "unchanged after a refused assignment";
 }

@@ -63,11 +63,13 @@ void expect_consistent(const geometry::Polytope& P) {
   ASSERT_EQ(Q.num_vertices(), P.num_vertices()) << "the vertices are not exactly the extreme points";
   for (int j = 0; j < P.num_vertices(); ++j) {
     double best = std::numeric_limits<double>::infinity();
-    for (int k = 0; k < Q.num_vertices(); ++k) best = std::min(best, (P.vertices().col(j) - Q.vertices().col(k)).norm());
+    for (int k = 0; k < Q.num_vertices(); ++k)
+      best = std::min(best, (P.vertices().col(j) - Q.vertices().col(k)).norm());
     EXPECT_LT(best, 1e-9) << "vertex " << j;
     EXPECT_LE(P.max_violation(P.vertices().col(j)), 1e-9);
     int on = 0;
-    for (int i = 0; i < P.num_halfspaces(); ++i) on += std::abs(P.A().row(i).dot(P.vertices().col(j)) - P.b()(i)) < 1e-9;
+    for (int i = 0; i < P.num_halfspaces(); ++i)
+      on += std::abs(P.A().row(i).dot(P.vertices().col(j)) - P.b()(i)) < 1e-9;
     EXPECT_GE(on, 3) << "vertex " << j;
   }
 }
@@ -106,18 +108,21 @@ int components(const std::set<Key>& voxels, int link, long chunk) {
 std::vector<Vec3> blob(std::mt19937_64& rng, const Vec3& centre, const Vec3& half, int n) {
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   std::vector<Vec3> pts;
-  for (int i = 0; i < n; ++i) pts.push_back(centre + Vec3(u(rng) * half.x(), u(rng) * half.y(), u(rng) * half.z()));
+  for (int i = 0; i < n; ++i)
+    pts.push_back(centre + Vec3(u(rng) * half.x(), u(rng) * half.y(), u(rng) * half.z()));
   return pts;
 }
 
 // A thin vertical wall along direction `yaw` from `start`, `length` long.
-std::vector<Vec3> wall(std::mt19937_64& rng, const Vec3& start, double yaw, double length, double height, int n) {
+std::vector<Vec3> wall(std::mt19937_64& rng, const Vec3& start, double yaw, double length, double height,
+                       int n) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::normal_distribution<double> g(0.0, 0.01);
   std::vector<Vec3> pts;
   const Vec3 dir(std::cos(yaw), std::sin(yaw), 0.0);
   const Vec3 nrm(-std::sin(yaw), std::cos(yaw), 0.0);
-  for (int i = 0; i < n; ++i) pts.push_back(start + u(rng) * length * dir + g(rng) * nrm + Vec3(0, 0, u(rng) * height));
+  for (int i = 0; i < n; ++i)
+    pts.push_back(start + u(rng) * length * dir + g(rng) * nrm + Vec3(0, 0, u(rng) * height));
   return pts;
 }
 
@@ -334,7 +339,8 @@ TEST(SensorObstacles, ConfirmationNeedsConfirmFramesOfTheWindow) {
     EXPECT_EQ(so.update(pillar, Vec3::Zero()).obstacles, 0);
     EXPECT_EQ(so.update(none, Vec3::Zero()).obstacles, 0);
     EXPECT_EQ(so.update(none, Vec3::Zero()).obstacles, 0);
-    EXPECT_EQ(so.update(pillar, Vec3::Zero()).obstacles, 0) << "2 sightings 3 frames apart: outside the window";
+    EXPECT_EQ(so.update(pillar, Vec3::Zero()).obstacles, 0)
+        << "2 sightings 3 frames apart: outside the window";
   }
 }
 
@@ -387,13 +393,15 @@ TEST(SensorObstacles, IdsFollowTheGeometry) {
   std::map<int, Seen> by_id;
   std::vector<std::pair<VecX, int>> previous;  // geometry -> id of the previous frame
   std::vector<std::vector<Vec3>> objects;
-  for (int k = 0; k < 6; ++k) objects.push_back(blob(rng, Vec3(-6.0 + 2.5 * k, 3.0, 1.0), Vec3(0.3, 0.3, 0.5), 300));
+  for (int k = 0; k < 6; ++k)
+    objects.push_back(blob(rng, Vec3(-6.0 + 2.5 * k, 3.0, 1.0), Vec3(0.3, 0.3, 0.5), 300));
   int kept = 0, changed = 0;
   for (int f = 0; f < 150; ++f) {
     std::vector<Vec3> frame;
     for (std::size_t k = 0; k < objects.size(); ++k) {
       if (u(rng) < 0.15) continue;  // drop-out of the whole object
-      if (f % 40 == 39) objects[k] = blob(rng, objects[k][0], Vec3(0.3 + 0.2 * u(rng), 0.3, 0.5), 300);  // change
+      if (f % 40 == 39)
+        objects[k] = blob(rng, objects[k][0], Vec3(0.3 + 0.2 * u(rng), 0.3, 0.5), 300);  // change
       for (const Vec3& p : objects[k]) {
         if (u(rng) < 0.9) frame.push_back(p);  // per-point dropout
       }

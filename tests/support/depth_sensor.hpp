@@ -23,14 +23,14 @@ struct SensorBox {
 
 struct DepthSensorModel {
   int width = 400;
-  int height = 250;              ///< width x height = 10^5 rays
-  double fov_horizontal = 1.5;   ///< [rad]
-  double fov_vertical = 1.0;     ///< [rad]
-  double max_range = 15.0;       ///< [m]
-  double range_noise = 0.01;     ///< sigma [m]
-  double dropout = 0.05;         ///< probability per ray
-  double outlier_rate = 0.001;   ///< probability per ray
-  bool nan_dropouts = false;     ///< a dropout gives a NaN point (as many drivers do) instead of none
+  int height = 250;             ///< width x height = 10^5 rays
+  double fov_horizontal = 1.5;  ///< [rad]
+  double fov_vertical = 1.0;    ///< [rad]
+  double max_range = 15.0;      ///< [m]
+  double range_noise = 0.01;    ///< sigma [m]
+  double dropout = 0.05;        ///< probability per ray
+  double outlier_rate = 0.001;  ///< probability per ray
+  bool nan_dropouts = false;    ///< a dropout gives a NaN point (as many drivers do) instead of none
 };
 
 /// Distance along unit `d` from `p` to the box, or +inf.

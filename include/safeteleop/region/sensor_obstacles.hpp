@@ -14,7 +14,9 @@
 //   3. clusters: confirmed voxels linked when their indices differ by <= link_voxels on every axis
 //      (link_voxels = 1: the 26-neighbourhood) and they lie in the same cell of the chunk grid of edge
 //      chunk_size (so a long wall or a room corner becomes several local convex pieces, not one convex
-//      hull over the free space); clusters of fewer than min_cluster_voxels voxels are dropped;
+//      hull over the free space); clusters of fewer than min_cluster_voxels voxels are dropped. The
+//      confirmed voxels are radix-sorted by key and rows of constant (x, y) merged with their forward
+//      rows (pointers that only move forward): O(n), no hash lookup; union-find over the sorted voxels;
 //   4. obstacles: the max_obstacles clusters nearest the vehicle (nearest voxel centre); the others are
 //      dropped and reported (SensorFrameReport::obstacles_dropped, overflow). Each obstacle is a yaw-oriented
 //      octagonal prism: the (u, w) axes are the principal axes of the cluster's voxel centres in the xy
@@ -32,13 +34,13 @@
 //      (pointer, id): an unchanged obstacle is not re-registered, a changed one is never mistaken for
 //      the old shape.
 // Real-time contract: the constructor validates (throws InvalidArgument naming "sensor.<field>") and
-// allocates every buffer (about 72 B per voxel of max_voxels, hash table included, and 1 kB per
-// obstacle); update(), obstacles(), ids() and report() are noexcept and never allocate;
-// update() is O(points + V · (2 link_voxels + 1)^3 + O · max_obstacles) for V tracked voxels and O
-// obstacles (the selection of the nearest max_obstacles clusters is linear: std::nth_element). Capacities exceeded (points beyond max_points,
-// voxels beyond max_voxels, clusters beyond max_obstacles) are reported in SensorFrameReport, never UB.
-// A voxel the table had no room for is NOT an obstacle: overflow must be treated as "unsafe to trust".
-// Units: SI; frame: world W, z up.
+// allocates every buffer (about 150 B per voxel of max_voxels, hash table and sort buffers included:
+// 10 MB for the default, and 1 kB per obstacle); update(), obstacles(), ids() and report() are noexcept and
+// never allocate; update() is O(points + V · (2 link_voxels + 1)^3 + O · max_obstacles) for V tracked voxels
+// and O obstacles (the selection of the nearest max_obstacles clusters is linear: std::nth_element).
+// Capacities exceeded (points beyond max_points, voxels beyond max_voxels, clusters beyond max_obstacles) are
+// reported in SensorFrameReport, never UB. A voxel the table had no room for is NOT an obstacle: overflow
+// must be treated as "unsafe to trust". Units: SI; frame: world W, z up.
 
 #include <cstdint>
 #include <memory>
@@ -52,44 +54,44 @@ namespace safeteleop::region {
 /// Options of SensorObstacles (the scenario file's `sensor:` section has the same keys). validate() throws
 /// InvalidArgument naming "sensor.<field>" and the value.
 struct SensorObstaclesOptions {
-  int max_points = 100000;    ///< capacity of one frame [points], >= 1; extra points are ignored, reported
-  int max_obstacles = 32;     ///< capacity of the output [obstacles], in [1, 4096]
-  int max_voxels = 1 << 16;   ///< voxels tracked at once (seen recently or confirmed), in [1, 2^22]
-  double voxel_size = 0.1;    ///< edge of a voxel [m], > 0
-  double ego_radius = 0.5;    ///< [m] points closer than this to the vehicle are the vehicle: excluded; >= 0
-  double max_range = 20.0;    ///< [m] points farther than this from the vehicle are excluded; > ego_radius,
-                              ///< max_range / voxel_size <= 2^19 (the voxel indices are packed in 21 bits)
+  int max_points = 100000;   ///< capacity of one frame [points], >= 1; extra points are ignored, reported
+  int max_obstacles = 32;    ///< capacity of the output [obstacles], in [1, 4096]
+  int max_voxels = 1 << 16;  ///< voxels tracked at once (seen recently or confirmed), in [1, 2^22]
+  double voxel_size = 0.1;   ///< edge of a voxel [m], > 0
+  double ego_radius = 0.5;   ///< [m] points closer than this to the vehicle are the vehicle: excluded; >= 0
+  double max_range = 20.0;   ///< [m] points farther than this from the vehicle are excluded; > ego_radius,
+                             ///< max_range / voxel_size <= 2^19 (the voxel indices are packed in 21 bits)
   int min_points_per_voxel = 1;  ///< points in a voxel for it to count as seen in a frame, in [1, 65535]
-  int confirm_window = 3;     ///< frames looked back for confirmation, in [1, 32]
-  int confirm_frames = 2;     ///< seen in >= this many of the last confirm_window frames: confirmed; in
-                              ///< [1, confirm_window] (1 = no temporal filter: a single return confirms)
-  int keep_frames = 3;        ///< a confirmed voxel survives this many frames in a row without a return;
-                              ///< in [0, 200]
-  int link_voxels = 1;        ///< cluster linkage [voxels], Chebyshev distance of indices; in [1, 3]
-  double chunk_size = 2.0;    ///< [m] edge of the chunk grid clusters may not cross (0 = no chunking);
-                              ///< 0 or >= voxel_size
-  int min_cluster_voxels = 1; ///< smaller clusters are dropped (not counted as obstacles), >= 1
+  int confirm_window = 3;        ///< frames looked back for confirmation, in [1, 32]
+  int confirm_frames = 2;        ///< seen in >= this many of the last confirm_window frames: confirmed; in
+                                 ///< [1, confirm_window] (1 = no temporal filter: a single return confirms)
+  int keep_frames = 3;           ///< a confirmed voxel survives this many frames in a row without a return;
+                                 ///< in [0, 200]
+  int link_voxels = 1;           ///< cluster linkage [voxels], Chebyshev distance of indices; in [1, 3]
+  double chunk_size = 2.0;       ///< [m] edge of the chunk grid clusters may not cross (0 = no chunking);
+                                 ///< 0 or >= voxel_size
+  int min_cluster_voxels = 1;    ///< smaller clusters are dropped (not counted as obstacles), >= 1
   void validate() const;
 };
 
 /// What one update() did. Counts are of this frame unless said otherwise.
 struct SensorFrameReport {
-  int points_in = 0;            ///< points given
-  int points_used = 0;          ///< binned into a voxel
-  int points_invalid = 0;       ///< NaN / Inf coordinates, skipped
-  int points_ego = 0;           ///< within ego_radius of the vehicle
-  int points_out_of_range = 0;  ///< beyond max_range (or beyond the packable index range)
-  int points_dropped = 0;       ///< beyond max_points, or in a new voxel the full table had no room for
-  int voxels_tracked = 0;       ///< voxels in the table after the frame
-  int voxels_occupied = 0;      ///< voxels seen in this frame
-  int voxels_confirmed = 0;     ///< confirmed voxels (step 2 of the header)
-  int voxels_dropped = 0;       ///< new voxels the full table had no room for (max_voxels)
-  int clusters = 0;             ///< clusters of >= min_cluster_voxels confirmed voxels
-  int obstacles = 0;            ///< obstacles output (min(clusters, max_obstacles))
-  int obstacles_new = 0;        ///< of those, with a new id (new or changed geometry)
-  int obstacles_dropped = 0;    ///< clusters beyond max_obstacles (the farthest), not output
-  bool vehicle_invalid = false; ///< p_vehicle_W not finite: no point was used this frame
-  bool overflow = false;        ///< a capacity was exceeded (points, voxels or obstacles)
+  int points_in = 0;             ///< points given
+  int points_used = 0;           ///< binned into a voxel
+  int points_invalid = 0;        ///< NaN / Inf coordinates, skipped
+  int points_ego = 0;            ///< within ego_radius of the vehicle
+  int points_out_of_range = 0;   ///< beyond max_range (or beyond the packable index range)
+  int points_dropped = 0;        ///< beyond max_points, or in a new voxel the full table had no room for
+  int voxels_tracked = 0;        ///< voxels in the table after the frame
+  int voxels_occupied = 0;       ///< voxels seen in this frame
+  int voxels_confirmed = 0;      ///< confirmed voxels (step 2 of the header)
+  int voxels_dropped = 0;        ///< new voxels the full table had no room for (max_voxels)
+  int clusters = 0;              ///< clusters of >= min_cluster_voxels confirmed voxels
+  int obstacles = 0;             ///< obstacles output (min(clusters, max_obstacles))
+  int obstacles_new = 0;         ///< of those, with a new id (new or changed geometry)
+  int obstacles_dropped = 0;     ///< clusters beyond max_obstacles (the farthest), not output
+  bool vehicle_invalid = false;  ///< p_vehicle_W not finite: no point was used this frame
+  bool overflow = false;         ///< a capacity was exceeded (points, voxels or obstacles)
 };
 
 class SensorObstacles {
