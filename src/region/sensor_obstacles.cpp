@@ -18,7 +18,6 @@ constexpr std::int64_t kIndexBias = 1LL << (kIndexBits - 1);  // index i is stor
 constexpr std::uint64_t kIndexMask = (1ULL << kIndexBits) - 1;
 constexpr int kYawSteps = 90;  // yaw quantised to (pi / 2) / kYawSteps = 1 degree, in [0, pi / 2)
 constexpr int kFaces = SensorObstacles::kFaces;
-constexpr int kVertices = SensorObstacles::kVertices;
 
 std::uint64_t pack(std::int64_t ix, std::int64_t iy, std::int64_t iz) noexcept {
   return (static_cast<std::uint64_t>(ix + kIndexBias) << (2 * kIndexBits)) |
