@@ -254,6 +254,14 @@ TEST(SensorObstacles, EgoPointsAreExcludedAndCounted) {
   std::vector<Vec3> distant = blob(rng, p_vehicle + Vec3(25.0, 0.0, 0.0), Vec3(0.2, 0.2, 0.5), 100);
   for (int f = 0; f < 3; ++f) EXPECT_EQ(far.update(distant, p_vehicle).points_out_of_range, 100);
   EXPECT_EQ(far.obstacles().size(), 0u);
+  // beyond the packable voxel indices (2^20 voxels from the origin): out of range, never UB
+  SensorObstacles remote(o);
+  const Vec3 p_remote(2e5, 0.0, 1.0);
+  const std::vector<Vec3> there = blob(rng, p_remote + Vec3(3.0, 0.0, 0.0), Vec3(0.2, 0.2, 0.5), 50);
+  const std::vector<Vec3> huge = {Vec3(1e300, 0.0, 0.0), Vec3(-1e300, 1e300, 0.0)};
+  for (int f = 0; f < 3; ++f) EXPECT_EQ(remote.update(there, p_remote).points_out_of_range, 50);
+  EXPECT_EQ(remote.update(huge, Vec3::Zero()).points_out_of_range, 2);
+  EXPECT_EQ(remote.obstacles().size(), 0u);
 }
 
 TEST(SensorObstacles, NonFinitePointsAreCountedAndSkipped) {

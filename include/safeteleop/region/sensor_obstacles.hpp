@@ -4,7 +4,9 @@
 // allocating counterpart is region/point_cloud.hpp). One update():
 //   1. points: non-finite ones are counted and skipped; those within ego_radius of the vehicle (its own
 //      frame / propellers) and those beyond max_range are excluded; the rest are binned into the voxel
-//      grid of edge voxel_size anchored at the origin of W (voxel (i, j, k) = [i s, (i+1) s) x ...);
+//      grid of edge voxel_size anchored at the origin of W (voxel (i, j, k) = [i s, (i+1) s) x ...), whose
+//      indices are packed in 21 bits: points beyond ±2^20 voxel_size of the origin (±105 km at 0.1 m) count
+//      as out of range;
 //   2. time filter per voxel (a sparse, fixed-capacity table of the voxels seen recently): a voxel is
 //      seen in a frame when >= min_points_per_voxel points fall in it; it becomes CONFIRMED at a sighting
 //      that makes >= confirm_frames sightings in the last confirm_window frames (this one included: a point
