@@ -600,7 +600,7 @@ struct SensorObstacles::Impl {
   }
 
   // Step 5: identity and storage.
-  void output(int cluster_count, const Vec3& /*p_vehicle*/) noexcept {
+  void output(int cluster_count) noexcept {
     int selected = cluster_count;
     for (int c = 0; c < cluster_count; ++c) order[static_cast<std::size_t>(c)] = c;
     if (cluster_count > opt.max_obstacles) {
@@ -665,7 +665,7 @@ struct SensorObstacles::Impl {
     sweep();
     const int count = cluster(rep.vehicle_invalid ? Vec3::Zero() : p_vehicle);
     rep.clusters = count;
-    output(count, p_vehicle);
+    output(count);
     rep.overflow =
         rep.overflow || rep.voxels_dropped > 0 || points.size() > static_cast<std::size_t>(opt.max_points);
   }
