@@ -4,7 +4,9 @@
 // allocating counterpart is region/point_cloud.hpp). One update():
 //   1. points: non-finite ones are counted and skipped; those within ego_radius of the vehicle (its own
 //      frame / propellers) and those beyond max_range are excluded; the rest are binned into the voxel
-//      grid of edge voxel_size anchored at the origin of W (voxel (i, j, k) = [i s, (i+1) s) x ...);
+//      grid of edge voxel_size anchored at the origin of W (voxel (i, j, k) = [i s, (i+1) s) x ...), whose
+//      indices are packed in 21 bits: points beyond ±2^20 voxel_size of the origin (±105 km at 0.1 m) count
+//      as out of range;
 //   2. time filter per voxel (a sparse, fixed-capacity table of the voxels seen recently): a voxel is
 //      seen in a frame when >= min_points_per_voxel points fall in it; it becomes CONFIRMED at a sighting
 //      that makes >= confirm_frames sightings in the last confirm_window frames (this one included: a point
@@ -14,7 +16,9 @@
 //   3. clusters: confirmed voxels linked when their indices differ by <= link_voxels on every axis
 //      (link_voxels = 1: the 26-neighbourhood) and they lie in the same cell of the chunk grid of edge
 //      chunk_size (so a long wall or a room corner becomes several local convex pieces, not one convex
-//      hull over the free space); clusters of fewer than min_cluster_voxels voxels are dropped;
+//      hull over the free space); clusters of fewer than min_cluster_voxels voxels are dropped. The
+//      confirmed voxels are radix-sorted by key and rows of constant (x, y) merged with their forward
+//      rows (pointers that only move forward): O(n), no hash lookup; union-find over the sorted voxels;
 //   4. obstacles: the max_obstacles clusters nearest the vehicle (nearest voxel centre); the others are
 //      dropped and reported (SensorFrameReport::obstacles_dropped, overflow). Each obstacle is a yaw-oriented
 //      octagonal prism: the (u, w) axes are the principal axes of the cluster's voxel centres in the xy
@@ -32,13 +36,13 @@
 //      (pointer, id): an unchanged obstacle is not re-registered, a changed one is never mistaken for
 //      the old shape.
 // Real-time contract: the constructor validates (throws InvalidArgument naming "sensor.<field>") and
-// allocates every buffer (about 72 B per voxel of max_voxels, hash table included, and 1 kB per
-// obstacle); update(), obstacles(), ids() and report() are noexcept and never allocate;
-// update() is O(points + V · (2 link_voxels + 1)^3 + O · max_obstacles) for V tracked voxels and O
-// obstacles (the selection of the nearest max_obstacles clusters is linear: std::nth_element). Capacities
-// exceeded (points beyond max_points, voxels beyond max_voxels, clusters beyond max_obstacles) are reported
-// in SensorFrameReport, never UB. A voxel the table had no room for is NOT an obstacle: overflow must be
-// treated as "unsafe to trust". Units: SI; frame: world W, z up.
+// allocates every buffer (about 150 B per voxel of max_voxels, hash table and sort buffers included:
+// 10 MB for the default, and 1 kB per obstacle); update(), obstacles(), ids() and report() are noexcept and
+// never allocate; update() is O(points + V · (2 link_voxels + 1)^3 + O · max_obstacles) for V tracked voxels
+// and O obstacles (the selection of the nearest max_obstacles clusters is linear: std::nth_element).
+// Capacities exceeded (points beyond max_points, voxels beyond max_voxels, clusters beyond max_obstacles) are
+// reported in SensorFrameReport, never UB. A voxel the table had no room for is NOT an obstacle: overflow
+// must be treated as "unsafe to trust". Units: SI; frame: world W, z up.
 
 #include <cstdint>
 #include <memory>
