@@ -79,6 +79,7 @@
 #include <memory>
 #include <optional>
 #include <random>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -763,7 +764,19 @@ rtps1::Locator_t loopback_locator() {
 class DiscoveryListener : public dds::DomainParticipantListener {
  public:
   void on_participant_discovery(dds::DomainParticipant*, rtps1::ParticipantDiscoveryInfo&& info) override {
-    if (info.status == rtps1::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT) discovered_.fetch_add(1);
+    using Status = rtps1::ParticipantDiscoveryInfo::DISCOVERY_STATUS;
+    const char* what = info.status == Status::DISCOVERED_PARTICIPANT    ? "discovered"
+                       : info.status == Status::REMOVED_PARTICIPANT     ? "removed"
+                       : info.status == Status::DROPPED_PARTICIPANT     ? "dropped"
+                       : info.status == Status::CHANGED_QOS_PARTICIPANT ? nullptr
+                                                                        : "ignored";
+    if (what != nullptr) {
+      std::ostringstream guid;
+      guid << info.info.m_guid.guidPrefix;
+      std::fprintf(stderr, "dds_peer: %s participant %s (%s) after %.1f ms\n", what, guid.str().c_str(),
+                   info.info.m_participantName.c_str(), ms_since_start());
+    }
+    if (info.status == Status::DISCOVERED_PARTICIPANT) discovered_.fetch_add(1);
   }
   int discovered() const { return discovered_.load(); }
 
@@ -809,10 +822,11 @@ class Peer {
     dds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
   }
 
-  // Waits (at most timeout_s) until a remote participant is known, then kEndpointDelay_s more. With the
-  // endpoint created at once, a Cyclone participant starting after us matched it only ~1 s later (8 of 8
-  // runs; our endpoint announcement (SEDP) reached it about one Fast DDS SEDP heartbeat period late); created
-  // after participant discovery, it matched in ~57 ms (8 of 8).
+  // Waits (at most timeout_s) until a remote participant is known, then kEndpointDelay_s more, so that our
+  // endpoint is announced (SEDP) to a participant that knows us. Announced at the moment we learn of a
+  // Cyclone participant, the announcement was lost and repeated only on Fast DDS's next SEDP heartbeat: a
+  // Cyclone participant starting after us matched the endpoint ~1 s later (8 of 8 runs), against ~57 ms (8 of
+  // 8) with the endpoint created after discovery. renew_endpoint() covers participants discovered later.
   void wait_for_remote_participant(double timeout_s) {
     const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
     while (listener_.discovered() == 0 && Clock::now() < deadline)
@@ -820,9 +834,11 @@ class Peer {
     if (listener_.discovered() > 0) sleep_s(kEndpointDelay_s);
   }
 
+  // Creates the one writer (make_writer) or reader (make_reader) of this peer with the profile's QoS.
   dds::DataWriter* make_writer(QosProfile profile) {
+    profile_ = profile;
+    if (publisher_ == nullptr) publisher_ = participant_->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
     const EndpointQos e = endpoint_qos(profile, true);
-    dds::Publisher* publisher = participant_->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
     dds::DataWriterQos q = dds::DATAWRITER_QOS_DEFAULT;
     q.reliability().kind = e.reliability;
     q.durability().kind = e.durability;
@@ -833,13 +849,15 @@ class Peer {
     // Cyclone acknowledges on heartbeats only; Fast DDS's default period (3 s) made the end of a run wait
     // that long.
     q.reliable_writer_qos().times.heartbeatPeriod = eprosima::fastrtps::Duration_t(kHeartbeatPeriod_s);
-    dds::DataWriter* writer = publisher ? publisher->create_datawriter(topic_, q) : nullptr;
-    if (writer == nullptr) throw std::runtime_error("cannot create a writer on " + topic_->get_name());
-    return writer;
+    writer_ = publisher_ ? publisher_->create_datawriter(topic_, q) : nullptr;
+    if (writer_ == nullptr) throw std::runtime_error("cannot create a writer on " + topic_->get_name());
+    participants_at_creation_ = listener_.discovered();
+    return writer_;
   }
   dds::DataReader* make_reader(QosProfile profile) {
+    profile_ = profile;
+    if (subscriber_ == nullptr) subscriber_ = participant_->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
     const EndpointQos e = endpoint_qos(profile, false);
-    dds::Subscriber* subscriber = participant_->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
     dds::DataReaderQos q = dds::DATAREADER_QOS_DEFAULT;
     q.reliability().kind = e.reliability;
     q.durability().kind = e.durability;
@@ -847,9 +865,37 @@ class Peer {
     q.history().depth = e.depth;
     q.data_sharing().off();
     q.endpoint().history_memory_policy = rtps1::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
-    dds::DataReader* reader = subscriber ? subscriber->create_datareader(topic_, q) : nullptr;
-    if (reader == nullptr) throw std::runtime_error("cannot create a reader on " + topic_->get_name());
-    return reader;
+    reader_ = subscriber_ ? subscriber_->create_datareader(topic_, q) : nullptr;
+    if (reader_ == nullptr) throw std::runtime_error("cannot create a reader on " + topic_->get_name());
+    participants_at_creation_ = listener_.discovered();
+    return reader_;
+  }
+
+  // Before anything was written or received: if a participant was discovered after our endpoint was created,
+  // re-creates the endpoint (kEndpointDelay_s later), and that participant receives the new announcement (see
+  // wait_for_remote_participant). Whether our side matched tells nothing: we may know the remote endpoint
+  // while it does not know ours (seen: a reader matched on our side that never received a sample).
+  // Returns the endpoint to use from now on.
+  bool renewal_pending() const { return listener_.discovered() > participants_at_creation_; }
+  template <typename Endpoint>
+  Endpoint* renew_endpoint() {
+    if (renewal_pending()) {
+      sleep_s(kEndpointDelay_s);
+      std::fprintf(stderr, "dds_peer: re-created the %s for a participant discovered after it (%.1f ms)\n",
+                   writer_ ? "writer" : "reader", ms_since_start());
+      if (writer_ != nullptr) {
+        publisher_->delete_datawriter(writer_);
+        make_writer(profile_);
+      } else if (reader_ != nullptr) {
+        subscriber_->delete_datareader(reader_);
+        make_reader(profile_);
+      }
+    }
+    if constexpr (std::is_same_v<Endpoint, dds::DataWriter>) {
+      return writer_;
+    } else {
+      return reader_;
+    }
   }
 
  private:
@@ -857,24 +903,33 @@ class Peer {
   dds::TypeSupport type_;
   dds::DomainParticipant* participant_ = nullptr;
   dds::Topic* topic_ = nullptr;
+  dds::Publisher* publisher_ = nullptr;
+  dds::Subscriber* subscriber_ = nullptr;
+  dds::DataWriter* writer_ = nullptr;
+  dds::DataReader* reader_ = nullptr;
+  QosProfile profile_ = QosProfile::kReliable;
+  int participants_at_creation_ = 0;
 };
 
-// kMatchTimeout_s counts from the start of the program (participant discovery included).
-bool wait_for_reader(dds::DataWriter* writer) {
+// Returns the writer once it matched a reader, nullptr after kMatchTimeout_s (counted from the start of the
+// program, participant discovery included).
+dds::DataWriter* wait_for_reader(Peer& peer) {
   const auto deadline = g_program_start + std::chrono::duration_cast<Clock::duration>(
                                               std::chrono::duration<double>(kMatchTimeout_s));
   dds::PublicationMatchedStatus status;
+  dds::DataWriter* writer = peer.renew_endpoint<dds::DataWriter>();
   while (Clock::now() < deadline) {
+    writer = peer.renew_endpoint<dds::DataWriter>();
     if (writer->get_publication_matched_status(status) == ReturnCode_t::RETCODE_OK &&
         status.current_count > 0) {
       std::fprintf(stderr, "dds_peer: matched a reader after %.1f ms\n", ms_since_start());
-      return true;
+      return writer;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   std::fprintf(stderr, "dds_peer: no reader matched on %s within %.0f s\n",
                writer->get_topic()->get_name().c_str(), kMatchTimeout_s);
-  return false;
+  return nullptr;
 }
 
 void finish_writing(dds::DataWriter* writer, QosProfile profile) {
@@ -892,9 +947,15 @@ int stream(uint32_t domain, QosProfile profile, const std::string& topic, uint64
            bool settle, const std::function<void(uint32_t, Msg&)>& make) {
   Peer peer(domain, topic, dds::TypeSupport(new PubSub()));
   peer.wait_for_remote_participant(kMatchTimeout_s);
-  dds::DataWriter* writer = peer.make_writer(profile);
-  if (!wait_for_reader(writer)) return kExitNoReader;
-  if (settle) sleep_s(kSettleAfterMatch_s);
+  peer.make_writer(profile);
+  dds::DataWriter* writer = nullptr;
+  for (;;) {
+    writer = wait_for_reader(peer);
+    if (writer == nullptr) return kExitNoReader;
+    if (!settle) break;
+    sleep_s(kSettleAfterMatch_s);
+    if (!peer.renewal_pending()) break;  // else wait_for_reader re-creates the writer and waits again
+  }
   const auto period =
       std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / rate_hz));
   auto next = Clock::now();
@@ -924,6 +985,7 @@ int echo(uint32_t domain, QosProfile profile, const std::string& topic, uint64_t
   while (received < count) {
     const auto left = std::chrono::duration<double>(deadline - Clock::now()).count();
     if (left <= 0) break;
+    if (received == 0) reader = peer.renew_endpoint<dds::DataReader>();
     if (!reader->wait_for_unread_message(eprosima::fastrtps::Duration_t(std::min(left, 0.1)))) continue;
     Msg sample;
     dds::SampleInfo info;
