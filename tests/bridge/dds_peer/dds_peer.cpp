@@ -6,18 +6,17 @@
 // Command line (option order is free; TOPIC is the full DDS topic name, e.g. rt/safeteleop/pilot/joy):
 //   safeteleop_dds_peer --domain D --qos reliable|sensor|px4 <command> ...
 //     publish TYPE TOPIC --count K --rate HZ --seed S [--frame-id F] [--child-frame-id C]
-//         Waits until a reader is matched (at most 10 s, else exit 3), lets discovery settle for
-//         kSettleAfterMatch, then publishes K samples at HZ. Every field is drawn from std::mt19937_64(S):
-//         floats uniform in
-//         [-100, 100] (quaternions of unit norm), integers uniform over their range (enumerations over their
-//         values), sequences of length 0..8 (Joy axes/buttons, DiagnosticArray status and values), printable
-//         strings of length 0..20 (--frame-id / --child-frame-id fix header.frame_id / child_frame_id
-//         instead). PointCloud2: height 1, width 1..50, fields x, y, z, intensity (FLOAT32 at 0, 4, 8, 12),
-//         point_step 16 + 4 * (0..2) (the padding bytes random), row_step = point_step * width, little
-//         endian, dense. Sample i (0-based) carries header.stamp.sec = i (nanosec random), or timestamp = i +
-//         1 for the px4 types, so the other side can pair samples. Each published sample is printed as one
-//         JSON line on stdout. After the last one: a reliable writer waits for the acknowledgements (at most
-//         5 s), then every writer waits 0.5 s, exit 0.
+//         Waits until a reader is matched (at most 10 s, else exit 3) and 0.3 s more, then publishes K
+//         samples at HZ. Every field is drawn from std::mt19937_64(S): floats uniform in [-100, 100]
+//         (quaternions of unit norm, variances non-negative), integers uniform over their range (enumerations
+//         over their values), sequences of length 0..8 (Joy axes/buttons, DiagnosticArray status and values),
+//         printable strings of length 0..20 (--frame-id / --child-frame-id fix header.frame_id /
+//         child_frame_id instead). PointCloud2: height 1, width 1..50, fields x, y, z, intensity (FLOAT32 at
+//         0, 4, 8, 12), point_step 16 + 4 * (0..2) (the padding bytes random), row_step = point_step * width,
+//         little endian, dense. Sample i (0-based) carries header.stamp.sec = i (nanosec random), or
+//         timestamp = i + 1 for the px4 types, so the other side can pair samples. Each published sample is
+//         printed as one JSON line on stdout. After the last one: a reliable writer waits for the
+//         acknowledgements (at most 5 s), then every writer waits 0.5 s, exit 0.
 //     echo TYPE TOPIC --count K --timeout T
 //         Prints each received sample as one JSON line; exit 0 after K samples, 2 after T seconds (having
 //         printed what it got).
@@ -29,8 +28,13 @@
 //   TYPE: Joy AccelStamped Odometry PointCloud2 DiagnosticArray TrajectorySetpoint OffboardControlMode
 //         VehicleOdometry VehicleCommand (DDS type pkg::msg::dds_::Name_; px4_msgs in the PX4 v1.15 layout).
 //   Exit codes: 0 done, 1 bad command line or DDS setup failure, 2 echo timeout, 3 no reader matched.
-//   stderr gets one line per phase: "dds_peer: matched a reader after X ms" (publishers) and
-//   "dds_peer: first sample after X ms" (echo), X counted from the start of the program.
+//   stderr (for the test logs): "dds_peer: discovered participant <guid prefix> (<name>) after X ms",
+//   "... matched a reader after X ms" (publishers), "... first sample after X ms" (echo), X counted from the
+//   start of the program.
+//   Discovery order: the endpoint is created once a remote participant is known (+50 ms), and re-created if
+//   another participant is discovered before the first sample was written / received (a Cyclone participant
+//   otherwise matched it ~1 s late); publish waits 0.3 s after the match (the remote side may not have
+//   matched us yet) and starts over if a participant was discovered meanwhile.
 //
 // JSON: {"type":"Odometry","header":{"stamp":{"sec":1,"nanosec":2},"frame_id":"odom"},...}: the ROS field
 // names, nested messages as objects, arrays and sequences as JSON arrays (PointCloud2 data as byte values),
@@ -49,6 +53,11 @@
 // Fast DDS's SHM), on 127.0.0.1 only (interface whitelist, unicast metatraffic and user locators on
 // 127.0.0.1, no multicast locators), initial peer 127.0.0.1 on the well-known RTPS ports of participant
 // indices 0..kMaxInitialPeersRange-1 of the domain (the same range as Cyclone's MaxAutoParticipantIndex 20).
+// Measured against Cyclone DDS 0.10.2 (loopback XML of interfaces.md): a Cyclone participant that starts
+// after the peer matches it in 57-78 ms; a peer that starts after a Cyclone participant is matched in 60-100
+// ms or, in 12 of 20 runs, ~1.06 s: Cyclone's reply to the peer's first SPDP announcement goes unanswered and
+// Cyclone repeats it 1 s later. <Discovery><SPDPInterval>0.2s</SPDPInterval> on the Cyclone side bounds that
+// at 260 ms.
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
 #include <time.h>
