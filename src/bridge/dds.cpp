@@ -90,9 +90,12 @@ void check_ros_topic_name(std::string_view name, std::string_view field) {
 std::string cyclone_config(const DdsOptions& options) {
   if (options.loopback_only) {
     // Unicast discovery to the participant indices 0..20 of 127.0.0.1 (the RTPS well-known ports of each).
+    // SPDP every 0.2 s (Cyclone's default is slower): a participant that starts while we run, and whose first
+    // announcement our answer missed, is found within 0.26 s instead of ~1 s (measured against Fast DDS).
     return "<CycloneDDS><Domain Id=\"any\"><General><Interfaces><NetworkInterface address=\"127.0.0.1\"/>"
            "</Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery>"
            "<ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>20</MaxAutoParticipantIndex>"
+           "<SPDPInterval>0.2s</SPDPInterval>"
            "<Peers><Peer address=\"127.0.0.1\"/></Peers></Discovery></Domain></CycloneDDS>";
   }
   if (!options.network_interface.empty()) {
