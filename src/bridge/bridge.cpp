@@ -117,8 +117,9 @@ const CycleReport& Bridge::cycle(double now) noexcept {
   r.sensor_obstacles = 0;
   if (obstacle_link_ != nullptr) {
     const std::span<const assist::Obstacle> seen = obstacle_link_->poll(now, vehicle_sample_.state);
-    const std::size_t room = obstacles_.capacity() - map_count_;
-    const std::size_t n = std::min(seen.size(), room);  // the link's capacity is checked at construction
+    // bridge.yaml checks that the sensor's max_obstacles fits beside the map; beyond it, dropped and counted.
+    const std::size_t room = static_cast<std::size_t>(assistant_.options().max_obstacles) - map_count_;
+    const std::size_t n = std::min(seen.size(), room);
     obstacles_.insert(obstacles_.end(), seen.begin(), seen.begin() + static_cast<std::ptrdiff_t>(n));
     counters_.sensor_obstacles_dropped += seen.size() - n;
     r.sensor_obstacles = static_cast<int>(n);

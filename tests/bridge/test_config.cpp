@@ -26,6 +26,22 @@ TEST(BridgeConfig, TheShippedConfigurationsLoad) {
   EXPECT_EQ(joystick.joystick.forward.axis, "righty");
   EXPECT_TRUE(joystick.joystick.forward.negate);
   EXPECT_EQ(joystick.bridge.stick.expo, 0.3);
+  const BridgeConfig ros2 = load_bridge_config(kDir + "/ros2.yaml");
+  EXPECT_EQ(ros2.pilot, PilotKind::ros2);
+  EXPECT_EQ(ros2.vehicle_kind, VehicleKind::ros2);
+  EXPECT_EQ(ros2.dds.domain_id, 42);
+  EXPECT_TRUE(ros2.dds.loopback_only);
+  EXPECT_EQ(ros2.ros2_pilot.topic, "/joy");
+  EXPECT_EQ(ros2.ros2_pilot.forward.index, 3);
+  EXPECT_TRUE(ros2.point_cloud);
+  EXPECT_EQ(ros2.point_cloud_options.sensor.max_obstacles, 32);
+  EXPECT_TRUE(ros2.status);
+  EXPECT_TRUE(ros2.uses_dds());
+  const BridgeConfig px4 = load_bridge_config(kDir + "/px4_dds.yaml");
+  EXPECT_EQ(px4.vehicle_kind, VehicleKind::px4_dds);
+  EXPECT_EQ(px4.px4.version, "1.15");
+  EXPECT_FALSE(px4.px4.arm);
+  EXPECT_FALSE(px4.px4.offboard);
 }
 
 std::string error_of(const std::string& yaml) {
@@ -67,6 +83,14 @@ TEST(BridgeConfig, BadValuesNameTheKey) {
       {head + vehicle + "dds: { loopback_only: true, interface: eth0 }\n",
        "dds.interface: cannot be set together"},
       {head + vehicle + "status: { every: 0 }\n", "status.every: must be in [1, 1000]"},
+      {head + vehicle + "map: everything\n", "map: must be scenario (its static obstacles) or none"},
+      {head + vehicle + "obstacles: { link: ros2, sensor: { max_obstacles: 100 } }\n",
+       "exceed the scenario's assist.max_obstacles"},
+      {head + vehicle + "obstacles: { link: ros2, sensor: { voxel_size: -1 } }\n",
+       "obstacles.sensor.voxel_size: must be > 0"},
+      {head + vehicle + "obstacles: { link: ros2, sensor: { confirm_frames: 5 } }\n",
+       "sensor.confirm_frames"},
+      {head + vehicle + "obstacles: { link: mavlink }\n", "obstacles.link: must be ros2"},
       {"scenario: wall.yaml\npilot: { link: ros2, axes: { forward: x } }\n" + vehicle,
        "pilot.axes.forward: must be a Joy axis index"},
       {"scenario: wall.yaml\npilot: { link: ros2, input: twist }\n" + vehicle,
