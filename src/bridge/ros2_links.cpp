@@ -82,9 +82,9 @@ void Ros2PilotOptions::validate() const {
 }
 
 struct Ros2PilotLink::Impl {
+  std::shared_ptr<DdsParticipant> participant;  // first: destroyed after the readers
   std::unique_ptr<dds::Reader<JoyMsg>> joy;
   std::unique_ptr<dds::Reader<AccelMsg>> accel;
-  std::shared_ptr<DdsParticipant> participant;
 };
 
 Ros2PilotLink::Ros2PilotLink(std::shared_ptr<DdsParticipant> participant, const Ros2PilotOptions& options)
