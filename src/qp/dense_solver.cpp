@@ -264,7 +264,21 @@ class DenseOracle final : public detail::RowOracle {
     return Eigen::Map<const VecX>(ar + f0, len).dot(Eigen::Map<const VecX>(w + f0, len));
   }
 
-  // v = S x (S column-major, rs rows), in chunks of 8 columns over the union of their nonzero row
+  static constexpr int kChunk = 8;  // columns per chunk of block_values and analyse_rows
+
+  // [lo, hi]: the union of the nonzero row ranges (cfirst_/clast_) of the columns c0 + j0 .. c0 + j0 + w − 1
+  // of a block of rs rows; hi < lo when they are all zero.
+  void chunk_rows(int c0, int j0, int w, int rs, int& lo, int& hi) const noexcept {
+    lo = rs;
+    hi = -1;
+    for (int j = j0; j < j0 + w; ++j) {
+      if (clast_[c0 + j] < cfirst_[c0 + j]) continue;
+      lo = std::min(lo, cfirst_[c0 + j]);
+      hi = std::max(hi, clast_[c0 + j]);
+    }
+  }
+
+  // v = S x (S column-major, rs rows), in chunks of kChunk columns over the union of their nonzero row
   // ranges (cfirst_/clast_ at c0 + j): Eigen's gemv kernel on each chunk, so v is loaded and stored
   // once per chunk, not once per column, and the zero rows above / below a chunk are skipped. When the
   // chunks' ranges cover most of S (whole_, set by analyse_rows) one gemv over all of S is faster.
@@ -276,15 +290,10 @@ class DenseOracle final : public detail::RowOracle {
       return;
     }
     for (int r = 0; r < rs; ++r) v[r] = 0.0;
-    constexpr int kChunk = 8;
     for (int j0 = 0; j0 < n_; j0 += kChunk) {
       const int w = std::min(kChunk, n_ - j0);
-      int lo = rs, hi = -1;
-      for (int j = j0; j < j0 + w; ++j) {
-        if (clast_[c0 + j] < cfirst_[c0 + j]) continue;
-        lo = std::min(lo, cfirst_[c0 + j]);
-        hi = std::max(hi, clast_[c0 + j]);
-      }
+      int lo = 0, hi = 0;
+      chunk_rows(c0, j0, w, rs, lo, hi);
       if (hi < lo) continue;
       const Eigen::Map<const MatX, 0, Eigen::OuterStride<>> block(
           S + static_cast<std::ptrdiff_t>(j0) * rs + lo, hi - lo + 1, w, Eigen::OuterStride<>(rs));
@@ -368,7 +377,7 @@ class DenseOracle final : public detail::RowOracle {
 
   // One read of S: per column, the range of its nonzero rows (block-local; contiguous scans from both
   // ends that test 8 entries at a time for ±0, so the zeros at the column ends, most of a condensed MPC
-  // column above its stage, cost about one OR each), then over each chunk of 4 columns' ranges the
+  // column above its stage, cost about one OR each), then over each chunk of kChunk columns' ranges the
   // row norms into nsq (the squares summed negated, then square roots). A ±∞ or NaN
   // entry lies inside its column's range and makes its row's sum non-finite, so the sums are also the
   // finiteness test; only when one is not finite is S tested entry by entry (a finite row whose squares
@@ -390,16 +399,11 @@ class DenseOracle final : public detail::RowOracle {
       clast_[c0 + j] = lo < rs ? hi : -1;
     }
     for (int r = 0; r < rs; ++r) nsq[r] = 0.0;
-    constexpr int kChunk = 8;  // as block_values
     std::int64_t covered = 0;  // entries inside the chunks' row ranges
     for (int j0 = 0; j0 < n_; j0 += kChunk) {
       const int w = std::min(kChunk, n_ - j0);
-      int lo = rs, hi = -1;
-      for (int j = j0; j < j0 + w; ++j) {
-        if (clast_[c0 + j] < cfirst_[c0 + j]) continue;
-        lo = std::min(lo, cfirst_[c0 + j]);
-        hi = std::max(hi, clast_[c0 + j]);
-      }
+      int lo = 0, hi = 0;
+      chunk_rows(c0, j0, w, rs, lo, hi);
       if (hi < lo) continue;
       covered += static_cast<std::int64_t>(hi - lo + 1) * w;
       const double* col = S.data() + static_cast<std::ptrdiff_t>(j0) * rs;
