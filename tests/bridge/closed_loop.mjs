@@ -9,10 +9,11 @@
 //      (state_stale rows, zero-velocity setpoints), then resumes when a new `sim-vehicle` answers.
 //   node closed_loop.mjs --deps NODE_MODULES --cli SAFETELEOP --scenario WALL.yaml --out DIR
 import { createRequire } from 'node:module';
-import { spawn, spawnSync } from 'node:child_process';
+import { spawnSync } from 'node:child_process';
 import { mkdirSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import dgram from 'node:dgram';
 import path from 'node:path';
+import { checker, csv, sleep, spawnLogged } from './chain.mjs';
 
 const args = process.argv.slice(2);
 const opt = (name) => args[args.indexOf(name) + 1];
@@ -25,12 +26,7 @@ const mav = require(path.join(deps, 'node-mavlink'));
 const { MavLinkProtocolV2, common, minimal } = mav;
 const REGISTRY = { ...minimal.REGISTRY, ...common.REGISTRY };
 
-let failures = 0;
-function check(ok, what) {
-  console.log(`${ok ? 'ok  ' : 'FAIL'} ${what}`);
-  if (!ok) failures += 1;
-}
-const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+const { check, failures } = checker();
 
 // Ports from the pid, so that parallel test runs do not collide.
 const base = 20000 + (process.pid % 9000) * 4;
@@ -53,17 +49,7 @@ vehicle:
   return file;
 }
 
-function start(argv, logFile) {
-  const child = spawn(cli, argv, { stdio: ['ignore', 'pipe', 'pipe'] });
-  let text = '';
-  child.stdout.on('data', (d) => { text += d; });
-  child.stderr.on('data', (d) => { text += d; });
-  const done = new Promise((resolve) => child.on('exit', (code, signal) => {
-    writeFileSync(logFile, text);
-    resolve({ code, signal, text });
-  }));
-  return { child, done, output: () => text };
-}
+const start = (argv, logFile, program = cli) => spawnLogged(program, argv, logFile);
 
 // The ground station: node-mavlink MANUAL_CONTROL at 20 Hz (system 255, component 190), x = +1000 (full forward),
 // z = 500 (throttle centre); it also decodes what comes back to it (the bridge's heartbeats as a "vehicle").
@@ -85,11 +71,6 @@ function groundStation() {
   return { stop: () => { clearInterval(timer); socket.close(); }, heartbeats: () => heartbeats };
 }
 
-function csv(file) {
-  const lines = readFileSync(file, 'utf8').trim().split('\n');
-  const names = lines[0].split(',');
-  return lines.slice(1).map((l) => Object.fromEntries(l.split(',').map((v, i) => [names[i], v])));
-}
 
 async function phaseChain() {
   const dir = path.join(out, 'chain');
@@ -226,5 +207,5 @@ mkdirSync(out, { recursive: true });
 await phaseTap();
 await phaseChain();
 await phaseRestart();
-console.log(failures === 0 ? 'closed loop: all checks passed' : `closed loop: ${failures} checks FAILED`);
-process.exit(failures === 0 ? 0 : 1);
+console.log(failures() === 0 ? 'closed loop: all checks passed' : `closed loop: ${failures()} checks FAILED`);
+process.exit(failures() === 0 ? 0 : 1);

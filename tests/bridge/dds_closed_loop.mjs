@@ -10,9 +10,10 @@
 //   cloud: no map: the wall only as a simulated depth sensor's PointCloud2; the vehicle stops before it.
 // Discovery to the first acceleration setpoint is measured from the bridge's start (target <= 2 s).
 //   node dds_closed_loop.mjs --cli SAFETELEOP --peer DDS_PEER --scenario WALL.yaml --out DIR
-import { spawn, spawnSync } from 'node:child_process';
+import { spawnSync } from 'node:child_process';
 import { mkdirSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import path from 'node:path';
+import { checker, csv, sleep, spawnLogged } from './chain.mjs';
 
 const args = process.argv.slice(2);
 const opt = (name) => args[args.indexOf(name) + 1];
@@ -22,32 +23,12 @@ const scenario = path.resolve(opt('--scenario'));
 const out = path.resolve(opt('--out'));
 const domain = 10 + (process.pid % 130);  // the gtests use 150..229
 
-let failures = 0;
-function check(ok, what) {
-  console.log(`${ok ? 'ok  ' : 'FAIL'} ${what}`);
-  if (!ok) failures += 1;
-}
-const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+const { check, failures } = checker();
 
-function start(argv, logFile, program = cli) {
-  const child = spawn(program, argv, { stdio: ['ignore', 'pipe', 'pipe'] });
-  let text = '';
-  child.stdout.on('data', (d) => { text += d; });
-  child.stderr.on('data', (d) => { text += d; });
-  const done = new Promise((resolve) => child.on('exit', (code, signal) => {
-    writeFileSync(logFile, text);
-    resolve({ code, signal, text });
-  }));
-  return { child, done, output: () => text };
-}
+const start = (argv, logFile, program = cli) => spawnLogged(program, argv, logFile);
 const peerArgs = (qos, ...rest) => ['--domain', String(domain), '--qos', qos, ...rest];
 function jsonLines(text) {
   return text.split('\n').filter((l) => l.startsWith('{')).map((l) => JSON.parse(l));
-}
-function csv(file) {
-  const lines = readFileSync(file, 'utf8').trim().split('\n');
-  const names = lines[0].split(',');
-  return lines.slice(1).map((l) => Object.fromEntries(l.split(',').map((v, i) => [names[i], v])));
 }
 
 function bridgeConfig(dir, vehicle, extra = '') {
@@ -173,5 +154,5 @@ check(/commands 2/.test(px4.simText), 'px4: sim-vehicle received the offboard an
 await flight('cloud', ['--ros2', '--point-cloud'], '{ link: ros2 }',
   { extra: 'map: none\nobstacles: { link: ros2, topic: points }\n', cloud: true, tolerance: 0.3 });
 await px4Faults();
-console.log(failures === 0 ? 'dds closed loop: all checks passed' : `dds closed loop: ${failures} checks FAILED`);
-process.exit(failures === 0 ? 0 : 1);
+console.log(failures() === 0 ? 'dds closed loop: all checks passed' : `dds closed loop: ${failures()} checks FAILED`);
+process.exit(failures() === 0 ? 0 : 1);
