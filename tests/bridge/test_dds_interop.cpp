@@ -9,7 +9,8 @@
 //   equal
 //      to the original, field by field.
 // So our IDL layouts, type names, XCDR1 encoding and QoS interoperate with the DDS that ROS 2 and PX4's XRCE
-// agent use, in both directions. Loopback-only discovery, a domain id from the pid.
+// agent use, in both directions, also in PX4 v1.14's layouts of OffboardControlMode and VehicleCommand.
+// Loopback-only discovery, a domain id from the pid.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -173,6 +174,22 @@ json j(const px4_msgs_msg_dds__VehicleCommand_& m) {
           {"confirmation", m.confirmation},   {"from_external", m.from_external}};
 }
 
+json j(const px4_v1_14_OffboardControlMode_& m) {
+  return {{"type", "OffboardControlMode"}, {"timestamp", m.timestamp},       {"position", m.position},
+          {"velocity", m.velocity},        {"acceleration", m.acceleration}, {"attitude", m.attitude},
+          {"body_rate", m.body_rate},      {"actuator", m.actuator}};
+}
+json j(const px4_v1_14_VehicleCommand_& m) {
+  return {{"type", "VehicleCommand"},         {"timestamp", m.timestamp},
+          {"param1", jf(m.param1)},           {"param2", jf(m.param2)},
+          {"param3", jf(m.param3)},           {"param4", jf(m.param4)},
+          {"param5", jd(m.param5)},           {"param6", jd(m.param6)},
+          {"param7", jf(m.param7)},           {"command", m.command},
+          {"target_system", m.target_system}, {"target_component", m.target_component},
+          {"source_system", m.source_system}, {"source_component", m.source_component},
+          {"confirmation", m.confirmation},   {"from_external", m.from_external}};
+}
+
 /// The index the peer gave sample i: header.stamp.sec, or timestamp − 1 for the px4 types.
 std::int64_t index_of(const json& m) {
   if (m.contains("header")) return m["header"]["stamp"]["sec"].get<std::int64_t>();
@@ -303,6 +320,13 @@ TEST_P(DdsInterop, EveryFieldBothWaysWithFastDds) {
     exchange<px4_msgs_msg_dds__VehicleOdometry_>(c, px4_msgs_msg_dds__VehicleOdometry__desc);
   } else if (type == "VehicleCommand") {
     exchange<px4_msgs_msg_dds__VehicleCommand_>(c, px4_msgs_msg_dds__VehicleCommand__desc);
+  } else if (type == "OffboardControlMode_1_14") {  // PX4 v1.14 layouts under px4_msgs' type names
+    exchange<px4_v1_14_OffboardControlMode_>(
+        c, dds::px4_v1_14_descriptor(px4_v1_14_OffboardControlMode__desc,
+                                     "px4_msgs::msg::dds_::OffboardControlMode_"));
+  } else if (type == "VehicleCommand_1_14") {
+    exchange<px4_v1_14_VehicleCommand_>(
+        c, dds::px4_v1_14_descriptor(px4_v1_14_VehicleCommand__desc, "px4_msgs::msg::dds_::VehicleCommand_"));
   } else {
     FAIL() << "no case for " << type;
   }
@@ -316,7 +340,9 @@ constexpr const char* kTypes[] = {"Joy",
                                   "TrajectorySetpoint",
                                   "OffboardControlMode",
                                   "VehicleOdometry",
-                                  "VehicleCommand"};
+                                  "VehicleCommand",
+                                  "OffboardControlMode_1_14",
+                                  "VehicleCommand_1_14"};
 std::vector<Case> cases() {
   std::vector<Case> all;
   for (const char* type : kTypes) {

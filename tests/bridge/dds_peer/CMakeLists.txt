@@ -15,7 +15,8 @@ endif()
 
 set(dds_peer_idl_dir ${CMAKE_CURRENT_SOURCE_DIR}/idl)
 set(dds_peer_gen_dir ${CMAKE_CURRENT_BINARY_DIR}/generated)
-set(dds_peer_idl_names builtin_interfaces std_msgs geometry_msgs nav_msgs sensor_msgs diagnostic_msgs px4_msgs)
+set(dds_peer_idl_names builtin_interfaces std_msgs geometry_msgs nav_msgs sensor_msgs diagnostic_msgs px4_msgs
+                       px4_msgs_v1_14)
 set(dds_peer_idl_files)
 set(dds_peer_gen_files)
 foreach(name ${dds_peer_idl_names})

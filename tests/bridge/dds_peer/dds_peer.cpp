@@ -26,7 +26,9 @@
 //         sensor_msgs/Joy (frame_id "") or geometry_msgs/AccelStamped (frame_id "", angular 0) with
 //         header.stamp = CLOCK_REALTIME now, at HZ for T seconds, each sample also printed as a JSON line.
 //   TYPE: Joy AccelStamped Odometry PointCloud2 DiagnosticArray TrajectorySetpoint OffboardControlMode
-//         VehicleOdometry VehicleCommand (DDS type pkg::msg::dds_::Name_; px4_msgs in the PX4 v1.15 layout).
+//         VehicleOdometry VehicleCommand (DDS type pkg::msg::dds_::Name_; px4_msgs in the PX4 v1.15 layout),
+//         and OffboardControlMode_1_14 VehicleCommand_1_14 (the v1.14 layouts, under the same DDS type
+//         names).
 //   Exit codes: 0 done, 1 bad command line or DDS setup failure, 2 echo timeout, 3 no reader matched.
 //   stderr (for the test logs): "dds_peer: discovered participant <guid prefix> (<name>) after X ms",
 //   "... matched a reader after X ms" (publishers), "... first sample after X ms" (echo), X counted from the
@@ -100,6 +102,7 @@
 #include "geometry_msgsPubSubTypes.h"
 #include "nav_msgsPubSubTypes.h"
 #include "px4_msgsPubSubTypes.h"
+#include "px4_msgs_v1_14PubSubTypes.h"
 #include "sensor_msgsPubSubTypes.h"
 
 namespace {
@@ -410,6 +413,38 @@ void put_message(Json& j, const TrajectorySetpoint_& m) {
       .field("yawspeed", m.yawspeed())
       .end_object();
 }
+void put_message(Json& j, const px4_msgs_v1_14::OffboardControlMode_& m) {
+  j.begin_object()
+      .field("type", "OffboardControlMode")
+      .field("timestamp", m.timestamp())
+      .field("position", m.position())
+      .field("velocity", m.velocity())
+      .field("acceleration", m.acceleration())
+      .field("attitude", m.attitude())
+      .field("body_rate", m.body_rate())
+      .field("actuator", m.actuator())
+      .end_object();
+}
+void put_message(Json& j, const px4_msgs_v1_14::VehicleCommand_& m) {
+  j.begin_object()
+      .field("type", "VehicleCommand")
+      .field("timestamp", m.timestamp())
+      .field("param1", m.param1())
+      .field("param2", m.param2())
+      .field("param3", m.param3())
+      .field("param4", m.param4())
+      .field("param5", m.param5())
+      .field("param6", m.param6())
+      .field("param7", m.param7())
+      .field("command", m.command())
+      .field("target_system", m.target_system())
+      .field("target_component", m.target_component())
+      .field("source_system", m.source_system())
+      .field("source_component", m.source_component())
+      .field("confirmation", m.confirmation())
+      .field("from_external", m.from_external())
+      .end_object();
+}
 void put_message(Json& j, const OffboardControlMode_& m) {
   j.begin_object()
       .field("type", "OffboardControlMode")
@@ -604,6 +639,32 @@ void randomize(Random& r, uint32_t i, TrajectorySetpoint_& m) {
   r.fill(m.jerk());
   m.yaw(r.real32());
   m.yawspeed(r.real32());
+}
+void randomize(Random& r, uint32_t i, px4_msgs_v1_14::OffboardControlMode_& m) {
+  m.timestamp(uint64_t{i} + 1);
+  m.position(r.boolean());
+  m.velocity(r.boolean());
+  m.acceleration(r.boolean());
+  m.attitude(r.boolean());
+  m.body_rate(r.boolean());
+  m.actuator(r.boolean());
+}
+void randomize(Random& r, uint32_t i, px4_msgs_v1_14::VehicleCommand_& m) {
+  m.timestamp(uint64_t{i} + 1);
+  m.param1(r.real32());
+  m.param2(r.real32());
+  m.param3(r.real32());
+  m.param4(r.real32());
+  m.param5(r.real());
+  m.param6(r.real());
+  m.param7(r.real32());
+  m.command(r.integer<uint32_t>());
+  m.target_system(r.integer<uint8_t>());
+  m.target_component(r.integer<uint8_t>());
+  m.source_system(r.integer<uint8_t>());
+  m.source_component(r.integer<uint8_t>());
+  m.confirmation(r.integer<uint8_t>());
+  m.from_external(r.boolean());
 }
 void randomize(Random& r, uint32_t i, OffboardControlMode_& m) {
   m.timestamp(uint64_t{i} + 1);
@@ -950,11 +1011,24 @@ void finish_writing(dds::DataWriter* writer, QosProfile profile) {
   sleep_s(kLinger_s);
 }
 
+// The DDS type name a type is registered under: its own, except the v1.14 layouts, which a v1.14 firmware
+// announces under px4_msgs' names.
+template <typename PubSub>
+PubSub* new_type() {
+  auto* type = new PubSub();
+  if constexpr (std::is_same_v<PubSub, px4_msgs_v1_14::OffboardControlMode_PubSubType>) {
+    type->setName("px4_msgs::msg::dds_::OffboardControlMode_");
+  } else if constexpr (std::is_same_v<PubSub, px4_msgs_v1_14::VehicleCommand_PubSubType>) {
+    type->setName("px4_msgs::msg::dds_::VehicleCommand_");
+  }
+  return type;
+}
+
 // Publishes `count` samples at `rate_hz`, each built by make(index, sample), printed, then written.
 template <typename Msg, typename PubSub>
 int stream(uint32_t domain, QosProfile profile, const std::string& topic, uint64_t count, double rate_hz,
            bool settle, const std::function<void(uint32_t, Msg&)>& make) {
-  Peer peer(domain, topic, dds::TypeSupport(new PubSub()));
+  Peer peer(domain, topic, dds::TypeSupport(new_type<PubSub>()));
   peer.wait_for_remote_participant(kMatchTimeout_s);
   peer.make_writer(profile);
   dds::DataWriter* writer = nullptr;
@@ -986,7 +1060,7 @@ int stream(uint32_t domain, QosProfile profile, const std::string& topic, uint64
 template <typename Msg, typename PubSub>
 int echo(uint32_t domain, QosProfile profile, const std::string& topic, uint64_t count, double timeout_s) {
   const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
-  Peer peer(domain, topic, dds::TypeSupport(new PubSub()));
+  Peer peer(domain, topic, dds::TypeSupport(new_type<PubSub>()));
   peer.wait_for_remote_participant(timeout_s);
   dds::DataReader* reader = peer.make_reader(profile);
   uint64_t received = 0;
@@ -1043,6 +1117,11 @@ const std::map<std::string, TypeEntry>& types() {
        entry<OffboardControlMode_, px4_msgs::msg::dds_::OffboardControlMode_PubSubType>()},
       {"VehicleOdometry", entry<VehicleOdometry_, px4_msgs::msg::dds_::VehicleOdometry_PubSubType>()},
       {"VehicleCommand", entry<VehicleCommand_, px4_msgs::msg::dds_::VehicleCommand_PubSubType>()},
+      // PX4 v1.14 layouts (px4_msgs release/1.14), under the same DDS type names
+      {"OffboardControlMode_1_14",
+       entry<px4_msgs_v1_14::OffboardControlMode_, px4_msgs_v1_14::OffboardControlMode_PubSubType>()},
+      {"VehicleCommand_1_14",
+       entry<px4_msgs_v1_14::VehicleCommand_, px4_msgs_v1_14::VehicleCommand_PubSubType>()},
   };
   return table;
 }
