@@ -74,10 +74,8 @@ bool wait_for(dds_entity_t participant, dds::Reader<T>& reader, std::int64_t tim
 pid_t g_reflector = -1;
 [[noreturn]] void reflector_main(pid_t parent) {
   DdsParticipant p(loopback());
-  dds::Reader<AccelMsg> ping(p, geometry_msgs_msg_dds__AccelStamped__desc, "rt/bench_ping", DdsQos::reliable,
-                             "r");
-  dds::Writer<AccelMsg> pong(p, geometry_msgs_msg_dds__AccelStamped__desc, "rt/bench_pong", DdsQos::reliable,
-                             "r");
+  dds::Reader<AccelMsg> ping(p, "rt/bench_ping", DdsQos::reliable, "r");
+  dds::Writer<AccelMsg> pong(p, "rt/bench_pong", DdsQos::reliable, "r");
   const dds_entity_t ws = dds_create_waitset(p.handle());
   const dds_entity_t cond = dds_create_readcondition(ping.handle(), DDS_ANY_STATE);
   dds_waitset_attach(ws, cond, 0);
@@ -104,10 +102,8 @@ void BM_DdsLoopbackHop(benchmark::State& state) {
     std::atexit(stop_reflector);
   }
   DdsParticipant p(loopback());
-  dds::Writer<AccelMsg> ping(p, geometry_msgs_msg_dds__AccelStamped__desc, "rt/bench_ping", DdsQos::reliable,
-                             "b");
-  dds::Reader<AccelMsg> pong(p, geometry_msgs_msg_dds__AccelStamped__desc, "rt/bench_pong", DdsQos::reliable,
-                             "b");
+  dds::Writer<AccelMsg> ping(p, "rt/bench_ping", DdsQos::reliable, "b");
+  dds::Reader<AccelMsg> pong(p, "rt/bench_pong", DdsQos::reliable, "b");
   const auto until = Clock::now() + std::chrono::seconds(10);
   while ((ping.matched() == 0 || pong.matched() == 0) && Clock::now() < until)
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
@@ -165,17 +161,13 @@ void BM_DdsBridgeCycle(benchmark::State& state) {
   options.deadline_us = 1e6;
   Bridge b(options, {geometry::Polytope::box(Vec3(3.0, -2, 0), Vec3(3.2, 2, 2.5))}, {}, std::move(links));
 
-  dds::Writer<sensor_msgs_msg_dds__Joy_> joy(peers, sensor_msgs_msg_dds__Joy__desc, "rt/bench_joy",
-                                             DdsQos::reliable, "p");
-  dds::Writer<nav_msgs_msg_dds__Odometry_> odom(peers, nav_msgs_msg_dds__Odometry__desc, "rt/bench_odom",
-                                                DdsQos::reliable, "p");
-  dds::Writer<px4_msgs_msg_dds__VehicleOdometry_> vodom(peers, px4_msgs_msg_dds__VehicleOdometry__desc,
-                                                        "rt/fmu/out/vehicle_odometry", DdsQos::sensor, "p");
-  dds::Reader<AccelMsg> accel(peers, geometry_msgs_msg_dds__AccelStamped__desc, "rt/bench_accel",
-                              DdsQos::reliable, "p");
-  dds::Reader<px4_msgs_msg_dds__TrajectorySetpoint_> setpoint(
-      peers, px4_msgs_msg_dds__TrajectorySetpoint__desc, "rt/fmu/in/trajectory_setpoint", DdsQos::reliable,
-      "p");
+  dds::Writer<sensor_msgs_msg_dds__Joy_> joy(peers, "rt/bench_joy", DdsQos::reliable, "p");
+  dds::Writer<nav_msgs_msg_dds__Odometry_> odom(peers, "rt/bench_odom", DdsQos::reliable, "p");
+  dds::Writer<px4_msgs_msg_dds__VehicleOdometry_> vodom(peers, "rt/fmu/out/vehicle_odometry", DdsQos::sensor,
+                                                        "p");
+  dds::Reader<AccelMsg> accel(peers, "rt/bench_accel", DdsQos::reliable, "p");
+  dds::Reader<px4_msgs_msg_dds__TrajectorySetpoint_> setpoint(peers, "rt/fmu/in/trajectory_setpoint",
+                                                              DdsQos::reliable, "p");
   const auto until = Clock::now() + std::chrono::seconds(5);
   const auto ready = [&] {
     return joy.matched() > 0 &&

@@ -26,6 +26,40 @@ dds_qos_t* make_qos(DdsQos profile);
 dds_entity_t make_topic(const DdsParticipant& participant, const dds_topic_descriptor_t& descriptor,
                         const std::string& dds_name, std::string_view field);
 
+/// The descriptor of a px4_v1_14.idl type under px4_msgs' DDS type name `type_name` (a copy kept for the
+/// process's life; the C layout and the serialisation program are the generated ones).
+const dds_topic_descriptor_t& px4_v1_14_descriptor(const dds_topic_descriptor_t& generated,
+                                                   const char* type_name);
+
+/// The topic descriptor of each generated type: the one place that pairs them, so a reader or writer can
+/// never be given another type's descriptor.
+template <typename T>
+const dds_topic_descriptor_t& descriptor();
+#define SAFETELEOP_DDS_DESCRIPTOR(T)                     \
+  template <>                                            \
+  inline const dds_topic_descriptor_t& descriptor<T>() { \
+    return T##_desc;                                     \
+  }
+SAFETELEOP_DDS_DESCRIPTOR(sensor_msgs_msg_dds__Joy_)
+SAFETELEOP_DDS_DESCRIPTOR(geometry_msgs_msg_dds__AccelStamped_)
+SAFETELEOP_DDS_DESCRIPTOR(nav_msgs_msg_dds__Odometry_)
+SAFETELEOP_DDS_DESCRIPTOR(sensor_msgs_msg_dds__PointCloud2_)
+SAFETELEOP_DDS_DESCRIPTOR(diagnostic_msgs_msg_dds__DiagnosticArray_)
+SAFETELEOP_DDS_DESCRIPTOR(px4_msgs_msg_dds__TrajectorySetpoint_)
+SAFETELEOP_DDS_DESCRIPTOR(px4_msgs_msg_dds__OffboardControlMode_)
+SAFETELEOP_DDS_DESCRIPTOR(px4_msgs_msg_dds__VehicleOdometry_)
+SAFETELEOP_DDS_DESCRIPTOR(px4_msgs_msg_dds__VehicleCommand_)
+#undef SAFETELEOP_DDS_DESCRIPTOR
+template <>
+inline const dds_topic_descriptor_t& descriptor<px4_v1_14_OffboardControlMode_>() {
+  return px4_v1_14_descriptor(px4_v1_14_OffboardControlMode__desc,
+                              "px4_msgs::msg::dds_::OffboardControlMode_");
+}
+template <>
+inline const dds_topic_descriptor_t& descriptor<px4_v1_14_VehicleCommand_>() {
+  return px4_v1_14_descriptor(px4_v1_14_VehicleCommand__desc, "px4_msgs::msg::dds_::VehicleCommand_");
+}
+
 /// Throws InvalidArgument "<field>: <what> DDS topic '<name>': <Cyclone's message>".
 [[noreturn]] void throw_entity_error(std::string_view field, const char* what, const std::string& name,
                                      dds_return_t rc);
@@ -33,10 +67,9 @@ dds_entity_t make_topic(const DdsParticipant& participant, const dds_topic_descr
 template <typename T>
 class Reader {
  public:
-  Reader(const DdsParticipant& participant, const dds_topic_descriptor_t& descriptor, const std::string& name,
-         DdsQos qos, std::string_view field)
-      : descriptor_(&descriptor) {
-    topic_ = make_topic(participant, descriptor, name, field);
+  Reader(const DdsParticipant& participant, const std::string& name, DdsQos qos, std::string_view field)
+      : descriptor_(&descriptor<T>()) {
+    topic_ = make_topic(participant, *descriptor_, name, field);
     dds_qos_t* q = make_qos(qos);
     reader_ = dds_create_reader(participant.handle(), topic_, q, nullptr);
     dds_delete_qos(q);
@@ -80,9 +113,8 @@ class Reader {
 template <typename T>
 class Writer {
  public:
-  Writer(const DdsParticipant& participant, const dds_topic_descriptor_t& descriptor, const std::string& name,
-         DdsQos qos, std::string_view field) {
-    topic_ = make_topic(participant, descriptor, name, field);
+  Writer(const DdsParticipant& participant, const std::string& name, DdsQos qos, std::string_view field) {
+    topic_ = make_topic(participant, descriptor<T>(), name, field);
     dds_qos_t* q = make_qos(qos);
     writer_ = dds_create_writer(participant.handle(), topic_, q, nullptr);
     dds_delete_qos(q);
@@ -105,11 +137,6 @@ class Writer {
   dds_entity_t topic_ = 0;
   dds_entity_t writer_ = 0;
 };
-
-/// The descriptor of a px4_v1_14.idl type under px4_msgs' DDS type name `type_name` (a copy kept for the
-/// process's life; the C layout and the serialisation program are the generated ones).
-const dds_topic_descriptor_t& px4_v1_14_descriptor(const dds_topic_descriptor_t& generated,
-                                                   const char* type_name);
 
 /// ROS time (CLOCK_REALTIME, as rclcpp's system clock) of header stamps.
 [[nodiscard]] inline builtin_interfaces_msg_dds__Time_ ros_now() noexcept {

@@ -25,19 +25,18 @@ class Ros2SimTransport final : public SimTransport {
       : participant_(std::move(participant)), options_(options) {
     require(participant_ != nullptr, "sim", "a DDS participant is required");
     accel_ = std::make_unique<dds::Reader<AccelMsg>>(
-        *participant_, geometry_msgs_msg_dds__AccelStamped__desc,
-        participant_->dds_topic(options_.accel_topic, "sim.accel_topic"), DdsQos::sensor, "sim.accel_topic");
+        *participant_, participant_->dds_topic(options_.accel_topic, "sim.accel_topic"), DdsQos::sensor,
+        "sim.accel_topic");
     odom_topic_ = participant_->dds_topic(options_.odom_topic, "sim.odom_topic");
-    odom_ = std::make_unique<dds::Writer<OdomMsg>>(*participant_, nav_msgs_msg_dds__Odometry__desc,
-                                                   odom_topic_, DdsQos::reliable, "sim.odom_topic");
+    odom_ = std::make_unique<dds::Writer<OdomMsg>>(*participant_, odom_topic_, DdsQos::reliable,
+                                                   "sim.odom_topic");
     out_.header.frame_id = options_.world_frame.data();
     out_.child_frame_id = options_.body_frame.data();
     if (!options_.cloud_W.empty()) {
       require(std::isfinite(options_.cloud_rate) && options_.cloud_rate > 0.0, "sim.cloud_rate",
               "must be > 0", options_.cloud_rate);
       cloud_ = std::make_unique<dds::Writer<CloudMsg>>(
-          *participant_, sensor_msgs_msg_dds__PointCloud2__desc,
-          participant_->dds_topic(options_.cloud_topic, "sim.cloud_topic"), DdsQos::sensor,
+          *participant_, participant_->dds_topic(options_.cloud_topic, "sim.cloud_topic"), DdsQos::sensor,
           "sim.cloud_topic");
       cloud_data_.resize(options_.cloud_W.size() * 12);
       static char names[3][2] = {"x", "y", "z"};
@@ -142,26 +141,15 @@ class Px4SimTransport final : public SimTransport {
     const std::string mode_topic = p.dds_topic("fmu/in/offboard_control_mode", "sim");
     const std::string command_topic = p.dds_topic("fmu/in/vehicle_command", "sim");
     if (px4_v1_14_layout(options_.version)) {
-      mode_14_ = std::make_unique<dds::Reader<ControlModeMsg14>>(
-          p,
-          dds::px4_v1_14_descriptor(px4_v1_14_OffboardControlMode__desc,
-                                    "px4_msgs::msg::dds_::OffboardControlMode_"),
-          mode_topic, DdsQos::sensor, "sim");
-      command_14_ = std::make_unique<dds::Reader<CommandMsg14>>(
-          p,
-          dds::px4_v1_14_descriptor(px4_v1_14_VehicleCommand__desc, "px4_msgs::msg::dds_::VehicleCommand_"),
-          command_topic, DdsQos::sensor, "sim");
+      mode_14_ = std::make_unique<dds::Reader<ControlModeMsg14>>(p, mode_topic, DdsQos::sensor, "sim");
+      command_14_ = std::make_unique<dds::Reader<CommandMsg14>>(p, command_topic, DdsQos::sensor, "sim");
     } else {
-      mode_ = std::make_unique<dds::Reader<ControlModeMsg>>(p, px4_msgs_msg_dds__OffboardControlMode__desc,
-                                                            mode_topic, DdsQos::sensor, "sim");
-      command_ = std::make_unique<dds::Reader<CommandMsg>>(p, px4_msgs_msg_dds__VehicleCommand__desc,
-                                                           command_topic, DdsQos::sensor, "sim");
+      mode_ = std::make_unique<dds::Reader<ControlModeMsg>>(p, mode_topic, DdsQos::sensor, "sim");
+      command_ = std::make_unique<dds::Reader<CommandMsg>>(p, command_topic, DdsQos::sensor, "sim");
     }
-    setpoint_ = std::make_unique<dds::Reader<SetpointMsg>>(p, px4_msgs_msg_dds__TrajectorySetpoint__desc,
-                                                           p.dds_topic("fmu/in/trajectory_setpoint", "sim"),
-                                                           DdsQos::sensor, "sim");
-    odometry_ = std::make_unique<dds::Writer<OdometryMsg>>(p, px4_msgs_msg_dds__VehicleOdometry__desc,
-                                                           p.dds_topic("fmu/out/vehicle_odometry", "sim"),
+    setpoint_ = std::make_unique<dds::Reader<SetpointMsg>>(
+        p, p.dds_topic("fmu/in/trajectory_setpoint", "sim"), DdsQos::sensor, "sim");
+    odometry_ = std::make_unique<dds::Writer<OdometryMsg>>(p, p.dds_topic("fmu/out/vehicle_odometry", "sim"),
                                                            DdsQos::sensor, "sim");
   }
 

@@ -60,37 +60,28 @@ Px4VehicleLink::Px4VehicleLink(std::shared_ptr<DdsParticipant> participant, cons
   require(participant != nullptr, "vehicle", "a DDS participant is required");
   DdsParticipant& p = *participant;
   impl_->odometry = std::make_unique<dds::Reader<OdometryMsg>>(
-      p, px4_msgs_msg_dds__VehicleOdometry__desc,
-      p.dds_topic(options_.odometry_topic, "vehicle.odometry_topic"), DdsQos::sensor,
+      p, p.dds_topic(options_.odometry_topic, "vehicle.odometry_topic"), DdsQos::sensor,
       "vehicle.odometry_topic");
   impl_->setpoint = std::make_unique<dds::Writer<SetpointMsg>>(
-      p, px4_msgs_msg_dds__TrajectorySetpoint__desc,
-      p.dds_topic(options_.setpoint_topic, "vehicle.setpoint_topic"), options_.command_qos,
+      p, p.dds_topic(options_.setpoint_topic, "vehicle.setpoint_topic"), options_.command_qos,
       "vehicle.setpoint_topic");
   const bool v1_14 = px4_v1_14_layout(options_.version);
   const std::string mode_topic = p.dds_topic(options_.control_mode_topic, "vehicle.control_mode_topic");
   if (v1_14) {
     impl_->control_mode_14 = std::make_unique<dds::Writer<ControlModeMsg14>>(
-        p,
-        dds::px4_v1_14_descriptor(px4_v1_14_OffboardControlMode__desc,
-                                  "px4_msgs::msg::dds_::OffboardControlMode_"),
-        mode_topic, options_.command_qos, "vehicle.control_mode_topic");
+        p, mode_topic, options_.command_qos, "vehicle.control_mode_topic");
   } else {
-    impl_->control_mode = std::make_unique<dds::Writer<ControlModeMsg>>(
-        p, px4_msgs_msg_dds__OffboardControlMode__desc, mode_topic, options_.command_qos,
-        "vehicle.control_mode_topic");
+    impl_->control_mode = std::make_unique<dds::Writer<ControlModeMsg>>(p, mode_topic, options_.command_qos,
+                                                                        "vehicle.control_mode_topic");
   }
   if (options_.offboard || options_.arm) {
     const std::string command_topic = p.dds_topic(options_.command_topic, "vehicle.command_topic");
     if (v1_14) {
-      impl_->command_14 = std::make_unique<dds::Writer<CommandMsg14>>(
-          p,
-          dds::px4_v1_14_descriptor(px4_v1_14_VehicleCommand__desc, "px4_msgs::msg::dds_::VehicleCommand_"),
-          command_topic, DdsQos::reliable, "vehicle.command_topic");
+      impl_->command_14 = std::make_unique<dds::Writer<CommandMsg14>>(p, command_topic, DdsQos::reliable,
+                                                                      "vehicle.command_topic");
     } else {
-      impl_->command =
-          std::make_unique<dds::Writer<CommandMsg>>(p, px4_msgs_msg_dds__VehicleCommand__desc, command_topic,
-                                                    DdsQos::reliable, "vehicle.command_topic");
+      impl_->command = std::make_unique<dds::Writer<CommandMsg>>(p, command_topic, DdsQos::reliable,
+                                                                 "vehicle.command_topic");
     }
   }
   impl_->participant = std::move(participant);

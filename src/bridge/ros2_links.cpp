@@ -93,11 +93,9 @@ Ros2PilotLink::Ros2PilotLink(std::shared_ptr<DdsParticipant> participant, const 
   require(participant != nullptr, "pilot", "a DDS participant is required");
   topic_ = participant->dds_topic(options_.topic, "pilot.topic");
   if (options_.input == Ros2PilotInput::joy) {
-    impl_->joy = std::make_unique<dds::Reader<JoyMsg>>(*participant, sensor_msgs_msg_dds__Joy__desc, topic_,
-                                                       options_.qos, "pilot.topic");
+    impl_->joy = std::make_unique<dds::Reader<JoyMsg>>(*participant, topic_, options_.qos, "pilot.topic");
   } else {
-    impl_->accel = std::make_unique<dds::Reader<AccelMsg>>(
-        *participant, geometry_msgs_msg_dds__AccelStamped__desc, topic_, options_.qos, "pilot.topic");
+    impl_->accel = std::make_unique<dds::Reader<AccelMsg>>(*participant, topic_, options_.qos, "pilot.topic");
   }
   impl_->participant = std::move(participant);
 }
@@ -195,12 +193,10 @@ Ros2VehicleLink::Ros2VehicleLink(std::shared_ptr<DdsParticipant> participant,
   options_.validate();
   require(participant != nullptr, "vehicle", "a DDS participant is required");
   impl_->odom = std::make_unique<dds::Reader<OdomMsg>>(
-      *participant, nav_msgs_msg_dds__Odometry__desc,
-      participant->dds_topic(options_.odom_topic, "vehicle.odom_topic"), options_.odom_qos,
+      *participant, participant->dds_topic(options_.odom_topic, "vehicle.odom_topic"), options_.odom_qos,
       "vehicle.odom_topic");
   impl_->accel = std::make_unique<dds::Writer<AccelMsg>>(
-      *participant, geometry_msgs_msg_dds__AccelStamped__desc,
-      participant->dds_topic(options_.accel_topic, "vehicle.accel_topic"), options_.accel_qos,
+      *participant, participant->dds_topic(options_.accel_topic, "vehicle.accel_topic"), options_.accel_qos,
       "vehicle.accel_topic");
   impl_->out.header.frame_id = options_.world_frame.data();  // never written through
   impl_->participant = std::move(participant);
@@ -335,8 +331,8 @@ Ros2PointCloudLink::Ros2PointCloudLink(std::shared_ptr<DdsParticipant> participa
   require(participant != nullptr, "obstacles", "a DDS participant is required");
   impl_ = std::make_unique<Impl>(options_.sensor);
   impl_->reader = std::make_unique<dds::Reader<CloudMsg>>(
-      *participant, sensor_msgs_msg_dds__PointCloud2__desc,
-      participant->dds_topic(options_.topic, "obstacles.topic"), options_.qos, "obstacles.topic");
+      *participant, participant->dds_topic(options_.topic, "obstacles.topic"), options_.qos,
+      "obstacles.topic");
   impl_->points.resize(static_cast<std::size_t>(options_.sensor.max_points));
   impl_->obstacles.reserve(static_cast<std::size_t>(options_.sensor.max_obstacles));
   impl_->participant = std::move(participant);
@@ -416,8 +412,7 @@ Ros2StatusLink::Ros2StatusLink(std::shared_ptr<DdsParticipant> participant, cons
   require(participant != nullptr, "status", "a DDS participant is required");
   Impl& s = *impl_;
   s.writer = std::make_unique<dds::Writer<DiagArrayMsg>>(
-      *participant, diagnostic_msgs_msg_dds__DiagnosticArray__desc,
-      participant->dds_topic(options_.topic, "status.topic"), options_.qos, "status.topic");
+      *participant, participant->dds_topic(options_.topic, "status.topic"), options_.qos, "status.topic");
   s.frame_id = options_.frame_id;
   s.method = method_name;
   // Every string and sequence points into this object's own storage (never released by Cyclone).

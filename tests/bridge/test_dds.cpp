@@ -138,9 +138,8 @@ TEST(Ros2VehicleLink, ReadsOdometryInTheBodyFrameAndCountsEveryFault) {
   options.odom_topic = "test_odom_a";
   options.accel_topic = "test_accel_a";
   Ros2VehicleLink link(p, options);
-  dds::Writer<OdomMsg> odom(*p, nav_msgs_msg_dds__Odometry__desc, "rt/test_odom_a", DdsQos::reliable, "t");
-  dds::Reader<AccelMsg> accel(*p, geometry_msgs_msg_dds__AccelStamped__desc, "rt/test_accel_a",
-                              DdsQos::reliable, "t");
+  dds::Writer<OdomMsg> odom(*p, "rt/test_odom_a", DdsQos::reliable, "t");
+  dds::Reader<AccelMsg> accel(*p, "rt/test_accel_a", DdsQos::reliable, "t");
   ASSERT_TRUE(matched([&] { return odom.matched(); }, [&] { return link.matched_state(); }));
   ASSERT_TRUE(matched([&] { return link.matched_command(); }, [&] { return accel.matched(); }));
 
@@ -200,7 +199,7 @@ TEST(Ros2PilotLink, MapsJoyAxesAndDropsBadSamples) {
   options.up = {1, false};
   options.hold_button = 2;
   Ros2PilotLink link(p, options);
-  dds::Writer<JoyMsg> joy(*p, sensor_msgs_msg_dds__Joy__desc, "rt/test_joy_b", DdsQos::reliable, "t");
+  dds::Writer<JoyMsg> joy(*p, "rt/test_joy_b", DdsQos::reliable, "t");
   ASSERT_TRUE(matched([&] { return joy.matched(); }, [&] { return link.matched(); }));
   float axes[5] = {0.5F, -0.25F, 0.0F, 1.0F, 0.0F};
   std::int32_t buttons[3] = {0, 0, 1};
@@ -243,8 +242,7 @@ TEST(Ros2PilotLink, AccelInputMustNameTheWorldFrame) {
   options.input = Ros2PilotInput::accel;
   options.topic = "test_pilot_accel_c";
   Ros2PilotLink link(p, options);
-  dds::Writer<AccelMsg> w(*p, geometry_msgs_msg_dds__AccelStamped__desc, "rt/test_pilot_accel_c",
-                          DdsQos::reliable, "t");
+  dds::Writer<AccelMsg> w(*p, "rt/test_pilot_accel_c", DdsQos::reliable, "t");
   ASSERT_TRUE(matched([&] { return w.matched(); }, [&] { return link.matched(); }));
   AccelMsg m{};
   char odom[] = "odom", body[] = "base_link";
@@ -278,14 +276,10 @@ TEST(Px4VehicleLink, ReadsNedAndBodyVelocitiesAndStreamsOffboardSetpoints) {
   options.arm = true;
   options.command_delay = 0.2;
   Px4VehicleLink link(p, options);
-  dds::Writer<Px4Odometry> odom(*p, px4_msgs_msg_dds__VehicleOdometry__desc,
-                                "rt/px4_d/fmu/out/vehicle_odometry", DdsQos::sensor, "t");
-  dds::Reader<Px4Setpoint> setpoints(*p, px4_msgs_msg_dds__TrajectorySetpoint__desc,
-                                     "rt/px4_d/fmu/in/trajectory_setpoint", DdsQos::reliable, "t");
-  dds::Reader<Px4Mode> modes(*p, px4_msgs_msg_dds__OffboardControlMode__desc,
-                             "rt/px4_d/fmu/in/offboard_control_mode", DdsQos::reliable, "t");
-  dds::Reader<Px4Command> commands(*p, px4_msgs_msg_dds__VehicleCommand__desc,
-                                   "rt/px4_d/fmu/in/vehicle_command", DdsQos::reliable, "t");
+  dds::Writer<Px4Odometry> odom(*p, "rt/px4_d/fmu/out/vehicle_odometry", DdsQos::sensor, "t");
+  dds::Reader<Px4Setpoint> setpoints(*p, "rt/px4_d/fmu/in/trajectory_setpoint", DdsQos::reliable, "t");
+  dds::Reader<Px4Mode> modes(*p, "rt/px4_d/fmu/in/offboard_control_mode", DdsQos::reliable, "t");
+  dds::Reader<Px4Command> commands(*p, "rt/px4_d/fmu/in/vehicle_command", DdsQos::reliable, "t");
   ASSERT_TRUE(matched([&] { return odom.matched(); }, [&] { return link.matched_state(); }));
   ASSERT_TRUE(matched([&] { return link.matched_setpoint(); }, [&] { return setpoints.matched(); }));
 
@@ -393,15 +387,14 @@ TEST(Px4VehicleLink, SpeaksTheV1_14LayoutsWhenAsked) {
   options.command_delay = 0.0;
   options.source_component = 190;
   Px4VehicleLink link(p, options);
-  const auto& mode_desc = dds::px4_v1_14_descriptor(px4_v1_14_OffboardControlMode__desc,
-                                                    "px4_msgs::msg::dds_::OffboardControlMode_");
-  const auto& command_desc =
-      dds::px4_v1_14_descriptor(px4_v1_14_VehicleCommand__desc, "px4_msgs::msg::dds_::VehicleCommand_");
+  const auto& mode_desc = dds::descriptor<px4_v1_14_OffboardControlMode_>();
+  const auto& command_desc = dds::descriptor<px4_v1_14_VehicleCommand_>();
   EXPECT_STREQ(mode_desc.m_typename, "px4_msgs::msg::dds_::OffboardControlMode_");
-  dds::Reader<px4_v1_14_OffboardControlMode_> modes(*p, mode_desc, "rt/px4_g/fmu/in/offboard_control_mode",
+  EXPECT_STREQ(command_desc.m_typename, "px4_msgs::msg::dds_::VehicleCommand_");
+  dds::Reader<px4_v1_14_OffboardControlMode_> modes(*p, "rt/px4_g/fmu/in/offboard_control_mode",
                                                     DdsQos::reliable, "t");
-  dds::Reader<px4_v1_14_VehicleCommand_> commands(*p, command_desc, "rt/px4_g/fmu/in/vehicle_command",
-                                                  DdsQos::reliable, "t");
+  dds::Reader<px4_v1_14_VehicleCommand_> commands(*p, "rt/px4_g/fmu/in/vehicle_command", DdsQos::reliable,
+                                                  "t");
   ASSERT_TRUE(eventually([&] { return modes.matched() > 0 && commands.matched() > 0; }));
   Setpoint sp;
   sp.kind = Setpoint::Kind::acceleration;
@@ -427,8 +420,7 @@ TEST(Ros2StatusLink, PublishesEveryValueOfTheCycle) {
   Ros2StatusOptions options;
   options.topic = "test_status_e";
   Ros2StatusLink link(p, options, "guarded");
-  dds::Reader<DiagMsg> reader(*p, diagnostic_msgs_msg_dds__DiagnosticArray__desc, "rt/test_status_e",
-                              DdsQos::reliable, "t");
+  dds::Reader<DiagMsg> reader(*p, "rt/test_status_e", DdsQos::reliable, "t");
   ASSERT_TRUE(matched([&] { return link.matched(); }, [&] { return reader.matched(); }));
   CycleReport r;
   r.mode = Mode::assisting;
@@ -470,7 +462,7 @@ TEST(DdsLinks, PollSendAndPublishAllocateNothingAfterTheFirstSamples) {
   so.topic = "test_status_f";
   Ros2StatusLink status(p, so, "guarded");
   Px4VehicleLink px4(p, Px4Options{});
-  dds::Writer<OdomMsg> odom(*p, nav_msgs_msg_dds__Odometry__desc, "rt/test_odom_f", DdsQos::reliable, "t");
+  dds::Writer<OdomMsg> odom(*p, "rt/test_odom_f", DdsQos::reliable, "t");
   ASSERT_TRUE(matched([&] { return odom.matched(); }, [&] { return vehicle.matched_state(); }));
   char frame[] = "odom", child[] = "base_link";
   VehicleSample s;

@@ -253,13 +253,13 @@ std::string case_name(const ::testing::TestParamInfo<Case>& info) {
 
 /// Steps 1-3 of the header comment for one type.
 template <typename T>
-void exchange(const Case& c, const dds_topic_descriptor_t& descriptor) {
+void exchange(const Case& c) {
   constexpr int kCount = 6;
   auto p = participant();
   const std::string in = std::string("rt/interop_in_") + c.type + "_" + c.qos;
   const std::string out = std::string("rt/interop_out_") + c.type + "_" + c.qos;
-  dds::Reader<T> reader(*p, descriptor, in, c.ours, "in");
-  dds::Writer<T> writer(*p, descriptor, out, c.ours, "out");
+  dds::Reader<T> reader(*p, in, c.ours, "in");
+  dds::Writer<T> writer(*p, out, c.ours, "out");
   Peer echo(std::string("--qos ") + c.qos + " echo " + c.type + " " + out + " --count " +
             std::to_string(kCount) + " --timeout 15");
   ASSERT_TRUE(eventually([&] { return writer.matched() > 0; })) << "the peer's reader never matched";
@@ -303,30 +303,27 @@ TEST_P(DdsInterop, EveryFieldBothWaysWithFastDds) {
   const Case& c = GetParam();
   const std::string type = c.type;
   if (type == "Joy") {
-    exchange<sensor_msgs_msg_dds__Joy_>(c, sensor_msgs_msg_dds__Joy__desc);
+    exchange<sensor_msgs_msg_dds__Joy_>(c);
   } else if (type == "AccelStamped") {
-    exchange<geometry_msgs_msg_dds__AccelStamped_>(c, geometry_msgs_msg_dds__AccelStamped__desc);
+    exchange<geometry_msgs_msg_dds__AccelStamped_>(c);
   } else if (type == "Odometry") {
-    exchange<nav_msgs_msg_dds__Odometry_>(c, nav_msgs_msg_dds__Odometry__desc);
+    exchange<nav_msgs_msg_dds__Odometry_>(c);
   } else if (type == "PointCloud2") {
-    exchange<sensor_msgs_msg_dds__PointCloud2_>(c, sensor_msgs_msg_dds__PointCloud2__desc);
+    exchange<sensor_msgs_msg_dds__PointCloud2_>(c);
   } else if (type == "DiagnosticArray") {
-    exchange<diagnostic_msgs_msg_dds__DiagnosticArray_>(c, diagnostic_msgs_msg_dds__DiagnosticArray__desc);
+    exchange<diagnostic_msgs_msg_dds__DiagnosticArray_>(c);
   } else if (type == "TrajectorySetpoint") {
-    exchange<px4_msgs_msg_dds__TrajectorySetpoint_>(c, px4_msgs_msg_dds__TrajectorySetpoint__desc);
+    exchange<px4_msgs_msg_dds__TrajectorySetpoint_>(c);
   } else if (type == "OffboardControlMode") {
-    exchange<px4_msgs_msg_dds__OffboardControlMode_>(c, px4_msgs_msg_dds__OffboardControlMode__desc);
+    exchange<px4_msgs_msg_dds__OffboardControlMode_>(c);
   } else if (type == "VehicleOdometry") {
-    exchange<px4_msgs_msg_dds__VehicleOdometry_>(c, px4_msgs_msg_dds__VehicleOdometry__desc);
+    exchange<px4_msgs_msg_dds__VehicleOdometry_>(c);
   } else if (type == "VehicleCommand") {
-    exchange<px4_msgs_msg_dds__VehicleCommand_>(c, px4_msgs_msg_dds__VehicleCommand__desc);
+    exchange<px4_msgs_msg_dds__VehicleCommand_>(c);
   } else if (type == "OffboardControlMode_1_14") {  // PX4 v1.14 layouts under px4_msgs' type names
-    exchange<px4_v1_14_OffboardControlMode_>(
-        c, dds::px4_v1_14_descriptor(px4_v1_14_OffboardControlMode__desc,
-                                     "px4_msgs::msg::dds_::OffboardControlMode_"));
+    exchange<px4_v1_14_OffboardControlMode_>(c);
   } else if (type == "VehicleCommand_1_14") {
-    exchange<px4_v1_14_VehicleCommand_>(
-        c, dds::px4_v1_14_descriptor(px4_v1_14_VehicleCommand__desc, "px4_msgs::msg::dds_::VehicleCommand_"));
+    exchange<px4_v1_14_VehicleCommand_>(c);
   } else {
     FAIL() << "no case for " << type;
   }
