@@ -14,9 +14,9 @@
 #include <random>
 #include <vector>
 
-#include "../tests/support/depth_sensor.hpp"
 #include "safeteleop/assist/assistant.hpp"
 #include "safeteleop/region/sensor_obstacles.hpp"
+#include "safeteleop/sim/depth_sensor.hpp"
 #include "support/iteration_percentiles.hpp"
 #include "support/smoke.hpp"
 
@@ -66,27 +66,27 @@ const Flight& flight(int rays, bool floor, bool near) {
   for (auto& [n, f] : cache) {
     if (n == tag) return f;
   }
-  testing::DepthSensorModel cam;
+  sim::DepthSensorOptions cam;
   cam.width = rays >= 100000 ? 400 : 100;
   cam.height = rays / cam.width;
-  std::vector<testing::SensorBox> world = {
-      {Vec3(7.0, -4.0, 0.0), Vec3(7.3, 4.0, 3.0)},  // wall
-      {Vec3(3.0, 1.0, 0.0), Vec3(3.4, 1.4, 3.0)},   // pillars
-      {Vec3(4.0, -1.6, 0.0), Vec3(4.3, -1.3, 3.0)},
-      {Vec3(5.5, 2.0, 0.0), Vec3(5.8, 2.3, 3.0)},
+  cam.seed = 2019;
+  std::vector<geometry::Polytope> world = {
+      geometry::Polytope::box(Vec3(7.0, -4.0, 0.0), Vec3(7.3, 4.0, 3.0)),  // wall
+      geometry::Polytope::box(Vec3(3.0, 1.0, 0.0), Vec3(3.4, 1.4, 3.0)),   // pillars
+      geometry::Polytope::box(Vec3(4.0, -1.6, 0.0), Vec3(4.3, -1.3, 3.0)),
+      geometry::Polytope::box(Vec3(5.5, 2.0, 0.0), Vec3(5.8, 2.3, 3.0)),
   };
-  if (floor) world.push_back({Vec3(-5.0, -6.0, -0.2), Vec3(12.0, 6.0, 0.0)});
+  if (floor) world.push_back(geometry::Polytope::box(Vec3(-5.0, -6.0, -0.2), Vec3(12.0, 6.0, 0.0)));
+  sim::DepthSensor camera(cam);
   Flight f;
-  std::mt19937_64 rng(2019);
   const int count = bench::workload(60, 4);
   for (int k = 0; k < count; ++k) {
     State s;
     s.p_W = near ? Vec3(4.5 + 0.03 * k, 0.0, 1.2) : Vec3(0.03 * k, 0.0, 1.2);
     s.v_W = Vec3(near ? 1.5 : 0.9, 0.0, 0.0);
     f.states.push_back(s);
-    f.frames.emplace_back();
-    f.frames.back().reserve(static_cast<std::size_t>(cam.width * cam.height));
-    testing::depth_frame(cam, world, s.p_W, 0.0, rng, f.frames.back());
+    const std::span<const Vec3> frame = camera.frame(s.p_W, world);
+    f.frames.emplace_back(frame.begin(), frame.end());
   }
   cache.emplace_back(tag, std::move(f));
   return cache.back().second;

@@ -13,6 +13,8 @@
 #include "safeteleop/geometry/distance.hpp"
 #include "safeteleop/operator/human_model.hpp"
 #include "safeteleop/operator/operator.hpp"
+#include "safeteleop/region/sensor_obstacles.hpp"
+#include "safeteleop/sim/depth_sensor.hpp"
 #include "safeteleop/sim/disturbance.hpp"
 #include "safeteleop/sim/vehicle.hpp"
 
@@ -25,7 +27,8 @@ void FlightOptions::validate() const {
 namespace {
 
 // Seed tags of the random sources.
-constexpr std::uint64_t kTagDisturbance = 1, kTagSensor = 2, kTagOperator = 3, kTagObstacle = 100;
+constexpr std::uint64_t kTagDisturbance = 1, kTagSensor = 2, kTagOperator = 3, kTagDepthSensor = 4,
+                        kTagObstacle = 100;
 
 /// `script:` of the scenario file: piecewise constant, a(t) = entry with the largest t_i <= t (0 before).
 class StepScriptOperator final : public operators::Operator {
@@ -127,6 +130,14 @@ struct Flight::Impl {
   std::unique_ptr<sim::Disturbance> disturbance;
   double resample_period = 0.0;
   std::unique_ptr<sim::SensorNoise> sensor;
+  // `sensor:` (absent: nullptr, and the assistant gets `seen`)
+  std::unique_ptr<sim::DepthSensor> depth;
+  std::unique_ptr<region::SensorObstacles> sensed_shapes;
+  std::vector<Vec3> depth_offsets;       // per true obstacle, its offset at the frame
+  std::vector<assist::Obstacle> sensed;  // what the assistant gets: the latest frame's obstacles
+  double depth_period = 0.0;
+  double next_frame = 0.0;
+  long frames = 0;
   long physics_steps = 0;  // bounded flights
   std::size_t cycles = 0;  // bounded flights
   // ---- where it is ----
@@ -210,6 +221,18 @@ struct Flight::Impl {
     noise_options.seed = mix_seed(seed, sc.sensor_noise.seed + kTagSensor);
     sensor = std::make_unique<sim::SensorNoise>(noise_options);
 
+    if (sc.sensor) {
+      sim::DepthSensorOptions depth_options = sc.sensor->depth;
+      depth_options.seed = mix_seed(seed, sc.sensor->depth.seed + kTagDepthSensor);
+      depth = std::make_unique<sim::DepthSensor>(depth_options);
+      sensed_shapes = std::make_unique<region::SensorObstacles>(sc.sensor->obstacles);
+      depth_offsets.assign(n_obs, Vec3::Zero());
+      sensed.reserve(static_cast<std::size_t>(sc.sensor->obstacles.max_obstacles));
+      require(std::isfinite(sc.sensor->rate) && sc.sensor->rate > 0.0, "sensor.rate", "must be > 0",
+              sc.sensor->rate);
+      depth_period = 1.0 / sc.sensor->rate;
+    }
+
     if (!options.endless) {
       physics_steps = static_cast<long>(std::llround(sc.duration / h));
       cycles = static_cast<std::size_t>(std::ceil(sc.duration / Ts - 1e-9));
@@ -223,8 +246,9 @@ struct Flight::Impl {
 
   void build_assistant() {
     // Method none never looks at the obstacles (its step returns before the registry): no prepare().
+    // With a `sensor:` the shapes come frame by frame (registered in step()): nothing to prepare.
     auto a = std::make_unique<assist::Assistant>(sc.assist);
-    if (sc.assist.method != assist::Method::none) a->prepare(seen);
+    if (sc.assist.method != assist::Method::none && !sc.sensor) a->prepare(seen);
     assistant = std::move(a);
   }
 
@@ -240,6 +264,26 @@ struct Flight::Impl {
       }
     }
     return best;
+  }
+
+  // One frame of the depth sensor from the true position against the true obstacles at their current
+  // offsets, turned into the obstacles the assistant gets (allocation-free: every buffer reserved at setup).
+  void sense(const Vec3& p_W) noexcept {
+    for (std::size_t i = 0; i < motions.size(); ++i)
+      depth_offsets[i] = motions[i] ? motions[i]->translation_W() : Vec3::Zero();
+    const std::span<const Vec3> points = depth->frame(p_W, obstacles, depth_offsets);
+    (void)sensed_shapes->update(points, p_W);
+    sensed.clear();
+    const std::span<const geometry::Polytope* const> shapes = sensed_shapes->obstacles();
+    const std::span<const int> ids = sensed_shapes->ids();
+    for (std::size_t i = 0; i < shapes.size(); ++i) {
+      assist::Obstacle o;
+      o.shape = shapes[i];
+      o.id = ids[i];
+      sensed.push_back(o);
+    }
+    ++frames;
+    next_frame = static_cast<double>(frames) * depth_period;
   }
 
   [[nodiscard]] bool finished() const noexcept {
@@ -266,8 +310,11 @@ struct Flight::Impl {
             obstacle_log.push_back({t, static_cast<int>(i), seen[i].offset_W, seen[i].velocity_W});
         }
       }
+      if (depth && t >= next_frame - 1e-9) sense(truth.p_W);
+      const std::span<const assist::Obstacle> given =
+          depth ? std::span<const assist::Obstacle>(sensed) : std::span<const assist::Obstacle>(seen);
       const std::int64_t t0 = options.record_timing ? monotonic_ns() : 0;
-      const assist::Result result = assistant->step(t, observed, a_operator, seen);
+      const assist::Result result = assistant->step(t, observed, a_operator, given);
       const std::int64_t t1 = options.record_timing ? monotonic_ns() : 0;
       a_assisted = result.a_assisted;
       last_result = result;
@@ -360,6 +407,11 @@ Vec3 Flight::obstacle_offset(std::size_t i) const noexcept {
   return impl_->motions[i]->translation_W();
 }
 std::span<const assist::Obstacle> Flight::observed_obstacles() const noexcept { return impl_->seen; }
+std::span<const assist::Obstacle> Flight::sensor_obstacles() const noexcept { return impl_->sensed; }
+const region::SensorFrameReport* Flight::sensor_report() const noexcept {
+  return impl_->frames > 0 ? &impl_->sensed_shapes->report() : nullptr;
+}
+long Flight::sensor_frames() const noexcept { return impl_->frames; }
 const assist::Result& Flight::last_result() const noexcept { return impl_->last_result; }
 const assist::Diagnostics* Flight::diagnostics() const noexcept {
   return impl_->stepped ? &impl_->assistant->diagnostics() : nullptr;

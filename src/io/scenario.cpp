@@ -16,6 +16,7 @@
 
 #include "safeteleop/geometry/distance.hpp"
 #include "safeteleop/geometry/ellipsoid.hpp"
+#include "safeteleop/io/detail/sensor_yaml.hpp"
 #include "safeteleop/io/detail/yaml_field.hpp"
 #include "safeteleop/io/files.hpp"
 
@@ -449,14 +450,84 @@ double polytope_distance(const geometry::Polytope& a, const geometry::Polytope& 
   return geometry::nearest_point_in_hull(D, Vec3::Zero()).distance;
 }
 
+void parse_depth(const Field& field, sim::DepthSensorOptions& d) {
+  const MapField m(field, {"width", "height", "fov_horizontal", "fov_vertical", "yaw", "max_range",
+                           "range_noise", "dropout", "outlier_rate", "nan_dropouts", "seed"});
+  auto probability = [](const Field& f) {
+    const double p = f.as_double();
+    if (!(p >= 0.0 && p <= 1.0)) f.fail("must be a probability in [0, 1]");
+    return p;
+  };
+  if (auto f = m.optional("width")) d.width = f->as_int(1, 4096);
+  if (auto f = m.optional("height")) d.height = f->as_int(1, 4096);
+  if (auto f = m.optional("fov_horizontal")) d.fov_horizontal = f->as_nonnegative();
+  if (auto f = m.optional("fov_vertical")) d.fov_vertical = f->as_nonnegative();
+  if (auto f = m.optional("yaw")) d.yaw = f->as_double();
+  if (auto f = m.optional("max_range")) d.max_range = f->as_positive();
+  if (auto f = m.optional("range_noise")) d.range_noise = f->as_nonnegative();
+  if (auto f = m.optional("dropout")) d.dropout = probability(*f);
+  if (auto f = m.optional("outlier_rate")) d.outlier_rate = probability(*f);
+  if (auto f = m.optional("nan_dropouts")) d.nan_dropouts = f->as_bool();
+  if (auto f = m.optional("seed")) d.seed = f->as_uint64();
+  try {
+    d.validate();
+  } catch (const InvalidArgument& e) {
+    fail_text(*field.ctx, field.node.Mark(), std::string("sensor.") + e.what());
+  }
+}
+
+/// `sensor:` (after `assist:`, whose rate and capacities it must fit).
+SensorSpec parse_sensor(const Field& field, const assist::Options& assist) {
+  const MapField m(field, {"rate", "depth", "obstacles"});
+  SensorSpec spec;
+  if (auto f = m.optional("rate")) {
+    spec.rate = f->as_positive();
+    if (spec.rate > assist.rate * (1.0 + 1e-12)) {
+      f->fail("must be <= assist.rate (" + fmt_double(assist.rate) +
+              " Hz): the assistant takes at most one frame a cycle");
+    }
+  }
+  if (auto f = m.optional("depth")) parse_depth(*f, spec.depth);
+  const long rays = static_cast<long>(spec.depth.width) * spec.depth.height;
+  // the default capacity of a frame is the sensor's rays (not SensorObstaclesOptions' 10^5)
+  spec.obstacles.max_points = static_cast<int>(rays);
+  YAML::Mark max_obstacles_mark = field.node.Mark();
+  if (auto f = m.optional("obstacles")) {
+    yaml::parse_sensor_obstacles(*f, spec.obstacles);
+    const YAML::Node& keys = f->node;  // const: a lookup never inserts
+    if (spec.obstacles.max_points < rays) {
+      fail(*field.ctx, keys["max_points"].Mark(), f->path + ".max_points",
+           "must be >= the sensor's rays depth.width x depth.height = " + std::to_string(rays),
+           std::to_string(spec.obstacles.max_points));
+    }
+    max_obstacles_mark = keys["max_obstacles"] ? keys["max_obstacles"].Mark() : keys.Mark();
+  }
+  if (spec.obstacles.max_obstacles > assist.max_obstacles) {
+    fail(*field.ctx, max_obstacles_mark, "sensor.obstacles.max_obstacles",
+         "must be <= assist.max_obstacles (" + std::to_string(assist.max_obstacles) + ")",
+         std::to_string(spec.obstacles.max_obstacles));
+  }
+  if (assist.max_vertices_per_obstacle < region::SensorObstacles::kVertices ||
+      assist.max_halfspaces_per_obstacle < region::SensorObstacles::kFaces) {
+    fail(*field.ctx, field.node.Mark(), "sensor",
+         "needs assist.max_vertices_per_obstacle >= " + std::to_string(region::SensorObstacles::kVertices) +
+             " and assist.max_halfspaces_per_obstacle >= " + std::to_string(region::SensorObstacles::kFaces) +
+             " (a sensor obstacle is a 10-face, 16-vertex prism)",
+         std::to_string(assist.max_vertices_per_obstacle) + ", " +
+             std::to_string(assist.max_halfspaces_per_obstacle));
+  }
+  return spec;
+}
+
 Scenario parse_root(const Context& ctx, const YAML::Node& root) {
   const Field root_field{&ctx, root, ""};
   if (!root.IsMap()) {
     fail(ctx, root.Mark(), "<root>", "a scenario file must be a map of keys, not " + kind_name(root),
          show(root));
   }
-  const MapField m(root_field, {"name", "description", "duration", "seed", "vehicle", "limits", "assist",
-                                "obstacles", "disturbance", "operator", "sensor_noise", "physics", "goal"});
+  const MapField m(root_field,
+                   {"name", "description", "duration", "seed", "vehicle", "limits", "assist", "obstacles",
+                    "disturbance", "operator", "sensor_noise", "physics", "goal", "sensor"});
   Scenario s;
   const Field name_field = m.required("name");
   s.name = name_field.as_string();
@@ -547,6 +618,8 @@ Scenario parse_root(const Context& ctx, const YAML::Node& root) {
     if (auto t = g.optional("tolerance")) goal.tolerance = t->as_positive();
     s.goal = goal;
   }
+
+  if (auto f = m.optional("sensor")) s.sensor = parse_sensor(*f, s.assist);
 
   // ---- cross-field checks ----
   const MapField vehicle_map(vehicle_field, {"model", "radius", "initial"});
@@ -874,6 +947,24 @@ std::string write_scenario(const Scenario& s) {
   if (s.goal) {
     out << "goal: { position: " << fmt_vec(s.goal->position)
         << ", tolerance: " << fmt_double(s.goal->tolerance) << " }\n";
+  }
+  if (s.sensor) {
+    const sim::DepthSensorOptions& d = s.sensor->depth;
+    const region::SensorObstaclesOptions& o = s.sensor->obstacles;
+    out << "sensor:\n  rate: " << fmt_double(s.sensor->rate) << "\n";
+    out << "  depth: { width: " << d.width << ", height: " << d.height
+        << ", fov_horizontal: " << fmt_double(d.fov_horizontal)
+        << ", fov_vertical: " << fmt_double(d.fov_vertical) << ", yaw: " << fmt_double(d.yaw)
+        << ", max_range: " << fmt_double(d.max_range) << ", range_noise: " << fmt_double(d.range_noise)
+        << ", dropout: " << fmt_double(d.dropout) << ", outlier_rate: " << fmt_double(d.outlier_rate)
+        << ", nan_dropouts: " << (d.nan_dropouts ? "true" : "false") << ", seed: " << d.seed << " }\n";
+    out << "  obstacles: { max_points: " << o.max_points << ", max_obstacles: " << o.max_obstacles
+        << ", max_voxels: " << o.max_voxels << ", voxel_size: " << fmt_double(o.voxel_size)
+        << ", ego_radius: " << fmt_double(o.ego_radius) << ", max_range: " << fmt_double(o.max_range)
+        << ", min_points_per_voxel: " << o.min_points_per_voxel << ", confirm_window: " << o.confirm_window
+        << ", confirm_frames: " << o.confirm_frames << ", keep_frames: " << o.keep_frames
+        << ", link_voxels: " << o.link_voxels << ", chunk_size: " << fmt_double(o.chunk_size)
+        << ", min_cluster_voxels: " << o.min_cluster_voxels << " }\n";
   }
   return out.str();
 }

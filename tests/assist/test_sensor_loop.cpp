@@ -14,12 +14,12 @@
 
 #include "alloc_counter.hpp"
 #include "closed_loop.hpp"
-#include "depth_sensor.hpp"
 #include "malloc_counter.hpp"
 #include "safeteleop/assist/assistant.hpp"
 #include "safeteleop/core/double_integrator.hpp"
 #include "safeteleop/geometry/distance.hpp"
 #include "safeteleop/region/sensor_obstacles.hpp"
+#include "safeteleop/sim/depth_sensor.hpp"
 
 namespace safeteleop::assist {
 namespace {
@@ -37,19 +37,25 @@ struct SensorLoop {
 };
 
 SensorLoop fly(Method method, int cycles) {
-  const std::vector<testing::SensorBox> boxes = {
+  const std::vector<std::pair<Vec3, Vec3>> boxes = {
       {Vec3(5.0, -3.0, 0.0), Vec3(5.3, 3.0, 3.0)},  // wall across the path
       {Vec3(2.5, 0.6, 0.0), Vec3(2.9, 1.0, 3.0)},   // pillar beside it
   };
   testing::Scene truth;
-  for (const auto& b : boxes) truth.add_box(b.lo, b.hi);
-  testing::DepthSensorModel cam;
+  std::vector<geometry::Polytope> world;
+  for (const auto& [lo, hi] : boxes) {
+    truth.add_box(lo, hi);
+    world.push_back(geometry::Polytope::box(lo, hi));
+  }
+  sim::DepthSensorOptions cam;
   cam.width = 160;
   cam.height = 100;
   cam.dropout = 0.1;
   cam.nan_dropouts = true;
   cam.outlier_rate = 0.005;
   cam.range_noise = 0.02;
+  cam.seed = 1919;
+  sim::DepthSensor camera(cam);
   region::SensorObstaclesOptions so_opt;
   so_opt.max_points = cam.width * cam.height;
   region::SensorObstacles sensor(so_opt);
@@ -59,15 +65,12 @@ SensorLoop fly(Method method, int cycles) {
   Assistant assistant(opt);
   std::vector<Obstacle> list;
   list.reserve(static_cast<std::size_t>(so_opt.max_obstacles));
-  std::vector<Vec3> frame;
-  frame.reserve(static_cast<std::size_t>(cam.width * cam.height));
-  std::mt19937_64 rng(1919);
   State s = testing::at(Vec3(0.0, 0.0, 1.2));
   const double Ts = 1.0 / opt.rate;
   SensorLoop out;
   for (int k = 0; k < cycles; ++k) {
     const double t = k * Ts;
-    testing::depth_frame(cam, boxes, s.p_W, 0.0, rng, frame);  // the sensor, outside the counted cycle
+    const std::span<const Vec3> frame = camera.frame(s.p_W, world);  // the sensor, outside the counted cycle
     const Vec3 a_operator(opt.acceleration.upper.x(), 0.1, 0.0);
     Result r;
     {

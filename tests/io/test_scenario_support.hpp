@@ -171,6 +171,38 @@ inline void expect_equal(const Scenario& a, const Scenario& b) {
   EXPECT_TRUE(same(a.sensor_noise.shape, b.sensor_noise.shape));
   EXPECT_EQ(a.sensor_noise.seed, b.sensor_noise.seed);
   EXPECT_EQ(a.physics.rate, b.physics.rate);
+  EXPECT_EQ(a.sensor.has_value(), b.sensor.has_value());
+  if (a.sensor && b.sensor) {
+    EXPECT_EQ(a.sensor->rate, b.sensor->rate);
+    const sim::DepthSensorOptions& da = a.sensor->depth;
+    const sim::DepthSensorOptions& db = b.sensor->depth;
+    EXPECT_EQ(da.width, db.width);
+    EXPECT_EQ(da.height, db.height);
+    EXPECT_EQ(da.fov_horizontal, db.fov_horizontal);
+    EXPECT_EQ(da.fov_vertical, db.fov_vertical);
+    EXPECT_EQ(da.yaw, db.yaw);
+    EXPECT_EQ(da.max_range, db.max_range);
+    EXPECT_EQ(da.range_noise, db.range_noise);
+    EXPECT_EQ(da.dropout, db.dropout);
+    EXPECT_EQ(da.outlier_rate, db.outlier_rate);
+    EXPECT_EQ(da.nan_dropouts, db.nan_dropouts);
+    EXPECT_EQ(da.seed, db.seed);
+    const region::SensorObstaclesOptions& oa2 = a.sensor->obstacles;
+    const region::SensorObstaclesOptions& ob2 = b.sensor->obstacles;
+    EXPECT_EQ(oa2.max_points, ob2.max_points);
+    EXPECT_EQ(oa2.max_obstacles, ob2.max_obstacles);
+    EXPECT_EQ(oa2.max_voxels, ob2.max_voxels);
+    EXPECT_EQ(oa2.voxel_size, ob2.voxel_size);
+    EXPECT_EQ(oa2.ego_radius, ob2.ego_radius);
+    EXPECT_EQ(oa2.max_range, ob2.max_range);
+    EXPECT_EQ(oa2.min_points_per_voxel, ob2.min_points_per_voxel);
+    EXPECT_EQ(oa2.confirm_window, ob2.confirm_window);
+    EXPECT_EQ(oa2.confirm_frames, ob2.confirm_frames);
+    EXPECT_EQ(oa2.keep_frames, ob2.keep_frames);
+    EXPECT_EQ(oa2.link_voxels, ob2.link_voxels);
+    EXPECT_EQ(oa2.chunk_size, ob2.chunk_size);
+    EXPECT_EQ(oa2.min_cluster_voxels, ob2.min_cluster_voxels);
+  }
   EXPECT_EQ(a.goal.has_value(), b.goal.has_value());
   if (a.goal && b.goal) {
     EXPECT_TRUE(same(a.goal->position, b.goal->position));

@@ -13,10 +13,10 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
-#include "depth_sensor.hpp"
 #include "malloc_counter.hpp"
 #include "safeteleop/core/error.hpp"
 #include "safeteleop/region/sensor_obstacles.hpp"
+#include "safeteleop/sim/depth_sensor.hpp"
 
 namespace safeteleop::region {
 namespace {
@@ -482,28 +482,28 @@ TEST(SensorObstacles, CapacityOverflowIsReportedAndTheNearestAreKept) {
 // of up to max_points points: a simulated depth camera (10^5 rays, noise, dropouts as NaN, speckle) flying
 // past a wall and pillars, obstacles changing every frame, overflow of the obstacle capacity included.
 TEST(SensorObstacles, UpdateAllocatesNothing) {
-  testing::DepthSensorModel cam;
+  sim::DepthSensorOptions cam;
   cam.nan_dropouts = true;
-  const std::vector<testing::SensorBox> world = {
-      {Vec3(6.0, -4.0, 0.0), Vec3(6.3, 4.0, 3.0)},  // wall
-      {Vec3(3.0, 1.0, 0.0), Vec3(3.4, 1.4, 3.0)},   // pillars
-      {Vec3(3.5, -1.6, 0.0), Vec3(3.8, -1.3, 3.0)},
-      {Vec3(-5.0, -5.0, -0.2), Vec3(10.0, 5.0, 0.0)},  // floor
+  cam.seed = 31;
+  const std::vector<geometry::Polytope> world = {
+      geometry::Polytope::box(Vec3(6.0, -4.0, 0.0), Vec3(6.3, 4.0, 3.0)),  // wall
+      geometry::Polytope::box(Vec3(3.0, 1.0, 0.0), Vec3(3.4, 1.4, 3.0)),   // pillars
+      geometry::Polytope::box(Vec3(3.5, -1.6, 0.0), Vec3(3.8, -1.3, 3.0)),
+      geometry::Polytope::box(Vec3(-5.0, -5.0, -0.2), Vec3(10.0, 5.0, 0.0)),  // floor
   };
+  sim::DepthSensor camera(cam);
   SensorObstaclesOptions o;
   o.max_obstacles = 8;  // the floor and the wall give more chunks: overflow is exercised
   SensorObstacles so(o);
-  std::mt19937_64 rng(31);
-  std::vector<Vec3> frame;
-  frame.reserve(static_cast<std::size_t>(cam.width * cam.height));
   std::size_t news = 0, mallocs = 0, allocations = 0;
   bool overflowed = false;
   for (int f = 0; f < 20; ++f) {
     const Vec3 p(0.1 * f, 0.05 * f, 1.2);
-    testing::depth_frame(cam, world, p, 0.02 * f, rng, frame);
-    ASSERT_LE(frame.size(), static_cast<std::size_t>(o.max_points));
+    camera.set_yaw(0.02 * f);
     const testing::MallocScope m;
     const testing::AllocationScope a;
+    const std::span<const Vec3> frame = camera.frame(p, world);
+    ASSERT_LE(frame.size(), static_cast<std::size_t>(o.max_points));
     const SensorFrameReport& r = so.update(frame, p);
     allocations += a.allocations();
     mallocs += m.mallocs();

@@ -16,6 +16,12 @@
 // inactive; like every method it answers a non-finite or out-of-range state or command with
 // invalid_input and braking). The obstacle shapes are registered at setup (Assistant::prepare; not for
 // `none`, whose step never looks at the obstacles).
+// A scenario with a `sensor:` section (io::SensorSpec) gives the assistant, instead of the true obstacles,
+// the obstacles region::SensorObstacles makes of a simulated depth frame (sim::DepthSensor from the true
+// position against the true obstacles at their current offsets), one frame at each cycle t_k >= n / rate
+// (frame n), the same list in the cycles between frames; those shapes are registered in step() as they
+// appear (nothing prepared). The true obstacles still give clearance, collisions and the summary. The
+// frame (rays, clustering) runs inside step_cycle() without allocating.
 // Setup (constructor, reset(), set_method()) allocates and throws InvalidArgument naming the field;
 // step_cycle() allocates only for the log row (vector growth) and the optional records, never inside
 // the assistant's step.
@@ -34,6 +40,7 @@
 #include "safeteleop/geometry/polytope.hpp"
 #include "safeteleop/io/log.hpp"
 #include "safeteleop/io/scenario.hpp"
+#include "safeteleop/region/sensor_obstacles.hpp"
 
 namespace safeteleop::flight {
 
@@ -120,8 +127,17 @@ class Flight {
   [[nodiscard]] double clearance() const noexcept;  ///< at t() [m] (+inf with no obstacle)
   /// Current translation of obstacle i from its geometry at offset 0.
   [[nodiscard]] Vec3 obstacle_offset(std::size_t i) const noexcept;
-  /// The obstacles as the assistant saw them in the last cycle (offsets, velocities, shapes).
+  /// The true obstacles at their current offsets and velocities (one per obstacles(), same order): what the
+  /// assistant is given in every cycle when the scenario has no `sensor:` section.
   [[nodiscard]] std::span<const assist::Obstacle> observed_obstacles() const noexcept;
+  /// With a `sensor:` section: the obstacles the assistant was given in the last cycle
+  /// (region::SensorObstacles of the latest depth frame; static shapes at offset 0, valid until the next
+  /// step_cycle()); else empty.
+  [[nodiscard]] std::span<const assist::Obstacle> sensor_obstacles() const noexcept;
+  /// The latest depth frame's report (nullptr without a `sensor:` section or before the first frame).
+  [[nodiscard]] const region::SensorFrameReport* sensor_report() const noexcept;
+  /// Depth frames taken since construction / reset (0 without a `sensor:` section).
+  [[nodiscard]] long sensor_frames() const noexcept;
   /// What the assistant returned in the last cycle (default Result before the first).
   [[nodiscard]] const assist::Result& last_result() const noexcept;
   /// Diagnostics of the last cycle (every method; nullptr before the first cycle and after set_method()).

@@ -35,6 +35,8 @@
 #include "safeteleop/core/error.hpp"
 #include "safeteleop/core/types.hpp"
 #include "safeteleop/geometry/polytope.hpp"
+#include "safeteleop/region/sensor_obstacles.hpp"
+#include "safeteleop/sim/depth_sensor.hpp"
 #include "safeteleop/sim/vehicle.hpp"
 
 namespace safeteleop::io {
@@ -147,6 +149,17 @@ struct SensorNoiseSpec {
   std::uint64_t seed = 0;
 };
 
+/// `sensor:` — the assistant sees its obstacles through a simulated depth sensor (sim::DepthSensor, cast
+/// against the true obstacles at their current offsets from the true vehicle position) turned into convex
+/// obstacles by region::SensorObstacles, frame by frame, INSTEAD of being given the true obstacles; the true
+/// obstacles still decide the clearance and collisions of the log. Absent: the assistant gets the true
+/// obstacles (every scenario without the section flies exactly as before).
+struct SensorSpec {
+  double rate = 15.0;                        ///< frames per second [Hz], in (0, assist.rate]
+  sim::DepthSensorOptions depth;             ///< `depth:` the rays, noise, dropout, stray points, seed
+  region::SensorObstaclesOptions obstacles;  ///< `obstacles:` (io/detail/sensor_yaml.hpp, as the bridge's)
+};
+
 /// `physics:` — the simulator's integration rate.
 struct PhysicsSpec {
   double rate = 1000.0;  ///< Hz, >= 500 (sim::Vehicle requires a step <= 2 ms)
@@ -172,6 +185,7 @@ struct Scenario {
   SensorNoiseSpec sensor_noise;
   PhysicsSpec physics;
   std::optional<GoalSpec> goal;
+  std::optional<SensorSpec> sensor;  ///< `sensor:` (absent: the assistant gets the true obstacles)
   /// Non-fatal findings of the loader (e.g. "obstacles 'a' and 'b' touch or overlap"); not written.
   std::vector<std::string> warnings;
 };
