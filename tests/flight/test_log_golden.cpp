@@ -4,9 +4,9 @@
 // 711ea21, recorded with this very test). A change of any logged bit of any row changes the digest.
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <cstdint>
 #include <cstring>
-#include <map>
 #include <string>
 
 #include "safeteleop/flight/flight.hpp"
@@ -51,27 +51,39 @@ std::uint64_t log_digest(const std::string& file) {
   return fnv.h;
 }
 
-TEST(LogGolden, ScenariosWithoutASensorSectionFlyBitForBitAsBefore) {
-  const std::map<std::string, std::uint64_t> expected = {
-      {"ch4-fig4.4-side-obstacles.yaml", 0x300936c3df5453f7ull},
-      {"ch4-fig4.7-three-obstacles.yaml", 0xe67f593033443459ull},
-      {"ch5-fig5.4-two-pairs.yaml", 0x5209aee2305f9b4aull},
-      {"ch5-fig5.6-two-pairs-blocked.yaml", 0x8243f80d49e40cc1ull},
-      {"ch6-fig6.2-disturbance.yaml", 0xcce91e76a28aa86full},
-      {"ch6-fig6.4-uncertain-obstacles.yaml", 0x144e028f473dc24bull},
-      {"ch7-fig7.2-side-obstacles.yaml", 0xd0d3ec7c5dc4d0c5ull},
-      {"ch7-fig7.4-blocking-obstacle.yaml", 0xa874377cc710c4b5ull},
-      {"ch7-fig7.6-tube-two-pairs.yaml", 0x1a7834874f30a6b9ull},
-      {"ch7-fig7.8-tube-three-blocking.yaml", 0xb3ed8420e28e622bull},
-      {"default.yaml", 0x723395d8c8c17165ull},
-      {"bridge/wall.yaml", 0x4bc1ac5076c6bf42ull},
-  };
-  for (const auto& [file, digest] : expected) {
-    SCOPED_TRACE(file);
-    const std::uint64_t got = log_digest(file);
-    EXPECT_EQ(got, digest) << "0x" << std::hex << got;
-  }
+struct Golden {
+  const char* file;
+  std::uint64_t digest;
+};
+
+class LogGolden : public ::testing::TestWithParam<Golden> {};
+
+TEST_P(LogGolden, AScenarioWithoutASensorSectionFliesBitForBitAsBefore) {
+  const std::uint64_t got = log_digest(GetParam().file);
+  EXPECT_EQ(got, GetParam().digest) << GetParam().file << ": 0x" << std::hex << got;
 }
+
+INSTANTIATE_TEST_SUITE_P(
+    ShippedScenarios, LogGolden,
+    ::testing::Values(Golden{"ch4-fig4.4-side-obstacles.yaml", 0x300936c3df5453f7ull},
+                      Golden{"ch4-fig4.7-three-obstacles.yaml", 0xe67f593033443459ull},
+                      Golden{"ch5-fig5.4-two-pairs.yaml", 0x5209aee2305f9b4aull},
+                      Golden{"ch5-fig5.6-two-pairs-blocked.yaml", 0x8243f80d49e40cc1ull},
+                      Golden{"ch6-fig6.2-disturbance.yaml", 0xcce91e76a28aa86full},
+                      Golden{"ch6-fig6.4-uncertain-obstacles.yaml", 0x144e028f473dc24bull},
+                      Golden{"ch7-fig7.2-side-obstacles.yaml", 0xd0d3ec7c5dc4d0c5ull},
+                      Golden{"ch7-fig7.4-blocking-obstacle.yaml", 0xa874377cc710c4b5ull},
+                      Golden{"ch7-fig7.6-tube-two-pairs.yaml", 0x1a7834874f30a6b9ull},
+                      Golden{"ch7-fig7.8-tube-three-blocking.yaml", 0xb3ed8420e28e622bull},
+                      Golden{"default.yaml", 0x723395d8c8c17165ull},
+                      Golden{"bridge/wall.yaml", 0x4bc1ac5076c6bf42ull}),
+    [](const auto& info) {
+      std::string name = info.param.file;
+      for (char& c : name) {
+        if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+      }
+      return name;
+    });
 
 }  // namespace
 }  // namespace safeteleop::flight
