@@ -163,7 +163,9 @@ json j(const px4_msgs_msg_dds__VehicleOdometry_& m) {
           {"reset_counter", m.reset_counter},
           {"quality", m.quality}};
 }
-json j(const px4_msgs_msg_dds__VehicleCommand_& m) {
+// VehicleCommand in either layout (the same field names; source_component's width differs).
+template <typename Command>
+json command_json(const Command& m) {
   return {{"type", "VehicleCommand"},         {"timestamp", m.timestamp},
           {"param1", jf(m.param1)},           {"param2", jf(m.param2)},
           {"param3", jf(m.param3)},           {"param4", jf(m.param4)},
@@ -173,21 +175,13 @@ json j(const px4_msgs_msg_dds__VehicleCommand_& m) {
           {"source_system", m.source_system}, {"source_component", m.source_component},
           {"confirmation", m.confirmation},   {"from_external", m.from_external}};
 }
+json j(const px4_msgs_msg_dds__VehicleCommand_& m) { return command_json(m); }
+json j(const px4_v1_14_VehicleCommand_& m) { return command_json(m); }
 
 json j(const px4_v1_14_OffboardControlMode_& m) {
   return {{"type", "OffboardControlMode"}, {"timestamp", m.timestamp},       {"position", m.position},
           {"velocity", m.velocity},        {"acceleration", m.acceleration}, {"attitude", m.attitude},
           {"body_rate", m.body_rate},      {"actuator", m.actuator}};
-}
-json j(const px4_v1_14_VehicleCommand_& m) {
-  return {{"type", "VehicleCommand"},         {"timestamp", m.timestamp},
-          {"param1", jf(m.param1)},           {"param2", jf(m.param2)},
-          {"param3", jf(m.param3)},           {"param4", jf(m.param4)},
-          {"param5", jd(m.param5)},           {"param6", jd(m.param6)},
-          {"param7", jf(m.param7)},           {"command", m.command},
-          {"target_system", m.target_system}, {"target_component", m.target_component},
-          {"source_system", m.source_system}, {"source_component", m.source_component},
-          {"confirmation", m.confirmation},   {"from_external", m.from_external}};
 }
 
 /// The index the peer gave sample i: header.stamp.sec, or timestamp − 1 for the px4 types.

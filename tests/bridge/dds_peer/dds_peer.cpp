@@ -425,26 +425,6 @@ void put_message(Json& j, const px4_msgs_v1_14::OffboardControlMode_& m) {
       .field("actuator", m.actuator())
       .end_object();
 }
-void put_message(Json& j, const px4_msgs_v1_14::VehicleCommand_& m) {
-  j.begin_object()
-      .field("type", "VehicleCommand")
-      .field("timestamp", m.timestamp())
-      .field("param1", m.param1())
-      .field("param2", m.param2())
-      .field("param3", m.param3())
-      .field("param4", m.param4())
-      .field("param5", m.param5())
-      .field("param6", m.param6())
-      .field("param7", m.param7())
-      .field("command", m.command())
-      .field("target_system", m.target_system())
-      .field("target_component", m.target_component())
-      .field("source_system", m.source_system())
-      .field("source_component", m.source_component())
-      .field("confirmation", m.confirmation())
-      .field("from_external", m.from_external())
-      .end_object();
-}
 void put_message(Json& j, const OffboardControlMode_& m) {
   j.begin_object()
       .field("type", "OffboardControlMode")
@@ -476,7 +456,9 @@ void put_message(Json& j, const VehicleOdometry_& m) {
       .field("quality", m.quality())
       .end_object();
 }
-void put_message(Json& j, const VehicleCommand_& m) {
+// VehicleCommand in either layout: the same field names (source_component is a uint8 in v1.14, uint16 later).
+template <typename Command>
+void put_command(Json& j, const Command& m) {
   j.begin_object()
       .field("type", "VehicleCommand")
       .field("timestamp", m.timestamp())
@@ -496,6 +478,8 @@ void put_message(Json& j, const VehicleCommand_& m) {
       .field("from_external", m.from_external())
       .end_object();
 }
+void put_message(Json& j, const VehicleCommand_& m) { put_command(j, m); }
+void put_message(Json& j, const px4_msgs_v1_14::VehicleCommand_& m) { put_command(j, m); }
 
 // ---------------------------------------------------------------------------------------------------------------
 // Random samples
@@ -649,23 +633,6 @@ void randomize(Random& r, uint32_t i, px4_msgs_v1_14::OffboardControlMode_& m) {
   m.body_rate(r.boolean());
   m.actuator(r.boolean());
 }
-void randomize(Random& r, uint32_t i, px4_msgs_v1_14::VehicleCommand_& m) {
-  m.timestamp(uint64_t{i} + 1);
-  m.param1(r.real32());
-  m.param2(r.real32());
-  m.param3(r.real32());
-  m.param4(r.real32());
-  m.param5(r.real());
-  m.param6(r.real());
-  m.param7(r.real32());
-  m.command(r.integer<uint32_t>());
-  m.target_system(r.integer<uint8_t>());
-  m.target_component(r.integer<uint8_t>());
-  m.source_system(r.integer<uint8_t>());
-  m.source_component(r.integer<uint8_t>());
-  m.confirmation(r.integer<uint8_t>());
-  m.from_external(r.boolean());
-}
 void randomize(Random& r, uint32_t i, OffboardControlMode_& m) {
   m.timestamp(uint64_t{i} + 1);
   m.position(r.boolean());
@@ -692,7 +659,8 @@ void randomize(Random& r, uint32_t i, VehicleOdometry_& m) {
   m.reset_counter(r.integer<uint8_t>());
   m.quality(r.integer<int8_t>());
 }
-void randomize(Random& r, uint32_t i, VehicleCommand_& m) {
+template <typename Command>
+void randomize_command(Random& r, uint32_t i, Command& m) {
   m.timestamp(uint64_t{i} + 1);
   m.param1(r.real32());
   m.param2(r.real32());
@@ -705,10 +673,12 @@ void randomize(Random& r, uint32_t i, VehicleCommand_& m) {
   m.target_system(r.integer<uint8_t>());
   m.target_component(r.integer<uint8_t>());
   m.source_system(r.integer<uint8_t>());
-  m.source_component(r.integer<uint16_t>());
+  m.source_component(r.integer<std::remove_cvref_t<decltype(m.source_component())>>());  // either width
   m.confirmation(r.integer<uint8_t>());
   m.from_external(r.boolean());
 }
+void randomize(Random& r, uint32_t i, VehicleCommand_& m) { randomize_command(r, i, m); }
+void randomize(Random& r, uint32_t i, px4_msgs_v1_14::VehicleCommand_& m) { randomize_command(r, i, m); }
 
 // ---------------------------------------------------------------------------------------------------------------
 // Command line
